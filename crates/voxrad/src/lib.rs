@@ -24,6 +24,7 @@ pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod solver;
+mod sweep;
 pub mod voxelize;
 
 pub use error::{Error, Result};

@@ -12,12 +12,9 @@
 //! the sphere's discretisation; dividing by it makes a closed white room conserve energy
 //! exactly).
 //!
-//! Per direction pair, the voxels are walked slice by slice along the dominant axis (the
-//! [`order`](crate::order) module), so every line's voxels come in line order. A table
-//! indexed by line key holds the last voxel met on each line; the voxel's predecessor is
-//! its table entry. Walking the slices one way gathers `-sigma`, the other way `+sigma`.
-//! Nothing is stored per direction, nothing is sorted per direction: memory is O(N) plus
-//! one table of the size of a sheared slice per thread.
+//! One pass gathers over every direction; the fast pass (the `sweep` module) walks every
+//! direction pair's lines slice by slice with a last-voxel-on-line table: nothing stored
+//! or sorted per direction, memory O(N) plus one slice-sized table.
 //!
 //! Visibility rules (shared with the [`reference`](crate::reference) solver):
 //! * a voxel never occludes itself: voxels of the receiver's own plane are passed through
@@ -30,8 +27,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::directions::{DirectionSet, MAX_DIRECTIONS};
-use crate::lines::LineFrame;
-use crate::order::Orders;
+use crate::sweep::LineSweep;
 use crate::voxelize::VoxelScene;
 use crate::{Error, Result};
 
@@ -405,36 +401,15 @@ pub fn solve(
     check_options(options)?;
     let dirs = DirectionSet::with_at_least(options.directions);
     let prep = Prepared::new(scene, &dirs);
-    let orders = Orders::new(&prep.pos, scene.grid.dims);
-    let n = scene.voxels.len();
-
-    let chunk = dirs.pairs.len().div_ceil(64).max(1);
-    let chunks: Vec<&[crate::directions::Direction]> = dirs.pairs.chunks(chunk).collect();
-    let workers = rayon::current_num_threads().max(1).min(chunks.len());
     let balance_passes = if options.conserve { BALANCE_PASSES } else { 0 };
-    let total_work = (options.bounces as u64 + balance_passes) * chunks.len() as u64;
+    let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs);
+    let total_work = (options.bounces as u64 + balance_passes) * sweep.work_per_pass();
     let done = std::sync::atomic::AtomicU64::new(0);
-    let mut workers: Vec<Sweeper> = (0..workers).map(|_| Sweeper::new(2 * n)).collect();
     let mut pass = |mode: Mode| {
-        let mut total = PassSums::new(2 * n);
-        for wave in chunks.chunks(workers.len()) {
-            workers[..wave.len()]
-                .par_iter_mut()
-                .zip(wave.par_iter())
-                .for_each(|(sweeper, dirs)| {
-                    sweeper.sums.clear();
-                    for d in dirs.iter() {
-                        sweeper.pair(&prep, &orders, scene.grid.dims, d, mode);
-                    }
-                    let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-                    progress.report(k, total_work);
-                });
-            // Fixed order of addition: independent of the thread count.
-            for sweeper in &workers[..wave.len()] {
-                total.add_all(&sweeper.sums);
-            }
-        }
-        total
+        sweep.pass(&prep, mode, &|units| {
+            let k = done.fetch_add(units, std::sync::atomic::Ordering::Relaxed) + units;
+            progress.report(k, total_work);
+        })
     };
     Ok(iterate(&prep, options, dirs.len(), &mut pass))
 }
@@ -584,7 +559,7 @@ impl PassSums {
         }
     }
 
-    fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.acc.iter_mut().for_each(|a| *a = [0.0; 3]);
         self.col.iter_mut().for_each(|a| *a = 0.0);
         self.escape.iter_mut().for_each(|a| *a = 0.0);
@@ -637,123 +612,4 @@ fn add_into(acc: &mut [[f32; 3]], x: &[[f32; 3]]) {
         a[1] += x[1];
         a[2] += x[2];
     });
-}
-
-/// One line-table entry: the last voxel met on the line and, for receivers coplanar with
-/// it, the last voxel before the current run of that plane.
-#[derive(Clone, Copy)]
-struct Entry {
-    stamp: u32,
-    plane: u32,
-    last: u32,
-    before: u32,
-}
-
-/// A worker's state: its line table and its share of a pass's sums.
-struct Sweeper {
-    table: Vec<Entry>,
-    stamp: u32,
-    sums: PassSums,
-}
-
-impl Sweeper {
-    fn new(sides: usize) -> Sweeper {
-        Sweeper {
-            table: Vec::new(),
-            stamp: 0,
-            sums: PassSums::new(sides),
-        }
-    }
-
-    /// Sweep both members of direction pair `d`.
-    fn pair(
-        &mut self,
-        prep: &Prepared,
-        orders: &Orders,
-        dims: [u32; 3],
-        d: &crate::directions::Direction,
-        mode: Mode,
-    ) {
-        let frame = LineFrame::new(d.v);
-        let unit = d.unit.as_vec3();
-        let weight = (d.factor / std::f64::consts::PI) as f32;
-        // Ascending slices meet the voxels in +sigma order: each sees back along -sigma.
-        self.sweep(prep, orders, dims, &frame, -unit, weight, true, mode);
-        self.sweep(prep, orders, dims, &frame, unit, weight, false, mode);
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn sweep(
-        &mut self,
-        prep: &Prepared,
-        orders: &Orders,
-        dims: [u32; 3],
-        frame: &LineFrame,
-        view: Vec3,
-        weight: f32,
-        ascending: bool,
-        mode: Mode,
-    ) {
-        let ((e0, e1), (f0, f1)) = frame.key_range(dims);
-        let width = (f1 - f0) as usize;
-        let size = (e1 - e0) as usize * width;
-        if self.table.len() < size {
-            self.table.resize(
-                size,
-                Entry {
-                    stamp: 0,
-                    plane: 0,
-                    last: NONE,
-                    before: NONE,
-                },
-            );
-        }
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.stamp == 0 {
-            self.table.iter_mut().for_each(|e| e.stamp = 0);
-            self.stamp = 1;
-        }
-        let stamp = self.stamp;
-        let light = -view;
-        let order = &orders.by_axis[frame.d];
-        let slices = order.slices();
-        for step in 0..slices {
-            let t = if ascending { step } else { slices - 1 - step };
-            let (oe, of) = frame.offset(t as i64);
-            for &i in order.slice(t) {
-                let i = i as usize;
-                let p = prep.pos[i];
-                let ke = (p[frame.e] as i64 - oe - e0) as usize;
-                let kf = (p[frame.f] as i64 - of - f0) as usize;
-                let entry = &mut self.table[ke * width + kf];
-                let plane = prep.plane[i];
-                let seen = if entry.stamp != stamp {
-                    *entry = Entry {
-                        stamp,
-                        plane,
-                        last: i as u32,
-                        before: NONE,
-                    };
-                    NONE
-                } else {
-                    let seen = if entry.plane == plane {
-                        entry.before
-                    } else {
-                        entry.last
-                    };
-                    if entry.plane != plane {
-                        entry.before = entry.last;
-                        entry.plane = plane;
-                    }
-                    entry.last = i as u32;
-                    seen
-                };
-                let Some((side, cos)) = prep.receiving(i, view) else {
-                    continue;
-                };
-                let seen = (seen != NONE).then(|| prep.seen(seen as usize, light, i, side));
-                self.sums.add(2 * i + side, seen, cos * weight, mode);
-            }
-        }
-    }
 }
