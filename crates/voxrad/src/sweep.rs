@@ -14,14 +14,31 @@ use crate::lines::LineFrame;
 use crate::order::Orders;
 use crate::solver::{Mode, NONE, PassSums, Prepared};
 
-/// The fast solver's state across passes: slice orders, direction chunks, workers.
+/// The fast solver's state across passes: slice orders, the compact voxel records, the
+/// shared line table, and the fallback workers of the scatter passes.
 pub(crate) struct LineSweep<'d> {
     orders: Orders,
+    /// Per axis: `rows[axis][t * (dims_e + 1) + x]` is the position in that axis's slice
+    /// order of the first voxel of slice `t` whose coordinate on the frame's `e` axis is at
+    /// least `x`, so a block of lines finds its voxels in each slice in O(1).
+    rows: [Vec<u32>; 3],
     dims: [u32; 3],
+    pairs: &'d [Direction],
+    records: Vec<Record>,
+    sides: Vec<Sides>,
+    /// Per voxel, once measured; the first gather measures it into `measuring`.
+    geometry: Option<Vec<Geometry>>,
+    measuring: Vec<Geometry>,
+    table: Vec<Entry>,
+    stamp: u32,
+    /// Scatter passes (balancing with `conserve`) keep the per-worker chunked sweep.
     chunks: Vec<&'d [Direction]>,
     workers: Vec<Sweeper>,
-    sides: usize,
 }
+
+/// Blocks of lines a direction's sweep is split into. Fixed, so that results do not depend
+/// on the thread count; enough for the work stealing to balance uneven blocks.
+const BLOCKS: i64 = 16;
 
 impl<'d> LineSweep<'d> {
     pub fn new(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
@@ -29,26 +46,44 @@ impl<'d> LineSweep<'d> {
         let chunk = dirs.pairs.len().div_ceil(64).max(1);
         let chunks: Vec<&[Direction]> = dirs.pairs.chunks(chunk).collect();
         let workers = rayon::current_num_threads().max(1).min(chunks.len());
+        let orders = Orders::new(&prep.pos, dims);
+        let rows = [0, 1, 2].map(|d| slice_rows(&orders.by_axis[d], &prep.pos, dims, d));
         LineSweep {
-            orders: Orders::new(&prep.pos, dims),
+            orders,
+            rows,
             dims,
+            pairs: &dirs.pairs,
+            records: records(prep),
+            sides: vec![Sides::default(); prep.pos.len()],
+            geometry: None,
+            measuring: Vec::new(),
+            table: Vec::new(),
+            stamp: 0,
             chunks,
             workers: (0..workers).map(|_| Sweeper::new(sides)).collect(),
-            sides,
         }
     }
 
     /// Units of progress one pass reports.
     pub fn work_per_pass(&self) -> u64 {
-        self.chunks.len() as u64
+        self.pairs.len() as u64
     }
 
     /// One pass over every direction; `done(units)` after each unit of work.
     ///
-    /// The result does not depend on the number of threads: directions are split into a
-    /// fixed number of chunks whose sums are added in a fixed order.
+    /// The result does not depend on the number of threads: a gather splits each direction's
+    /// lines into a fixed number of blocks that write disjoint receivers and adds the
+    /// directions in order; a scatter splits directions into a fixed number of chunks whose
+    /// sums are added in a fixed order.
     pub fn pass(&mut self, prep: &Prepared, mode: Mode, done: &(dyn Fn(u64) + Sync)) -> PassSums {
-        let mut total = PassSums::new(self.sides);
+        match mode {
+            Mode::Gather(values) => self.gather(prep, values, done),
+            Mode::Scatter(_) => self.scatter(prep, mode, done),
+        }
+    }
+
+    fn scatter(&mut self, prep: &Prepared, mode: Mode, done: &(dyn Fn(u64) + Sync)) -> PassSums {
+        let mut total = PassSums::new(2 * prep.pos.len());
         let (orders, dims) = (&self.orders, self.dims);
         for wave in self.chunks.chunks(self.workers.len()) {
             self.workers[..wave.len()]
@@ -59,7 +94,7 @@ impl<'d> LineSweep<'d> {
                     for d in dirs.iter() {
                         sweeper.pair(prep, orders, dims, d, mode);
                     }
-                    done(1);
+                    done(dirs.len() as u64);
                 });
             // Fixed order of addition: independent of the thread count.
             for sweeper in &self.workers[..wave.len()] {
@@ -68,6 +103,424 @@ impl<'d> LineSweep<'d> {
         }
         total
     }
+
+    fn gather(
+        &mut self,
+        prep: &Prepared,
+        values: &[[f32; 3]],
+        done: &(dyn Fn(u64) + Sync),
+    ) -> PassSums {
+        // What each voxel shows this pass travels with its record (a backing voxel shows
+        // its surface's), so a receiver reads one cache line of the voxel it sees.
+        self.records.par_iter_mut().enumerate().for_each(|(i, r)| {
+            let owner = if prep.proxy[i] == NONE {
+                i
+            } else {
+                prep.proxy[i] as usize
+            };
+            r.sent = [values[2 * owner], values[2 * owner + 1]];
+        });
+        self.sides
+            .par_iter_mut()
+            .for_each(|s| *s = Sides::default());
+        let measure = self.geometry.is_none();
+        if measure {
+            self.measuring = vec![Geometry::default(); prep.pos.len()];
+        }
+        for d in self.pairs {
+            let frame = LineFrame::new(d.v);
+            let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
+            let (rows, width) = (e1 - e0, (f1 - f0) as usize);
+            let size = rows as usize * width;
+            if self.table.len() < size {
+                self.table.resize(size, Entry::EMPTY);
+            }
+            let stamp = self.next_stamp();
+            let sweep = PairSweep {
+                prep,
+                values,
+                records: &self.records,
+                order: &self.orders.by_axis[frame.d],
+                rows: &self.rows[frame.d],
+                dims_e: self.dims[frame.e] as i64,
+                frame,
+                e0,
+                f0,
+                width,
+                unit: d.unit.as_vec3(),
+                weight: (d.factor / std::f64::consts::PI) as f32,
+                table: Shared(self.table.as_mut_ptr()),
+                sides: Shared(self.sides.as_mut_ptr()),
+                geometry: Shared(self.measuring.as_mut_ptr()),
+            };
+            let blocks = BLOCKS.min(rows).max(1);
+            (0..blocks).into_par_iter().for_each(|b| {
+                let lines = (rows * b / blocks, rows * (b + 1) / blocks);
+                if measure {
+                    sweep.block::<true>(lines, stamp);
+                } else {
+                    sweep.block::<false>(lines, stamp);
+                }
+            });
+            done(1);
+        }
+        if measure {
+            self.geometry = Some(std::mem::take(&mut self.measuring));
+        }
+        let geometry = self.geometry.as_deref().unwrap_or_default();
+        let mut sums = PassSums::new(2 * prep.pos.len());
+        for (i, (s, g)) in self.sides.iter().zip(geometry).enumerate() {
+            for side in 0..2 {
+                let k = 2 * i + side;
+                sums.acc[k] = s.light[side];
+                sums.dark[k] = g.dark[side];
+                sums.escape[k] = g.escape[side];
+            }
+        }
+        sums
+    }
+
+    fn next_stamp(&mut self) -> u32 {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.table.iter_mut().for_each(|e| e.stamp = 0);
+            self.stamp = 1;
+        }
+        self.stamp
+    }
+}
+
+/// Per slice of `order` (axis `d`), where each row of the frame's `e` axis starts.
+fn slice_rows(
+    order: &crate::order::SliceOrder,
+    pos: &[[u32; 3]],
+    dims: [u32; 3],
+    d: usize,
+) -> Vec<u32> {
+    let e = if d == 0 { 1 } else { 0 };
+    let len_e = dims[e] as usize;
+    let mut rows = vec![0u32; order.slices() * (len_e + 1)];
+    for t in 0..order.slices() {
+        let start = order.starts[t] as usize;
+        let slice = order.slice(t);
+        let row = &mut rows[t * (len_e + 1)..(t + 1) * (len_e + 1)];
+        // Voxels are sorted by (x, y, z) and the slice order is stable, so within a slice
+        // they come sorted by their coordinate on `e`, the most significant one left.
+        let mut j = 0;
+        for (x, r) in row.iter_mut().enumerate() {
+            while j < slice.len() && (pos[slice[j] as usize][e] as usize) < x {
+                j += 1;
+            }
+            *r = (start + j) as u32;
+        }
+        debug_assert!(
+            slice
+                .windows(2)
+                .all(|w| pos[w[0] as usize][e] <= pos[w[1] as usize][e])
+        );
+    }
+    rows
+}
+
+const TWO_SIDED: u16 = 1;
+/// A backing voxel: it stands for (and shows) a surface voxel; it does not receive.
+const BACKING: u16 = 2;
+/// Where surfaces meet: what it shows depends on the viewer, see [`Prepared::seen`].
+const EDGE: u16 = 4;
+
+/// Everything a gather reads about a voxel, in one cache line.
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(64))]
+struct Record {
+    pos: [u16; 3],
+    flags: u16,
+    plane: u32,
+    normal: Vec3,
+    coverage: f32,
+    /// Signed distance from the centre to each side's plane (see `Prepared::side_height`).
+    height: [f32; 2],
+    /// The radiosity of the sides it shows, this pass.
+    sent: [[f32; 3]; 2],
+}
+
+fn records(prep: &Prepared) -> Vec<Record> {
+    (0..prep.pos.len())
+        .map(|i| {
+            let mut flags = 0;
+            if prep.two_sided[i] {
+                flags |= TWO_SIDED;
+            }
+            if prep.proxy[i] != NONE {
+                flags |= BACKING;
+            }
+            if prep.edge[i] != NONE {
+                flags |= EDGE;
+            }
+            Record {
+                // Grid sides are at most MAX_RESOLUTION plus margins: they fit 16 bits.
+                pos: prep.pos[i].map(|c| c as u16),
+                flags,
+                plane: prep.plane[i],
+                normal: prep.normal[i],
+                coverage: prep.coverage[i],
+                height: [prep.side_height[2 * i], prep.side_height[2 * i + 1]],
+                sent: [[0.0; 3]; 2],
+            }
+        })
+        .collect()
+}
+
+/// A voxel's gathered light, both sides, and its link on its line: what one look writes,
+/// in half a cache line.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+struct Sides {
+    light: [[f32; 3]; 2],
+    /// The previous voxel of its run of one plane on its line, this direction.
+    link: u32,
+}
+
+impl Default for Sides {
+    fn default() -> Sides {
+        Sides {
+            light: [[0.0; 3]; 2],
+            link: NONE,
+        }
+    }
+}
+
+/// What does not change between passes, per side: the weight of the directions in which a
+/// black back or an uncovered part of a line is seen (`dark`), and of those through which
+/// nothing is seen (`escape`). Measured by the first gather.
+#[derive(Clone, Copy, Default)]
+struct Geometry {
+    dark: [f32; 2],
+    escape: [f32; 2],
+}
+
+/// A pointer shared by the blocks of one direction, each writing only its own elements.
+#[derive(Clone, Copy)]
+struct Shared<T>(*mut T);
+// SAFETY: see `Shared::at`: blocks write disjoint elements.
+unsafe impl<T> Sync for Shared<T> {}
+unsafe impl<T> Send for Shared<T> {}
+
+impl<T> Shared<T> {
+    /// # Safety
+    /// `i` is in bounds and no other thread accesses element `i` meanwhile.
+    #[inline]
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn at(&self, i: usize) -> &mut T {
+        unsafe { &mut *self.0.add(i) }
+    }
+}
+
+/// One direction pair's gather, split into blocks of lines.
+///
+/// A block owns the lines whose first key lies in its range: the table entries of those
+/// lines, and the sums of the voxels on them (a receiver gathers only into its own sums),
+/// so blocks never write the same element and run in parallel.
+struct PairSweep<'a> {
+    prep: &'a Prepared,
+    values: &'a [[f32; 3]],
+    records: &'a [Record],
+    order: &'a crate::order::SliceOrder,
+    rows: &'a [u32],
+    dims_e: i64,
+    frame: LineFrame,
+    e0: i64,
+    f0: i64,
+    width: usize,
+    unit: Vec3,
+    weight: f32,
+    table: Shared<Entry>,
+    sides: Shared<Sides>,
+    /// Where the first gather measures the [`Geometry`].
+    geometry: Shared<Geometry>,
+}
+
+impl PairSweep<'_> {
+    /// Sweep the lines whose first key lies in `lines`, slices ascending: every voxel looks
+    /// back (along `-sigma`) at the last voxel not of its plane, and the voxels it closes a
+    /// run of one plane after look ahead (along `+sigma`) at it. One walk serves both
+    /// members of the pair, as in the seed: consecutive voxels of a line exchange light.
+    fn block<const MEASURE: bool>(&self, lines: (i64, i64), stamp: u32) {
+        let slices = self.order.slices();
+        let stride = self.dims_e as usize + 1;
+        let (back, ahead) = (-self.unit, self.unit);
+        for t in 0..slices {
+            let (oe, of) = self.frame.offset(t as i64);
+            let shift = oe + self.e0;
+            let lo = (lines.0 + shift).clamp(0, self.dims_e) as usize;
+            let hi = (lines.1 + shift).clamp(0, self.dims_e) as usize;
+            let row = &self.rows[t * stride..];
+            let run = &self.order.voxels[row[lo] as usize..row[hi] as usize];
+            for (j, &i) in run.iter().enumerate() {
+                // Receivers of the slice are scattered in memory for two of the three axes:
+                // ask for them early.
+                if let Some(&next) = run.get(j + PREFETCH) {
+                    prefetch(&self.records[next as usize]);
+                    prefetch(self.sides.0.wrapping_add(next as usize));
+                }
+                let r = &self.records[i as usize];
+                let ke = (r.pos[self.frame.e] as i64 - shift) as usize;
+                let kf = (r.pos[self.frame.f] as i64 - of - self.f0) as usize;
+                // SAFETY: line `(ke, kf)` belongs to this block (ke in `lines`), inside the
+                // table the pass sized for this frame; voxel `i` lies on it.
+                let (entry, link) = unsafe {
+                    (
+                        self.table.at(ke * self.width + kf),
+                        &mut self.sides.at(i as usize).link,
+                    )
+                };
+                *link = NONE;
+                if entry.stamp != stamp {
+                    *entry = Entry {
+                        stamp,
+                        plane: r.plane,
+                        last: i,
+                        before: NONE,
+                    };
+                    self.look::<MEASURE>(i, back, NONE);
+                } else if entry.plane == r.plane {
+                    // A grazing line crossing its own plane again: passed through.
+                    *link = entry.last;
+                    entry.last = i;
+                    self.look::<MEASURE>(i, back, entry.before);
+                } else {
+                    let mut k = entry.last;
+                    while k != NONE {
+                        self.look::<MEASURE>(k, ahead, i);
+                        // SAFETY: `k` lies on this block's line.
+                        k = unsafe { self.sides.at(k as usize).link };
+                    }
+                    self.look::<MEASURE>(i, back, entry.last);
+                    *entry = Entry {
+                        stamp,
+                        plane: r.plane,
+                        last: i,
+                        before: entry.last,
+                    };
+                }
+            }
+        }
+        if !MEASURE {
+            return;
+        }
+        // The last run of each line looks ahead at nothing.
+        for ke in lines.0 as usize..lines.1 as usize {
+            for kf in 0..self.width {
+                // SAFETY: this block's rows of the table.
+                let entry = unsafe { self.table.at(ke * self.width + kf) };
+                if entry.stamp != stamp {
+                    continue;
+                }
+                let mut k = entry.last;
+                while k != NONE {
+                    self.look::<MEASURE>(k, ahead, NONE);
+                    // SAFETY: `k` lies on this block's line.
+                    k = unsafe { self.sides.at(k as usize).link };
+                }
+            }
+        }
+    }
+
+    /// Voxel `i`, on one of this block's lines, gathers along `view` from voxel `seen`
+    /// (`NONE`: nothing is seen, the light escapes).
+    #[inline(always)]
+    fn look<const MEASURE: bool>(&self, i: u32, view: Vec3, seen: u32) {
+        let r = &self.records[i as usize];
+        if r.flags & BACKING != 0 {
+            return; // a backing voxel takes its surface's light
+        }
+        let c = r.normal.dot(view);
+        let (side, cos) = if c > 0.0 {
+            (0, c)
+        } else if c < 0.0 {
+            (1, -c)
+        } else {
+            return;
+        };
+        let w = cos * self.weight;
+        // SAFETY: voxel `i` lies on a line of this block.
+        let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
+        // SAFETY: as `sums`; only dereferenced while measuring, when it is allocated.
+        let geometry = || unsafe { &mut *geometry.add(i as usize) };
+        if seen == NONE {
+            if MEASURE {
+                geometry().escape[side] += w;
+            }
+            return;
+        }
+        let q = &self.records[seen as usize];
+        let light = -view;
+        let shown = if q.flags & EDGE != 0 {
+            self.prep
+                .seen(seen as usize, light, i as usize, side)
+                .map(|(src, cover)| (self.values[src], cover))
+        } else {
+            seen_plain(r, side, q, light)
+        };
+        match shown {
+            None => {
+                if MEASURE {
+                    geometry().dark[side] += w;
+                }
+            }
+            Some((v, cover)) => {
+                // As in `PassSums::add`: the uncovered part is dark.
+                if MEASURE {
+                    geometry().dark[side] += w * (1.0 - cover);
+                }
+                let w = w * cover;
+                let a = &mut sums.light[side];
+                a[0] += v[0] * w;
+                a[1] += v[1] * w;
+                a[2] += v[2] * w;
+            }
+        }
+    }
+}
+
+/// How many receivers ahead to prefetch.
+const PREFETCH: usize = 16;
+
+#[inline(always)]
+fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint; it never faults, whatever the address.
+    unsafe {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        _mm_prefetch::<_MM_HINT_T0>(p as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
+/// [`Prepared::seen`] for a voxel `q` on one plane, from its record: the radiosity it shows
+/// receiver side `(p, p_side)` and its coverage; `None` for a black back.
+#[inline]
+fn seen_plain(p: &Record, p_side: usize, q: &Record, light: Vec3) -> Option<([f32; 3], f32)> {
+    let two_sided = p.flags & TWO_SIDED != 0;
+    if p_side == 1 && !two_sided && q.flags & BACKING != 0 {
+        return None;
+    }
+    let n_p = if p_side == 0 { p.normal } else { -p.normal };
+    let d = Vec3::new(
+        p.pos[0] as f32 - q.pos[0] as f32,
+        p.pos[1] as f32 - q.pos[1] as f32,
+        p.pos[2] as f32 - q.pos[2] as f32,
+    ) - n_p * p.height[p_side];
+    let c = q.normal.dot(d) + q.height[0];
+    let facing = if c == 0.0 { q.normal.dot(light) } else { c };
+    let side = if facing >= 0.0 {
+        0
+    } else if q.flags & TWO_SIDED != 0 {
+        1
+    } else {
+        return None;
+    };
+    Some((q.sent[side], q.coverage))
 }
 
 /// One line-table entry: the last voxel met on the line and, for receivers coplanar with
@@ -78,6 +531,41 @@ struct Entry {
     plane: u32,
     last: u32,
     before: u32,
+}
+
+impl Entry {
+    const EMPTY: Entry = Entry {
+        stamp: 0,
+        plane: 0,
+        last: NONE,
+        before: NONE,
+    };
+
+    /// Meet voxel `i` of plane `plane` on this line in sweep `stamp`: returns the voxel it
+    /// sees back along the line (the last one not of its own plane), or `NONE`.
+    #[inline]
+    fn step(&mut self, stamp: u32, plane: u32, i: u32) -> u32 {
+        if self.stamp != stamp {
+            *self = Entry {
+                stamp,
+                plane,
+                last: i,
+                before: NONE,
+            };
+            return NONE;
+        }
+        let seen = if self.plane == plane {
+            self.before
+        } else {
+            self.last
+        };
+        if self.plane != plane {
+            self.before = self.last;
+            self.plane = plane;
+        }
+        self.last = i;
+        seen
+    }
 }
 
 /// A worker's state: its line table and its share of a pass's sums.
@@ -129,15 +617,7 @@ impl Sweeper {
         let width = (f1 - f0) as usize;
         let size = (e1 - e0) as usize * width;
         if self.table.len() < size {
-            self.table.resize(
-                size,
-                Entry {
-                    stamp: 0,
-                    plane: 0,
-                    last: NONE,
-                    before: NONE,
-                },
-            );
+            self.table.resize(size, Entry::EMPTY);
         }
         self.stamp = self.stamp.wrapping_add(1);
         if self.stamp == 0 {
@@ -156,29 +636,7 @@ impl Sweeper {
                 let p = prep.pos[i];
                 let ke = (p[frame.e] as i64 - oe - e0) as usize;
                 let kf = (p[frame.f] as i64 - of - f0) as usize;
-                let entry = &mut self.table[ke * width + kf];
-                let plane = prep.plane[i];
-                let seen = if entry.stamp != stamp {
-                    *entry = Entry {
-                        stamp,
-                        plane,
-                        last: i as u32,
-                        before: NONE,
-                    };
-                    NONE
-                } else {
-                    let seen = if entry.plane == plane {
-                        entry.before
-                    } else {
-                        entry.last
-                    };
-                    if entry.plane != plane {
-                        entry.before = entry.last;
-                        entry.plane = plane;
-                    }
-                    entry.last = i as u32;
-                    seen
-                };
+                let seen = self.table[ke * width + kf].step(stamp, prep.plane[i], i as u32);
                 let Some((side, cos)) = prep.receiving(i, view) else {
                     continue;
                 };
