@@ -36,9 +36,11 @@ pub(crate) struct LineSweep<'d> {
     workers: Vec<Sweeper>,
 }
 
-/// Blocks of lines a direction's sweep is split into. Fixed, so that results do not depend
-/// on the thread count; enough for the work stealing to balance uneven blocks.
-const BLOCKS: i64 = 16;
+/// Rows of lines (consecutive first keys) per block. A block's lines sweep a slab of the
+/// scene this many voxels thick, whose voxels' data stay in cache between a voxel's visit
+/// and its successor's on the same line: blocks are the cache tiles. Fixed, so that
+/// results do not depend on the thread count.
+const BLOCK_ROWS: i64 = 4;
 
 impl<'d> LineSweep<'d> {
     pub fn new(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
@@ -54,10 +56,10 @@ impl<'d> LineSweep<'d> {
             dims,
             pairs: &dirs.pairs,
             records: records(prep),
-            sides: vec![Sides::default(); prep.pos.len()],
+            sides: huge_vec(prep.pos.len(), Sides::default()),
             geometry: None,
             measuring: Vec::new(),
-            table: Vec::new(),
+            table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
             stamp: 0,
             chunks,
             workers: (0..workers).map(|_| Sweeper::new(sides)).collect(),
@@ -132,9 +134,7 @@ impl<'d> LineSweep<'d> {
             let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
             let (rows, width) = (e1 - e0, (f1 - f0) as usize);
             let size = rows as usize * width;
-            if self.table.len() < size {
-                self.table.resize(size, Entry::EMPTY);
-            }
+            debug_assert!(self.table.len() >= size);
             let stamp = self.next_stamp();
             let sweep = PairSweep {
                 prep,
@@ -153,9 +153,9 @@ impl<'d> LineSweep<'d> {
                 sides: Shared(self.sides.as_mut_ptr()),
                 geometry: Shared(self.measuring.as_mut_ptr()),
             };
-            let blocks = BLOCKS.min(rows).max(1);
+            let blocks = (rows + BLOCK_ROWS - 1) / BLOCK_ROWS;
             (0..blocks).into_par_iter().for_each(|b| {
-                let lines = (rows * b / blocks, rows * (b + 1) / blocks);
+                let lines = (b * BLOCK_ROWS, ((b + 1) * BLOCK_ROWS).min(rows));
                 if measure {
                     sweep.block::<true>(lines, stamp);
                 } else {
@@ -188,6 +188,18 @@ impl<'d> LineSweep<'d> {
         }
         self.stamp
     }
+}
+
+/// Entries of the largest line table the directions need: one per line meeting the grid.
+fn table_size(pairs: &[Direction], dims: [u32; 3]) -> usize {
+    pairs
+        .iter()
+        .map(|d| {
+            let ((e0, e1), (f0, f1)) = LineFrame::new(d.v).key_range(dims);
+            ((e1 - e0) * (f1 - f0)) as usize
+        })
+        .max()
+        .unwrap_or(0)
 }
 
 /// Per slice of `order` (axis `d`), where each row of the frame's `e` axis starts.
@@ -244,8 +256,9 @@ struct Record {
 }
 
 fn records(prep: &Prepared) -> Vec<Record> {
-    (0..prep.pos.len())
-        .map(|i| {
+    let mut records = huge_vec(prep.pos.len(), Record::default());
+    records.par_iter_mut().enumerate().for_each(|(i, record)| {
+        *record = {
             let mut flags = 0;
             if prep.two_sided[i] {
                 flags |= TWO_SIDED;
@@ -266,8 +279,9 @@ fn records(prep: &Prepared) -> Vec<Record> {
                 height: [prep.side_height[2 * i], prep.side_height[2 * i + 1]],
                 sent: [[0.0; 3]; 2],
             }
-        })
-        .collect()
+        }
+    });
+    records
 }
 
 /// A voxel's gathered light, both sides, and its link on its line: what one look writes,
@@ -480,6 +494,29 @@ impl PairSweep<'_> {
             }
         }
     }
+}
+
+/// `n` copies of `value`, backed by huge pages where the kernel can. A look reads voxels
+/// all over the scene: with 4 KiB pages nearly every one is a TLB miss once the data
+/// outgrow the few megabytes the TLB covers. The advice is given before the pages are
+/// first touched, when the kernel can still choose.
+fn huge_vec<T: Clone>(n: usize, value: T) -> Vec<T> {
+    let mut v = Vec::with_capacity(n);
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let start = v.as_mut_ptr() as usize;
+        let end = start + n * std::mem::size_of::<T>();
+        let (from, to) = (start.next_multiple_of(HUGE), end / HUGE * HUGE);
+        if to > from {
+            // SAFETY: advice on memory this slice owns; it changes no contents.
+            unsafe {
+                libc::madvise(from as *mut libc::c_void, to - from, libc::MADV_HUGEPAGE);
+            }
+        }
+    }
+    v.resize(n, value);
+    v
 }
 
 /// How many receivers ahead to prefetch.
