@@ -44,10 +44,8 @@ const BLOCK_ROWS: i64 = 4;
 
 impl<'d> LineSweep<'d> {
     pub fn new(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
-        let sides = 2 * prep.pos.len();
         let chunk = dirs.pairs.len().div_ceil(64).max(1);
         let chunks: Vec<&[Direction]> = dirs.pairs.chunks(chunk).collect();
-        let workers = rayon::current_num_threads().max(1).min(chunks.len());
         let orders = Orders::new(&prep.pos, dims);
         let rows = [0, 1, 2].map(|d| slice_rows(&orders.by_axis[d], &prep.pos, dims, d));
         LineSweep {
@@ -62,7 +60,7 @@ impl<'d> LineSweep<'d> {
             table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
             stamp: 0,
             chunks,
-            workers: (0..workers).map(|_| Sweeper::new(sides)).collect(),
+            workers: Vec::new(),
         }
     }
 
@@ -85,6 +83,13 @@ impl<'d> LineSweep<'d> {
     }
 
     fn scatter(&mut self, prep: &Prepared, mode: Mode, done: &(dyn Fn(u64) + Sync)) -> PassSums {
+        if self.workers.is_empty() {
+            // Only `conserve` scatters: the workers' sums are allocated when it does.
+            let workers = rayon::current_num_threads().max(1).min(self.chunks.len());
+            self.workers = (0..workers)
+                .map(|_| Sweeper::new(self.sides.len() * 2))
+                .collect();
+        }
         let mut total = PassSums::new(2 * prep.pos.len());
         let (orders, dims) = (&self.orders, self.dims);
         for wave in self.chunks.chunks(self.workers.len()) {
