@@ -11,7 +11,9 @@ use rayon::prelude::*;
 use crate::Result;
 use crate::directions::DirectionSet;
 use crate::lines::LineFrame;
-use crate::solver::{Mode, PassSums, Prepared, Solution, SolveOptions, check_options, iterate};
+use crate::solver::{
+    Mode, PassSums, Prepared, Solution, SolveHooks, SolveOptions, check_options, iterate,
+};
 use crate::voxelize::VoxelScene;
 
 /// Solve by walking every line from every voxel.
@@ -51,7 +53,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                 },
             )
     };
-    Ok(iterate(&prep, options, dirs.len(), &mut pass))
+    iterate(&prep, options, dirs.len(), &mut pass, SolveHooks::default())
 }
 
 /// The first voxel met from voxel `i` along the discrete line of direction `sigma`, not

@@ -398,12 +398,142 @@ pub fn solve(
     options: &SolveOptions,
     progress: &dyn Progress,
 ) -> Result<Solution> {
+    solve_with(scene, options, progress, SolveHooks::default())
+}
+
+/// Everything the bounces need to go on from where they stopped, bit-exactly: what a
+/// checkpoint ([`crate::checkpoint`]) saves and [`solve_with`] continues from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverState {
+    /// Bounces done: `radiosity` is B(bounces).
+    pub bounces: u32,
+    /// Per side, as in [`Solution::radiosity`].
+    pub radiosity: Vec<[f32; 3]>,
+    /// Per side, as in [`Solution::irradiance`] (zero before the first bounce).
+    pub irradiance: Vec<[f32; 3]>,
+    /// `bounces + 1` entries, as in [`Solution::bounce_flux`].
+    pub bounce_flux: Vec<[f64; 3]>,
+    /// Per side, the weight of the directions through which nothing is seen, before the
+    /// receivers' scales (zero until a pass has measured it).
+    pub escape_weight: Vec<f32>,
+    /// The balancing scales with `conserve` (computed by seven passes before the first
+    /// bounce, so a resumed run must not redo them); `None` without `conserve`.
+    pub balance: Option<Balance>,
+}
+
+/// The scales of a balanced (`conserve`) transport, per side.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Balance {
+    /// Receivers' scales.
+    pub row: Vec<f32>,
+    /// Senders' scales.
+    pub col: Vec<f32>,
+}
+
+impl SolverState {
+    /// The state before any bounce: B(0) = E, nothing measured.
+    fn start(prep: &Prepared) -> SolverState {
+        let sides = prep.area.len();
+        SolverState {
+            bounces: 0,
+            radiosity: prep.emission.clone(),
+            irradiance: vec![[0.0; 3]; sides],
+            bounce_flux: vec![flux(&prep.area, &prep.emission)],
+            escape_weight: vec![0.0; sides],
+            balance: None,
+        }
+    }
+
+    /// Check that this state can continue a solve of `sides` voxel sides with `options`
+    /// (input errors: a state comes from a user's file).
+    pub fn check(&self, sides: usize, options: &SolveOptions) -> Result<()> {
+        let lengths = [
+            ("radiosity", self.radiosity.len()),
+            ("irradiance", self.irradiance.len()),
+            ("escape weights", self.escape_weight.len()),
+        ]
+        .into_iter()
+        .chain(
+            self.balance
+                .iter()
+                .flat_map(|b| [("row scales", b.row.len()), ("column scales", b.col.len())]),
+        );
+        for (what, len) in lengths {
+            if len != sides {
+                return Err(Error::input(format!(
+                    "solver state: {len} {what} for {sides} voxel sides"
+                )));
+            }
+        }
+        if self.bounce_flux.len() as u64 != self.bounces as u64 + 1 {
+            return Err(Error::input(format!(
+                "solver state: {} flux entries for {} bounces",
+                self.bounce_flux.len(),
+                self.bounces
+            )));
+        }
+        if self.bounces > options.bounces {
+            return Err(Error::input(format!(
+                "solver state: holds {} bounces, more than the {} asked for",
+                self.bounces, options.bounces
+            )));
+        }
+        if self.balance.is_some() != options.conserve {
+            return Err(Error::input(format!(
+                "solver state: made {} conserve, resumed {} it",
+                if self.balance.is_some() {
+                    "with"
+                } else {
+                    "without"
+                },
+                if options.conserve { "with" } else { "without" },
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// What [`SolveHooks::on_state`] calls.
+pub type OnState<'a> = dyn FnMut(&SolverState) -> Result<()> + 'a;
+
+/// Hooks into a long solve (see [`solve_with`]). The default continues nothing and
+/// watches nothing.
+#[derive(Default)]
+pub struct SolveHooks<'a> {
+    /// Continue from this state instead of B(0) = E. It must come from a solve of the
+    /// same scene with the same directions and `conserve` ([`crate::checkpoint`] checks
+    /// that for a saved one); only its sizes and counts are checked here.
+    pub resume: Option<SolverState>,
+    /// Called with the state after the balancing passes (with `conserve`) and after every
+    /// bounce, e.g. to save a checkpoint. An error stops the solve and is returned.
+    pub on_state: Option<&'a mut OnState<'a>>,
+}
+
+/// [`solve`], continuing from a saved state and reporting the state after every bounce.
+///
+/// Continuing a state from bounce `k` gives bit for bit the solution of an uninterrupted
+/// run; `progress` then counts only the work left.
+pub fn solve_with(
+    scene: &VoxelScene,
+    options: &SolveOptions,
+    progress: &dyn Progress,
+    hooks: SolveHooks,
+) -> Result<Solution> {
     check_options(options)?;
+    if let Some(state) = &hooks.resume {
+        state.check(2 * scene.voxels.len(), options)?;
+    }
     let dirs = DirectionSet::with_at_least(options.directions);
     let prep = Prepared::new(scene, &dirs);
-    let balance_passes = if options.conserve { BALANCE_PASSES } else { 0 };
+    let done_bounces = hooks.resume.as_ref().map_or(0, |s| s.bounces);
+    let balance_passes = if options.conserve && options.bounces > 0 && hooks.resume.is_none() {
+        BALANCE_PASSES
+    } else {
+        0
+    };
     let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs);
-    let total_work = (options.bounces as u64 + balance_passes) * sweep.work_per_pass();
+    let total_work =
+        ((options.bounces - done_bounces) as u64 + balance_passes) * sweep.work_per_pass();
     let done = std::sync::atomic::AtomicU64::new(0);
     let mut pass = |mode: Mode| {
         sweep.pass(&prep, mode, &|units| {
@@ -411,7 +541,7 @@ pub fn solve(
             progress.report(k, total_work);
         })
     };
-    Ok(iterate(&prep, options, dirs.len(), &mut pass))
+    iterate(&prep, options, dirs.len(), &mut pass, hooks)
 }
 
 /// Sweeps of one pass over every direction, as the solvers provide them.
@@ -485,47 +615,85 @@ pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Scale
     }
 }
 
-/// Balance, then run `bounces` Jacobi iterations with `pass`.
+/// Balance, then run `bounces` Jacobi iterations with `pass`, from `hooks.resume` if given
+/// (already checked against the scene's size), calling `hooks.on_state` after each step.
 pub(crate) fn iterate(
     prep: &Prepared,
     options: &SolveOptions,
     directions: usize,
     pass: &mut Pass,
-) -> Solution {
-    let bounces = options.bounces;
-    let sides = prep.area.len();
-    let mut b: Vec<[f32; 3]> = prep.emission.clone();
-    let mut h = vec![[0.0f32; 3]; sides];
-    let mut bounce_flux = vec![flux(&prep.area, &b)];
-    let scales = balance(prep, pass, options.conserve && bounces > 0);
-    let mut escape_weight = scales.escape_weight.unwrap_or_else(|| vec![0.0; sides]);
-    for _ in 0..bounces {
-        let sent: Vec<[f32; 3]> = b
+    hooks: SolveHooks,
+) -> Result<Solution> {
+    let mut on_state = hooks.on_state;
+    let mut report = |state: &SolverState| match on_state.as_mut() {
+        Some(f) => f(state),
+        None => Ok(()),
+    };
+    let mut state = match hooks.resume {
+        Some(state) => state,
+        None => {
+            let mut state = SolverState::start(prep);
+            if options.conserve && options.bounces > 0 {
+                let scales = balance(prep, pass, true);
+                state.escape_weight = scales.escape_weight.unwrap_or(state.escape_weight);
+                state.balance = Some(Balance {
+                    row: scales.row,
+                    col: scales.col,
+                });
+                // Seven passes are worth keeping.
+                report(&state)?;
+            }
+            state
+        }
+    };
+    // Without balancing the scales cost no pass: recomputed, never saved.
+    let plain = match state.balance {
+        Some(_) => Balance {
+            row: Vec::new(),
+            col: Vec::new(),
+        },
+        None => {
+            let scales = balance(prep, pass, false);
+            Balance {
+                row: scales.row,
+                col: scales.col,
+            }
+        }
+    };
+    while state.bounces < options.bounces {
+        let scales = state.balance.as_ref().unwrap_or(&plain);
+        let sent: Vec<[f32; 3]> = state
+            .radiosity
             .iter()
             .zip(&scales.col)
             .map(|(b, c)| b.map(|x| x * c))
             .collect();
         let sums = pass(Mode::Gather(&sent));
-        let (nb, nh) = prep.update(&sums.acc, &scales.row);
-        b = nb;
-        h = nh;
-        bounce_flux.push(flux(&prep.area, &b));
+        drop(sent);
+        let (b, h) = prep.update(&sums.acc, &scales.row);
+        state.bounce_flux.push(flux(&prep.area, &b));
+        state.radiosity = b;
+        state.irradiance = h;
         // Every gather measures the escape too; it is the same each bounce.
-        escape_weight = sums.escape;
+        state.escape_weight = sums.escape;
+        state.bounces += 1;
+        report(&state)?;
     }
-    let escape = escape_weight
+    let row = &state.balance.as_ref().unwrap_or(&plain).row;
+    let escape = state
+        .escape_weight
         .iter()
-        .zip(&scales.row)
+        .zip(row)
         .map(|(e, r)| e * r)
         .collect();
-    Solution {
-        radiosity: b,
-        irradiance: h,
+    Ok(Solution {
+        radiosity: state.radiosity,
+        irradiance: state.irradiance,
         escape,
-        bounce_flux,
+        bounce_flux: state.bounce_flux,
         directions,
-        bounces,
-    }
+        bounces: options.bounces,
+    })
 }
 
 /// What a pass accumulates.
