@@ -14,7 +14,9 @@
 //! * [`order`]: slice orders that list every line's voxels in order without sorting.
 //! * [`solver`]: Jacobi iterations (bounces) by sweeping lines; [`reference`] is the brute-force oracle.
 //! * [`render`]: ray-cast images of a solution; [`io`]: PLY, stats and atomic file output.
+//! * [`checkpoint`]: the solver state saved between bounces, to stop and resume long solves.
 
+pub mod checkpoint;
 pub mod directions;
 pub mod error;
 pub mod io;

@@ -1,0 +1,189 @@
+//! Stopping and resuming a solve: the state after bounce k, continued, gives the
+//! uninterrupted solution bit for bit, also through a checkpoint file.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use voxrad::checkpoint;
+use voxrad::scene::Scene;
+use voxrad::solver::{
+    NoProgress, Progress, Solution, SolveHooks, SolveOptions, SolverState, solve, solve_with,
+};
+use voxrad::voxelize::{VoxelScene, voxelize};
+
+fn cornell() -> VoxelScene {
+    voxelize(&Scene::builtin("cornell").unwrap(), 16).unwrap()
+}
+
+fn options(conserve: bool, bounces: u32) -> SolveOptions {
+    SolveOptions {
+        conserve,
+        ..SolveOptions::new(200, bounces)
+    }
+}
+
+fn assert_same(a: &Solution, b: &Solution) {
+    assert_eq!(a.radiosity, b.radiosity);
+    assert_eq!(a.irradiance, b.irradiance);
+    assert_eq!(a.escape, b.escape);
+    assert_eq!(a.bounce_flux, b.bounce_flux);
+    assert_eq!((a.directions, a.bounces), (b.directions, b.bounces));
+}
+
+/// Solve, keeping every state reported.
+fn solve_keeping(
+    vs: &VoxelScene,
+    options: &SolveOptions,
+    resume: Option<SolverState>,
+) -> (Solution, Vec<SolverState>) {
+    let mut states = Vec::new();
+    let mut keep = |s: &SolverState| {
+        states.push(s.clone());
+        Ok(())
+    };
+    let hooks = SolveHooks {
+        resume,
+        on_state: Some(&mut keep),
+    };
+    let sol = solve_with(vs, options, &NoProgress, hooks).unwrap();
+    (sol, states)
+}
+
+#[test]
+fn resumed_solve_is_bit_exact() {
+    let vs = cornell();
+    for conserve in [false, true] {
+        let o = options(conserve, 4);
+        let full = solve(&vs, &o, &NoProgress).unwrap();
+        let (watched, states) = solve_keeping(&vs, &o, None);
+        assert_same(&full, &watched);
+        let counts: Vec<u32> = states.iter().map(|s| s.bounces).collect();
+        // With conserve, the balancing is saved too (bounce 0).
+        let expect: Vec<u32> = if conserve {
+            vec![0, 1, 2, 3, 4]
+        } else {
+            vec![1, 2, 3, 4]
+        };
+        assert_eq!(counts, expect, "conserve {conserve}");
+        for state in states {
+            let k = state.bounces;
+            let (resumed, later) = solve_keeping(&vs, &o, Some(state));
+            assert_same(&full, &resumed);
+            assert_eq!(
+                later.iter().map(|s| s.bounces).collect::<Vec<_>>(),
+                (k + 1..=4).collect::<Vec<_>>()
+            );
+        }
+    }
+}
+
+struct Count(AtomicU64, AtomicU64);
+impl Progress for Count {
+    fn report(&self, done: u64, total: u64) {
+        self.0.store(done, Ordering::Relaxed);
+        self.1.store(total, Ordering::Relaxed);
+    }
+}
+
+#[test]
+fn progress_counts_only_the_work_left() {
+    let vs = cornell();
+    let o = options(true, 4);
+    let (_, states) = solve_keeping(&vs, &o, None);
+    let run = |resume| {
+        let count = Count(AtomicU64::new(0), AtomicU64::new(0));
+        let hooks = SolveHooks {
+            resume,
+            on_state: None,
+        };
+        solve_with(&vs, &o, &count, hooks).unwrap();
+        (count.0.into_inner(), count.1.into_inner())
+    };
+    let (done, total) = run(None);
+    assert_eq!(done, total);
+    // 4 bounces and 7 balancing passes from scratch; 1 bounce after bounce 3.
+    let (done3, total3) = run(Some(states[3].clone()));
+    assert_eq!(done3, total3);
+    assert_eq!(total3 * 11, total);
+    // Nothing left: no pass, no report.
+    assert_eq!(run(Some(states[4].clone())), (0, 0));
+}
+
+#[test]
+fn checkpoint_file_resumes_bit_exactly() {
+    let vs = cornell();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ck.bin");
+    for conserve in [false, true] {
+        let o = options(conserve, 3);
+        let fp = checkpoint::fingerprint(&vs, &o);
+        let full = solve(&vs, &o, &NoProgress).unwrap();
+        let mut save = |s: &SolverState| {
+            if s.bounces == 1 {
+                checkpoint::write(&path, &fp, s)?;
+            }
+            Ok(())
+        };
+        let hooks = SolveHooks {
+            resume: None,
+            on_state: Some(&mut save),
+        };
+        solve_with(&vs, &options(conserve, 1), &NoProgress, hooks).unwrap();
+        let state = checkpoint::read(&path, &fp, &o).unwrap();
+        assert_eq!(state.bounces, 1);
+        let hooks = SolveHooks {
+            resume: Some(state),
+            on_state: None,
+        };
+        assert_same(&full, &solve_with(&vs, &o, &NoProgress, hooks).unwrap());
+        // Another direction count or another scene is refused.
+        let other = checkpoint::fingerprint(
+            &vs,
+            &SolveOptions {
+                directions: 500,
+                ..o
+            },
+        );
+        let e = checkpoint::read(&path, &other, &o).unwrap_err();
+        assert!(e.is_input() && e.to_string().contains("directions"), "{e}");
+        let furnace = voxelize(&Scene::builtin("furnace").unwrap(), 16).unwrap();
+        let other = checkpoint::fingerprint(&furnace, &o);
+        assert!(checkpoint::read(&path, &other, &o).unwrap_err().is_input());
+    }
+}
+
+#[test]
+fn a_failing_hook_stops_the_solve() {
+    let vs = cornell();
+    let mut calls = 0;
+    let mut fail = |_: &SolverState| {
+        calls += 1;
+        Err(voxrad::Error::Other("disk full".into()))
+    };
+    let hooks = SolveHooks {
+        resume: None,
+        on_state: Some(&mut fail),
+    };
+    let e = solve_with(&vs, &options(false, 5), &NoProgress, hooks).unwrap_err();
+    assert!(e.to_string().contains("disk full"));
+    assert_eq!(calls, 1);
+}
+
+#[test]
+fn a_state_of_the_wrong_size_is_refused() {
+    let vs = cornell();
+    let (_, states) = solve_keeping(&vs, &options(false, 2), None);
+    let mut bad = states[0].clone();
+    bad.radiosity.pop();
+    let hooks = SolveHooks {
+        resume: Some(bad),
+        on_state: None,
+    };
+    let e = solve_with(&vs, &options(false, 2), &NoProgress, hooks).unwrap_err();
+    assert!(e.is_input() && e.to_string().contains("radiosity"), "{e}");
+    // A state made without conserve cannot continue a conserving solve.
+    let hooks = SolveHooks {
+        resume: Some(states[0].clone()),
+        on_state: None,
+    };
+    assert!(solve_with(&vs, &options(true, 2), &NoProgress, hooks).is_err());
+}
