@@ -4,7 +4,8 @@
 //! a truncated file behind that could be mistaken for a result.
 
 use std::io::{BufWriter, Cursor, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 
 use crate::render::{Image, to_srgb8, tone_map};
 use crate::solver::Solution;
@@ -16,8 +17,63 @@ use crate::{Error, Result};
 /// `write` gets a buffered writer to a temporary file in the same directory; on success the
 /// temporary is flushed and renamed over `path` (atomic on POSIX file systems), on failure it
 /// is removed and `path` is left as it was. A missing directory is an input error (the user
-/// named it), reported before anything is written.
+/// named it), reported before anything is written. While it is written, the temporary file
+/// is listed for [`abandon_writes`], so a process stopped by a signal leaves none behind.
 pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
+    write_atomic_in(&IN_FLIGHT, path, write)
+}
+
+/// Remove every temporary file that [`write_atomic`] is writing now, and make every later
+/// call fail: for a handler of SIGINT or SIGTERM that is about to end the process, so that
+/// it leaves no partial file (a file already renamed into place is complete and stays).
+/// Returns the number of files removed.
+pub fn abandon_writes() -> usize {
+    IN_FLIGHT.abandon()
+}
+
+/// The temporary files being written, and whether writing has been stopped.
+struct InFlight(Mutex<(bool, Vec<PathBuf>)>);
+
+static IN_FLIGHT: InFlight = InFlight(Mutex::new((false, Vec::new())));
+
+impl InFlight {
+    fn lock(&self) -> MutexGuard<'_, (bool, Vec<PathBuf>)> {
+        // A writer that panicked leaves a valid list: the lock's poison carries no meaning.
+        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn abandon(&self) -> usize {
+        let mut guard = self.lock();
+        guard.0 = true;
+        guard
+            .1
+            .drain(..)
+            .filter(|p| std::fs::remove_file(p).is_ok())
+            .count()
+    }
+
+    fn stopped(path: &Path) -> Error {
+        Error::Other(format!(
+            "{}: not written: the run was stopped",
+            path.display()
+        ))
+    }
+}
+
+/// Takes a temporary file off the list when its writer is done with it, on any path.
+struct Listed<'a>(&'a InFlight, PathBuf);
+
+impl Drop for Listed<'_> {
+    fn drop(&mut self) {
+        self.0.lock().1.retain(|p| *p != self.1);
+    }
+}
+
+fn write_atomic_in(
+    in_flight: &InFlight,
     path: &Path,
     write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<()> {
@@ -31,13 +87,31 @@ pub fn write_atomic(
         builder.permissions(std::fs::Permissions::from_mode(0o644));
     }
     let io_err = |e| Error::io(path, e);
-    let temp = builder.tempfile_in(dir).map_err(io_err)?;
+    // Created and listed under one lock: a signal handler either sees the file or runs
+    // before it exists (and then it is never created).
+    let (temp, _listed) = {
+        let mut guard = in_flight.lock();
+        if guard.0 {
+            return Err(InFlight::stopped(path));
+        }
+        let temp = builder.tempfile_in(dir).map_err(io_err)?;
+        guard.1.push(temp.path().to_path_buf());
+        let listed = Listed(in_flight, temp.path().to_path_buf());
+        (temp, listed)
+    };
     let mut out = BufWriter::new(temp);
     write(&mut out).map_err(io_err)?;
     // Dropping `temp` on any error below deletes the temporary file.
     let temp = out.into_inner().map_err(|e| io_err(e.into_error()))?;
     temp.as_file().sync_all().map_err(io_err)?;
+    // Renamed under the lock, so a handler never removes a file that is no longer ours.
+    let mut guard = in_flight.lock();
+    if guard.0 {
+        return Err(InFlight::stopped(path));
+    }
+    let listed_path = temp.path().to_path_buf();
     temp.persist(path).map_err(|e| io_err(e.error))?;
+    guard.1.retain(|p| *p != listed_path);
     Ok(())
 }
 
@@ -413,6 +487,55 @@ mod tests {
         write_atomic(&path, |w| w.write_all(b"new")).unwrap();
         assert_eq!(std::fs::read(&path).unwrap(), b"new");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn abandoned_writes_leave_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.bin");
+        let in_flight = InFlight(Mutex::new((false, Vec::new())));
+        let (started, start) = std::sync::mpsc::channel();
+        let (release, released) = std::sync::mpsc::channel::<()>();
+        std::thread::scope(|s| {
+            let (list, target) = (&in_flight, &path);
+            let writer = s.spawn(move || {
+                write_atomic_in(list, target, |w| {
+                    w.write_all(&[1; 100_000])?;
+                    w.flush()?;
+                    started.send(()).unwrap();
+                    released.recv().unwrap();
+                    w.write_all(b"more")
+                })
+            });
+            // The writer is inside its write: its temporary file exists and is listed.
+            start.recv().unwrap();
+            assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+            assert_eq!(in_flight.abandon(), 1);
+            assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+            release.send(()).unwrap();
+            let err = writer.join().unwrap().unwrap_err();
+            assert!(err.to_string().contains("stopped"), "{err}");
+        });
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        // Nothing new is started once stopped.
+        let err = write_atomic_in(&in_flight, &path, |w| w.write_all(b"x")).unwrap_err();
+        assert!(err.to_string().contains("stopped"), "{err}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+        assert!(in_flight.lock().1.is_empty());
+    }
+
+    #[test]
+    fn finished_writes_are_not_listed() {
+        let dir = tempfile::tempdir().unwrap();
+        let in_flight = InFlight(Mutex::new((false, Vec::new())));
+        write_atomic_in(&in_flight, &dir.path().join("a"), |w| w.write_all(b"a")).unwrap();
+        write_atomic_in(&in_flight, &dir.path().join("b"), |_| {
+            Err(std::io::Error::other("no"))
+        })
+        .unwrap_err();
+        assert!(in_flight.lock().1.is_empty());
+        assert_eq!(in_flight.abandon(), 0);
+        assert_eq!(std::fs::read(dir.path().join("a")).unwrap(), b"a");
     }
 
     #[test]
