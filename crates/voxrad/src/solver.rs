@@ -544,6 +544,44 @@ pub fn solve_with(
     iterate(&prep, options, dirs.len(), &mut pass, hooks)
 }
 
+/// An estimate of the peak memory, in bytes, of solving a scene of `voxels` voxels on a
+/// grid of `dims` with at least `directions` directions on `threads` worker threads, the
+/// voxel scene itself included: what a run needs beyond the program's own few megabytes.
+///
+/// Per voxel (two sides): the voxel scene (about 60 bytes), the solver's copy of it laid
+/// out for the sweep (113), the slice orders (12), and for a bounce B and H, the next B
+/// and H, the pass's sums and the scales (168); per worker thread, its share of a pass's
+/// sums (48 per voxel) and a line table of 16 bytes a line for the direction with the most
+/// lines (at most `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). Measured peaks of
+/// `peak_rss_bytes` are within 15 % of it (the `voxrad-cli` tests hold it to a factor 2).
+/// The voxeliser's own peak is below the solver's. Keep this in step with the solver's
+/// data structures.
+pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
+    let scene = std::mem::size_of::<crate::voxelize::Voxel>() as u64 + 16;
+    let vec3 = std::mem::size_of::<Vec3>() as u64;
+    // pos, normal, plane, two_sided, emission, reflectance, proxy, coverage, side_height,
+    // inv_hemisphere, edge, area.
+    let prepared = 12 + vec3 + 4 + 1 + 24 + 24 + 4 + 4 + 8 + 4 + 4 + 8;
+    let orders = 12;
+    let side_sums = 12 + 4 + 4 + 4;
+    // B and H, the next B and H, the pass's sums, row and col scales, escape weights.
+    let bounce = 2 * (4 * 12 + side_sums + 4 + 4 + 4);
+    let per_voxel = scene + prepared + orders + bounce;
+    let pairs = crate::directions::sphere_count(crate::directions::radius_for(directions)) / 2;
+    let workers = (threads.max(1) as u64).min(pairs.max(1));
+    let [x, y, z] = dims.map(u64::from);
+    let lines = [(y, z, x), (x, z, y), (x, y, z)]
+        .iter()
+        .map(|&(e, f, d)| (e + d) * (f + d))
+        .max()
+        .unwrap_or(0);
+    let direction_bytes = pairs * std::mem::size_of::<crate::directions::Direction>() as u64;
+    voxels
+        .saturating_mul(per_voxel + workers * 2 * side_sums)
+        .saturating_add(workers.saturating_mul(lines * 16))
+        .saturating_add(direction_bytes)
+}
+
 /// Sweeps of one pass over every direction, as the solvers provide them.
 pub(crate) type Pass<'a> = dyn FnMut(Mode) -> PassSums + 'a;
 
