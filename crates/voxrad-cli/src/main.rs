@@ -16,8 +16,8 @@ use clap::{Args, Parser, Subcommand};
 use voxrad::io::{Seconds, Stats};
 use voxrad::render::RenderOptions;
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, Progress, Solution, SolveOptions};
-use voxrad::voxelize::VoxelScene;
+use voxrad::solver::{NoProgress, Progress, Solution, SolveHooks, SolveOptions, SolverState};
+use voxrad::voxelize::{Grid, VoxelScene};
 
 use crate::progress::Bar;
 
@@ -73,6 +73,18 @@ struct Common {
     /// Also write run statistics (sizes, timings, memory, flux per bounce) as JSON.
     #[arg(long, value_name = "FILE")]
     stats: Option<PathBuf>,
+    /// Save the solver state to FILE after every bounce (atomically), so that an
+    /// interrupted run can go on with --resume.
+    #[arg(long, value_name = "FILE")]
+    checkpoint: Option<PathBuf>,
+    /// Go on from a checkpoint written by --checkpoint for the same scene, resolution,
+    /// directions and --conserve, up to --bounces.
+    #[arg(long, value_name = "FILE")]
+    resume: Option<PathBuf>,
+    /// Refuse a run whose estimated memory is above SIZE: bytes, or a number with K, M, G
+    /// or T (powers of 1024), e.g. 512M, 8G [default: 80 % of the physical memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size)]
+    max_memory: Option<u64>,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     quiet: bool,
@@ -114,6 +126,8 @@ fn main() -> ExitCode {
         Err(err) => return clap_exit(&err),
     };
     install_panic_hook();
+    #[cfg(unix)]
+    stop_on_signals();
     match panic::catch_unwind(AssertUnwindSafe(|| run(cli))) {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(err)) => {
@@ -181,6 +195,37 @@ fn install_panic_hook() {
     }));
 }
 
+/// On SIGINT or SIGTERM, remove the outputs being written,
+/// then exit with 128 + the signal's number (130 for Ctrl-C). Outputs are written only at
+/// the end and atomically, so what is left is either complete or nothing; a checkpoint
+/// already saved stays valid.
+#[cfg(unix)]
+fn stop_on_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    // Without the watcher a signal still ends the run, only without the clean-up.
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return;
+    };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            voxrad::io::abandon_writes();
+            let name = if signal == SIGINT {
+                "SIGINT"
+            } else {
+                "SIGTERM"
+            };
+            // Start on a clean line if the progress bar is drawn.
+            let clear = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+                "\r\x1b[2K"
+            } else {
+                ""
+            };
+            eprintln!("{clear}error: stopped by {name}; unfinished outputs removed");
+            std::process::exit(128 + signal);
+        }
+    });
+}
+
 /// Collapse a possibly multi-line message into one line, so every failure is one line.
 fn one_line(message: &str) -> String {
     message
@@ -223,16 +268,26 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         .output
         .clone()
         .unwrap_or_else(|| default_output(&common.scene, "png"));
-    let outputs = [Some(&output), args.exr.as_ref(), common.stats.as_ref()];
+    let outputs = [
+        Some(&output),
+        args.exr.as_ref(),
+        common.stats.as_ref(),
+        common.checkpoint.as_ref(),
+    ];
     check_outputs(outputs.into_iter().flatten())?;
+    let options = RenderOptions {
+        width: args.width,
+        height: args.height,
+    };
+    // The image in floats, its 8-bit copy and the encoded PNG (or EXR) buffer.
+    let image_bytes = |scene: &Scene| {
+        let (w, h) = options.size(&scene.camera);
+        w as u64 * h as u64 * (12 + 3 + if args.exr.is_some() { 12 } else { 3 })
+    };
 
     with_threads(common.threads, || {
         let start = Instant::now();
-        let solved = solve_scene(common, start)?;
-        let options = RenderOptions {
-            width: args.width,
-            height: args.height,
-        };
+        let solved = solve_scene(common, start, &image_bytes)?;
         let image = voxrad::render::render(
             &solved.voxels,
             &solved.solution,
@@ -256,11 +311,17 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         .output
         .clone()
         .unwrap_or_else(|| default_output(&common.scene, "ply"));
-    check_outputs([Some(&output), common.stats.as_ref()].into_iter().flatten())?;
+    let outputs = [
+        Some(&output),
+        common.stats.as_ref(),
+        common.checkpoint.as_ref(),
+    ];
+    check_outputs(outputs.into_iter().flatten())?;
 
     with_threads(common.threads, || {
         let start = Instant::now();
-        let solved = solve_scene(common, start)?;
+        // The PLY is streamed: nothing beyond the solve.
+        let solved = solve_scene(common, start, &|_| 0)?;
         voxrad::io::write_ply(
             &output,
             &solved.voxels,
@@ -279,10 +340,20 @@ struct Solved {
     solution: Solution,
     resolution: u32,
     seconds: Seconds,
+    /// The memory the run was estimated to need.
+    estimated_bytes: u64,
+    /// The bounce a `--resume` went on from.
+    resumed_at: Option<u32>,
 }
 
-/// The common pipeline: load, apply the command-line overrides, voxelise, solve.
-fn solve_scene(common: &Common, start: Instant) -> anyhow::Result<Solved> {
+/// The common pipeline: load, apply the command-line overrides, check the memory needed,
+/// voxelise, check it again exactly, solve (from a checkpoint if asked). `extra_bytes` is
+/// what the command needs beyond the solve (an image).
+fn solve_scene(
+    common: &Common,
+    start: Instant,
+    extra_bytes: &dyn Fn(&Scene) -> u64,
+) -> anyhow::Result<Solved> {
     let mut scene = Scene::load(&common.scene)?;
     let settings = &mut scene.settings;
     settings.resolution = common.resolution.unwrap_or(settings.resolution);
@@ -293,9 +364,40 @@ fn solve_scene(common: &Common, start: Instant) -> anyhow::Result<Solved> {
     settings.check().map_err(|e| input(format!("--{e}")))?;
     let settings = scene.settings;
 
+    // Before voxelising: the voxeliser's and the solver's allocations follow the count.
+    let limit = memory_limit(common.max_memory);
+    let threads = rayon::current_num_threads();
+    let guess = voxrad::voxelize::estimate_voxels(&scene, settings.resolution)?;
+    let (min, max) = scene.bounds();
+    let grid = Grid::for_bounds(min, max, settings.resolution)?;
+    let needed = |voxels: u64, dims| {
+        voxrad::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
+            .saturating_add(extra_bytes(&scene))
+    };
+    let what = |voxels: String| {
+        format!(
+            "{voxels}, at least {} directions, {threads} threads",
+            settings.directions
+        )
+    };
+    check_memory(
+        &scene.name,
+        needed(guess, grid.dims),
+        &what(format!("about {guess} voxels expected")),
+        limit,
+    )?;
+
     let t = Instant::now();
     let voxels = voxrad::voxelize::voxelize(&scene, settings.resolution)?;
     let voxelize = t.elapsed().as_secs_f64();
+    let count = voxels.voxels.len() as u64;
+    let estimated_bytes = needed(count, voxels.grid.dims);
+    check_memory(
+        &scene.name,
+        estimated_bytes,
+        &what(format!("{count} voxels")),
+        limit,
+    )?;
 
     let t = Instant::now();
     let options = SolveOptions {
@@ -303,14 +405,31 @@ fn solve_scene(common: &Common, start: Instant) -> anyhow::Result<Solved> {
         bounces: settings.bounces,
         conserve: settings.conserve,
     };
-    let solution = if common.quiet {
-        voxrad::solver::solve(&voxels, &options, &NoProgress)?
-    } else {
-        let bar = Bar::new("solving", start);
-        let solution = voxrad::solver::solve(&voxels, &options, &bar as &dyn Progress);
-        bar.finish();
-        solution?
+    let fingerprint = (common.checkpoint.is_some() || common.resume.is_some())
+        .then(|| voxrad::checkpoint::fingerprint(&voxels, &options));
+    let resume = match (&common.resume, &fingerprint) {
+        (Some(path), Some(fp)) => Some(voxrad::checkpoint::read(path, fp, &options)?),
+        _ => None,
     };
+    let resumed_at = resume.as_ref().map(|s| s.bounces);
+    let mut save = |state: &SolverState| match (&common.checkpoint, &fingerprint) {
+        (Some(path), Some(fp)) => voxrad::checkpoint::write(path, fp, state),
+        _ => Ok(()),
+    };
+    let hooks = SolveHooks {
+        resume,
+        on_state: Some(&mut save),
+    };
+    let bar = (!common.quiet).then(|| Bar::new("solving", start));
+    let progress: &dyn Progress = match &bar {
+        Some(bar) => bar,
+        None => &NoProgress,
+    };
+    let solution = voxrad::solver::solve_with(&voxels, &options, progress, hooks);
+    if let Some(bar) = &bar {
+        bar.finish();
+    }
+    let solution = solution?;
     let solve = t.elapsed().as_secs_f64();
 
     Ok(Solved {
@@ -323,7 +442,120 @@ fn solve_scene(common: &Common, start: Instant) -> anyhow::Result<Solved> {
             solve,
             total: 0.0,
         },
+        estimated_bytes,
+        resumed_at,
     })
+}
+
+/// A memory limit and where it comes from, for the message.
+#[derive(Clone, Copy)]
+struct Limit {
+    bytes: u64,
+    /// The physical memory it is 80 % of, when not given by --max-memory.
+    physical: Option<u64>,
+}
+
+/// `--max-memory`, else 80 % of the physical memory; none where that is unknown (not
+/// Linux): refusing a run on a guessed size would be worse than not checking.
+fn memory_limit(flag: Option<u64>) -> Option<Limit> {
+    if let Some(bytes) = flag {
+        return Some(Limit {
+            bytes,
+            physical: None,
+        });
+    }
+    let total = physical_memory()?;
+    Some(Limit {
+        bytes: total / 5 * 4,
+        physical: Some(total),
+    })
+}
+
+/// `MemTotal` of `/proc/meminfo`, in bytes.
+fn physical_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kb = text
+        .lines()
+        .find_map(|l| l.strip_prefix("MemTotal:"))?
+        .trim()
+        .strip_suffix("kB")?
+        .trim()
+        .parse::<u64>()
+        .ok()?;
+    kb.checked_mul(1024)
+}
+
+/// Refuse (an input error: the user asked for too much) a run needing more than `limit`.
+fn check_memory(name: &str, needed: u64, what: &str, limit: Option<Limit>) -> anyhow::Result<()> {
+    let Some(limit) = limit.filter(|l| needed > l.bytes) else {
+        return Ok(());
+    };
+    let of = match limit.physical {
+        Some(total) => format!("80 % of the {} of physical memory", format_bytes(total)),
+        None => "--max-memory".into(),
+    };
+    // Rounded up, so the suggested value is enough.
+    let suggest = if needed > 16 << 30 {
+        format!("{}G", needed.div_ceil(1 << 30))
+    } else {
+        format!("{}M", needed.div_ceil(1 << 20))
+    };
+    Err(input(format!(
+        "{name}: needs about {} of memory ({what}), more than the limit of {} ({of}); \
+         lower --resolution, --directions or --threads, or raise the limit with --max-memory {suggest}",
+        format_bytes(needed),
+        format_bytes(limit.bytes),
+    )))
+}
+
+/// `1.5 GiB`, `12.0 MiB`, `512 B`.
+fn format_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
+    if bytes < 1024 {
+        return format!("{bytes} B");
+    }
+    let mut value = bytes as f64 / 1024.0;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    format!("{value:.1} {}", UNITS[unit])
+}
+
+/// Parse `--max-memory`: bytes, or a number (decimals allowed) with K, M, G or T, each a
+/// power of 1024, optionally followed by `B` or `iB` (`512M`, `8G`, `1.5GiB`, `4096`).
+fn parse_size(text: &str) -> Result<u64, String> {
+    let bad = || {
+        format!(
+            "cannot read {text:?} as a size: give bytes, or a number with K, M, G or T (e.g. 512M, 8G)"
+        )
+    };
+    let t = text.trim();
+    let lower = t.to_ascii_lowercase();
+    let t = lower
+        .strip_suffix("ib")
+        .or_else(|| lower.strip_suffix('b'))
+        .unwrap_or(&lower);
+    let (number, shift) = match t.chars().last() {
+        Some('k') => (&t[..t.len() - 1], 10),
+        Some('m') => (&t[..t.len() - 1], 20),
+        Some('g') => (&t[..t.len() - 1], 30),
+        Some('t') => (&t[..t.len() - 1], 40),
+        _ => (t, 0),
+    };
+    let number = number.trim();
+    if number.is_empty() || !number.chars().all(|c| c.is_ascii_digit() || c == '.') {
+        return Err(bad());
+    }
+    let value: f64 = number.parse().map_err(|_| bad())?;
+    let bytes = value * (1u64 << shift) as f64;
+    if !(bytes >= 1.0 && bytes < u64::MAX as f64) {
+        return Err(format!(
+            "{text:?}: must be at least 1 byte and below 16 EiB"
+        ));
+    }
+    Ok(bytes as u64)
 }
 
 /// Write the stats file if asked for, and print the summary line unless quiet.
@@ -346,6 +578,7 @@ fn finish(
             voxel_size: solved.voxels.grid.voxel_size,
             seconds,
             peak_rss_bytes: voxrad::io::peak_rss_bytes(),
+            estimated_bytes: solved.estimated_bytes,
             bounce_flux: solved.solution.bounce_flux.clone(),
         };
         voxrad::io::write_stats(path, &stats)?;
@@ -356,8 +589,12 @@ fn finish(
             .map(|p| p.display().to_string())
             .collect::<Vec<_>>()
             .join(", ");
+        let resumed = solved
+            .resumed_at
+            .map(|k| format!(" (resumed at bounce {k})"))
+            .unwrap_or_default();
         eprintln!(
-            "{}: {} voxels, {} directions, {} bounces; voxelize {:.2} s, solve {:.2} s, total {:.2} s; wrote {files}",
+            "{}: {} voxels, {} directions, {} bounces{resumed}; voxelize {:.2} s, solve {:.2} s, total {:.2} s; wrote {files}",
             solved.scene.name,
             solved.voxels.voxels.len(),
             solved.solution.directions,
@@ -389,6 +626,15 @@ fn validate_common(common: &Common) -> anyhow::Result<()> {
     positive("--threads", common.threads)?;
     if !common.exposure.is_finite() {
         return Err(input("--exposure: must be a finite number"));
+    }
+    // Fail at once rather than after voxelising; the file's contents are checked later.
+    if let Some(path) = &common.resume {
+        if !path.is_file() {
+            return Err(input(format!(
+                "--resume: {}: no such checkpoint file",
+                path.display()
+            )));
+        }
     }
     Ok(())
 }
@@ -442,6 +688,52 @@ mod tests {
         assert_eq!(
             default_output("rooms/hall.toml", "ply"),
             PathBuf::from("hall.ply")
+        );
+    }
+
+    #[test]
+    fn sizes() {
+        assert_eq!(parse_size("4096"), Ok(4096));
+        assert_eq!(parse_size("512M"), Ok(512 << 20));
+        assert_eq!(parse_size("8G"), Ok(8 << 30));
+        assert_eq!(parse_size("8g"), Ok(8 << 30));
+        assert_eq!(parse_size("1.5GiB"), Ok(3 << 29));
+        assert_eq!(parse_size("64kB"), Ok(64 << 10));
+        assert_eq!(parse_size("2T"), Ok(2 << 40));
+        for bad in [
+            "",
+            "M",
+            "abc",
+            "-1G",
+            "1e3",
+            "0",
+            "0.5",
+            "12Q",
+            "1..5G",
+            "99999999999T",
+        ] {
+            assert!(parse_size(bad).is_err(), "{bad:?} accepted");
+        }
+        assert_eq!(format_bytes(512), "512 B");
+        assert_eq!(format_bytes(3 << 29), "1.5 GiB");
+    }
+
+    #[test]
+    fn memory_refusal_says_what_and_how() {
+        let limit = Limit {
+            bytes: 1 << 20,
+            physical: None,
+        };
+        assert!(check_memory("s", 1 << 20, "x", Some(limit)).is_ok());
+        assert!(check_memory("s", u64::MAX, "x", None).is_ok());
+        let err = check_memory("s", 3 << 20, "10 voxels", Some(limit)).unwrap_err();
+        let text = err.to_string();
+        for part in ["3.0 MiB", "10 voxels", "1.0 MiB", "--max-memory 3M"] {
+            assert!(text.contains(part), "{part:?} not in {text}");
+        }
+        assert!(
+            err.downcast_ref::<voxrad::Error>()
+                .is_some_and(voxrad::Error::is_input)
         );
     }
 

@@ -299,6 +299,9 @@ pub struct Stats {
     pub seconds: Seconds,
     /// Peak resident set size of the process ([`peak_rss_bytes`]).
     pub peak_rss_bytes: u64,
+    /// The memory the run was estimated to need beforehand
+    /// ([`estimated_solve_bytes`](crate::solver::estimated_solve_bytes) and the image).
+    pub estimated_bytes: u64,
     /// Total power leaving all surfaces after each bounce (index 0 is emission).
     pub bounce_flux: Vec<[f64; 3]>,
 }
@@ -608,6 +611,7 @@ mod tests {
             "resolution",
             "voxel_size",
             "peak_rss_bytes",
+            "estimated_bytes",
             "bounce_flux",
         ] {
             assert!(json.get(key).is_some(), "missing {key}");
