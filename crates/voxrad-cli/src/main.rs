@@ -3,6 +3,7 @@
 //! Deliberately thin: it parses arguments, shows progress, maps errors to exit codes
 //! (0 ok, 2 bad input, 1 anything else) and calls the library for all real work.
 
+mod bench;
 mod progress;
 
 use std::panic::{self, AssertUnwindSafe};
@@ -37,6 +38,11 @@ enum Command {
     Solve(SolveArgs),
     /// List the built-in scenes.
     Scenes,
+    /// Run a fixed suite of solves and print their speed and memory as a table.
+    Bench(bench::BenchArgs),
+    /// One row of `voxrad bench`, run in a child process so its memory is its own.
+    #[command(hide = true)]
+    BenchRow(bench::RowArgs),
 }
 
 /// Options shared by `render` and `solve`.
@@ -195,7 +201,7 @@ fn install_panic_hook() {
     }));
 }
 
-/// On SIGINT or SIGTERM, remove the outputs being written,
+/// On SIGINT or SIGTERM, remove the outputs being written (and stop a benchmark's child),
 /// then exit with 128 + the signal's number (130 for Ctrl-C). Outputs are written only at
 /// the end and atomically, so what is left is either complete or nothing; a checkpoint
 /// already saved stays valid.
@@ -209,6 +215,7 @@ fn stop_on_signals() {
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
             voxrad::io::abandon_writes();
+            bench::stop_child();
             let name = if signal == SIGINT {
                 "SIGINT"
             } else {
@@ -248,6 +255,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Render(args) => render(&args),
         Command::Solve(args) => solve(&args),
+        Command::Bench(args) => bench::run(&args),
+        Command::BenchRow(args) => bench::run_row(&args),
     }
 }
 
@@ -609,7 +618,7 @@ fn finish(
 
 /// Run `work` on a rayon pool of `threads` threads (all cores when `None`), so the
 /// library's parallel loops honour `--threads`.
-fn with_threads<T: Send>(
+pub(crate) fn with_threads<T: Send>(
     threads: Option<usize>,
     work: impl FnOnce() -> anyhow::Result<T> + Send,
 ) -> anyhow::Result<T> {
@@ -665,7 +674,7 @@ fn default_output(scene: &str, ext: &str) -> PathBuf {
     PathBuf::from(format!("{stem}.{ext}"))
 }
 
-fn input(message: impl Into<String>) -> anyhow::Error {
+pub(crate) fn input(message: impl Into<String>) -> anyhow::Error {
     voxrad::Error::input(message).into()
 }
 

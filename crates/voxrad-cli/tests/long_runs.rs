@@ -1,4 +1,5 @@
-//! Long runs from the outside: checkpoints and resuming, signals and the memory limit.
+//! Long runs from the outside: checkpoints and resuming, signals, the memory limit and
+//! the benchmark suite.
 
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
@@ -397,4 +398,70 @@ fn memory_estimate_is_honest() {
             );
         }
     }
+}
+
+#[test]
+fn bench_quick_json() {
+    let dir = TempDir::new().unwrap();
+    let out = voxrad(dir.path(), &["bench", "--quick", "--json"]);
+    assert_ok(&out);
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    assert!(rows.len() >= 2);
+    let mut threads = Vec::new();
+    for row in rows {
+        let num = |k: &str| {
+            row[k]
+                .as_f64()
+                .unwrap_or_else(|| panic!("no number {k} in {row}"))
+        };
+        assert_eq!(row["scene"], "cornell");
+        for k in [
+            "voxels",
+            "directions",
+            "bounces",
+            "threads",
+            "solve_seconds",
+            "visits",
+            "visits_per_second_per_core",
+            "bytes_per_voxel",
+            "vs_reference",
+            "vs_seed",
+        ] {
+            assert!(num(k) > 0.0 && num(k).is_finite(), "{k} in {row}");
+        }
+        assert_eq!(
+            num("visits"),
+            num("voxels") * num("directions") * num("bounces")
+        );
+        let per_core = num("visits") / num("solve_seconds") / num("threads");
+        assert!((num("visits_per_second_per_core") / per_core - 1.0).abs() < 1e-9);
+        if cfg!(target_os = "linux") {
+            assert!(num("peak_rss_bytes") > num("voxels"));
+            assert!((num("bytes_per_voxel") - num("peak_rss_bytes") / num("voxels")).abs() < 1e-6);
+        }
+        threads.push(num("threads") as u32);
+    }
+    assert_eq!(threads, [1, 2]);
+    let reference = &report["reference"];
+    assert!(reference["visits_per_second_per_core"].as_f64().unwrap() > 0.0);
+    assert_eq!(report["seed"]["seconds"], 97_200.0);
+    // The table is the same suite for people.
+    let out = voxrad(dir.path(), &["bench", "--quick"]);
+    assert_ok(&out);
+    let table = String::from_utf8(out.stdout).unwrap();
+    for column in [
+        "voxels",
+        "visits/s/core",
+        "peak RSS",
+        "vs reference",
+        "vs seed",
+    ] {
+        assert!(table.contains(column), "{column} missing in\n{table}");
+    }
+    assert_eq!(
+        table.lines().filter(|l| l.starts_with("cornell")).count(),
+        2
+    );
+    assert!(files(dir.path()).is_empty());
 }
