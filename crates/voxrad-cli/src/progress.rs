@@ -9,6 +9,9 @@ use voxrad::solver::Progress;
 /// Work shorter than this shows no bar: a flash of a bar is noise.
 const SHOW_AFTER: Duration = Duration::from_secs(1);
 
+/// How often a shown bar is redrawn between reports.
+const TICK: Duration = Duration::from_millis(500);
+
 /// An indicatif bar fed by the solver, hidden until the run has lasted [`SHOW_AFTER`].
 ///
 /// `ProgressBar` is `Sync`, so one `Bar` can take reports from every worker thread.
@@ -54,6 +57,9 @@ impl Progress for Bar {
         {
             // indicatif itself draws nothing when stderr is not a terminal.
             self.bar.set_draw_target(ProgressDrawTarget::stderr());
+            // Reports come a few seconds apart on big scenes (one per chunk of
+            // directions): redraw in between so the elapsed time and ETA stay live.
+            self.bar.enable_steady_tick(TICK);
         }
     }
 }

@@ -108,6 +108,30 @@ fn progress_counts_only_the_work_left() {
     assert_eq!(run(Some(states[4].clone())), (0, 0));
 }
 
+/// Records every report.
+struct Reports(std::sync::Mutex<Vec<(u64, u64)>>);
+impl Progress for Reports {
+    fn report(&self, done: u64, total: u64) {
+        self.0.lock().unwrap().push((done, total));
+    }
+}
+
+#[test]
+fn progress_comes_often_enough_for_an_eta() {
+    // An ETA needs many steps per bounce: a big scene's bounce can take minutes.
+    let vs = cornell();
+    let reports = Reports(std::sync::Mutex::new(Vec::new()));
+    solve(&vs, &SolveOptions::new(1000, 2), &reports).unwrap();
+    let mut reports = reports.0.into_inner().unwrap();
+    assert!(reports.len() >= 2 * 32, "{} reports", reports.len());
+    let total = reports[0].1;
+    assert!(reports.iter().all(|r| r.1 == total));
+    // Reports from several threads may arrive out of order, but none is lost.
+    reports.sort();
+    assert_eq!(reports.last().unwrap().0, total);
+    assert!(reports.windows(2).all(|w| w[0].0 < w[1].0));
+}
+
 #[test]
 fn checkpoint_file_resumes_bit_exactly() {
     let vs = cornell();
