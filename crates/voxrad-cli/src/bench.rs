@@ -82,6 +82,7 @@ const QUICK_REFERENCE: Spec = (12, 50, 1, 1);
 static CHILD: Mutex<Option<Child>> = Mutex::new(None);
 
 /// Kill the running row's child process, if any (on SIGINT or SIGTERM).
+#[cfg_attr(not(unix), allow(dead_code))]
 pub fn stop_child() {
     let mut child = CHILD.lock().unwrap_or_else(PoisonError::into_inner);
     if let Some(child) = child.as_mut() {
