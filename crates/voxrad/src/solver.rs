@@ -138,9 +138,11 @@ pub(crate) struct Prepared {
     pub normal: Vec<Vec3>,
     pub plane: Vec<u32>,
     pub two_sided: Vec<bool>,
-    /// Per side: emission and reflectance (zero for absent sides).
-    pub emission: Vec<[f32; 3]>,
-    pub reflectance: Vec<[f32; 3]>,
+    /// Per side: index into `surfaces` (0, black, for absent sides).
+    pub surface: Vec<u32>,
+    /// Distinct (emission, reflectance) pairs: a scene has few, and per side they would
+    /// cost 24 bytes a side.
+    pub surfaces: Vec<([f32; 3], [f32; 3])>,
     /// Per voxel: the surface voxel a backing voxel stands for (`NONE` otherwise).
     pub proxy: Vec<u32>,
     /// Per voxel: fraction of a line's cross-section covered by surface.
@@ -160,13 +162,17 @@ pub(crate) struct Prepared {
 impl Prepared {
     pub fn new(scene: &VoxelScene, dirs: &DirectionSet) -> Prepared {
         let n = scene.voxels.len();
-        let mut emission = vec![[0.0; 3]; 2 * n];
-        let mut reflectance = vec![[0.0; 3]; 2 * n];
+        let mut surfaces = vec![([0.0; 3], [0.0; 3])];
+        let mut index = std::collections::HashMap::new();
+        let mut surface = vec![0u32; 2 * n];
         for i in 0..n {
             for s in 0..2 {
                 if let Some(m) = scene.side_material(i, s) {
-                    emission[2 * i + s] = m.emission;
-                    reflectance[2 * i + s] = m.reflectance;
+                    let key = [m.emission, m.reflectance].map(|c| c.map(f32::to_bits));
+                    surface[2 * i + s] = *index.entry(key).or_insert_with(|| {
+                        surfaces.push((m.emission, m.reflectance));
+                        surfaces.len() as u32 - 1
+                    });
                 }
             }
         }
@@ -186,8 +192,8 @@ impl Prepared {
             inv_hemisphere,
             plane: scene.voxels.iter().map(|v| v.plane).collect(),
             two_sided: scene.voxels.iter().map(|v| v.two_sided()).collect(),
-            emission,
-            reflectance,
+            surface,
+            surfaces,
             proxy: (0..n)
                 .map(|i| scene.proxy(i).map_or(NONE, |p| p as u32))
                 .collect(),
@@ -200,6 +206,14 @@ impl Prepared {
             area: Vec::new(),
         }
         .with_areas(scene)
+    }
+
+    /// Per side: E.
+    pub fn emission(&self) -> Vec<[f32; 3]> {
+        self.surface
+            .iter()
+            .map(|&m| self.surfaces[m as usize].0)
+            .collect()
     }
 
     fn with_areas(mut self, scene: &VoxelScene) -> Prepared {
@@ -285,10 +299,13 @@ impl Prepared {
     }
 
     /// The next Jacobi iterate from gathered light `acc` and the receivers' scales `row`:
-    /// returns (B, H).
-    pub fn update(&self, acc: &[[f32; 3]], row: &[f32]) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
-        let h: Vec<[f32; 3]> = acc.iter().zip(row).map(|(a, r)| a.map(|x| x * r)).collect();
-        let mut h = h;
+    /// writes B into `b` and returns H (made in place from `acc`: a bounce allocates
+    /// nothing per voxel beyond its pass).
+    pub fn update(&self, acc: Vec<[f32; 3]>, row: &[f32], b: &mut [[f32; 3]]) -> Vec<[f32; 3]> {
+        let mut h = acc;
+        for (a, r) in h.iter_mut().zip(row) {
+            *a = a.map(|x| x * r);
+        }
         for i in 0..self.proxy.len() {
             if self.proxy[i] != NONE {
                 let p = self.proxy[i] as usize;
@@ -296,15 +313,11 @@ impl Prepared {
                 h[2 * i + 1] = h[2 * p + 1];
             }
         }
-        let b = h
-            .iter()
-            .enumerate()
-            .map(|(k, h)| {
-                let (e, r) = (self.emission[k], self.reflectance[k]);
-                [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]]
-            })
-            .collect();
-        (b, h)
+        for (k, (b, h)) in b.iter_mut().zip(&h).enumerate() {
+            let (e, r) = self.surfaces[self.surface[k] as usize];
+            *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
+        }
+        h
     }
 }
 
@@ -436,9 +449,9 @@ impl SolverState {
         let sides = prep.area.len();
         SolverState {
             bounces: 0,
-            radiosity: prep.emission.clone(),
+            radiosity: prep.emission(),
             irradiance: vec![[0.0; 3]; sides],
-            bounce_flux: vec![flux(&prep.area, &prep.emission)],
+            bounce_flux: vec![flux(&prep.area, &prep.emission())],
             escape_weight: vec![0.0; sides],
             balance: None,
         }
@@ -548,25 +561,26 @@ pub fn solve_with(
 /// grid of `dims` with at least `directions` directions on `threads` worker threads, the
 /// voxel scene itself included: what a run needs beyond the program's own few megabytes.
 ///
-/// Per voxel (two sides): the voxel scene (about 60 bytes), the solver's copy of it laid
-/// out for the sweep (113), the slice orders (12), and for a bounce B and H, the next B
-/// and H, the pass's sums and the scales (168); per worker thread, its share of a pass's
-/// sums (48 per voxel) and a line table of 16 bytes a line for the direction with the most
-/// lines (at most `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). Measured peaks of
-/// `peak_rss_bytes` are within 15 % of it (the `voxrad-cli` tests hold it to a factor 2).
-/// The voxeliser's own peak is below the solver's. Keep this in step with the solver's
-/// data structures.
+/// Per voxel (two sides): the voxel scene (about 60 bytes), the solver's per-voxel data
+/// (69), the sweep's records, sums and geometry (112) and slice orders (12), and for a
+/// bounce B, H, the escape weights, the scales and the pass's sums (112). One line table
+/// of 16 bytes a line for the direction with the most lines (at most
+/// `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). With `--conserve`, each worker thread
+/// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
+/// they are counted whatever the options, so this is an upper bound for plain solves. The
+/// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
+/// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
     let scene = std::mem::size_of::<crate::voxelize::Voxel>() as u64 + 16;
-    let vec3 = std::mem::size_of::<Vec3>() as u64;
-    // pos, normal, plane, two_sided, emission, reflectance, proxy, coverage, side_height,
+    // pos, normal, plane, two_sided, surface, proxy, coverage, side_height,
     // inv_hemisphere, edge, area.
-    let prepared = 12 + vec3 + 4 + 1 + 24 + 24 + 4 + 4 + 8 + 4 + 4 + 8;
+    let prepared = 12 + 12 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8;
+    let sweep = crate::sweep::BYTES_PER_VOXEL as u64;
     let orders = 12;
-    let side_sums = 12 + 4 + 4 + 4;
-    // B and H, the next B and H, the pass's sums, row and col scales, escape weights.
-    let bounce = 2 * (4 * 12 + side_sums + 4 + 4 + 4);
-    let per_voxel = scene + prepared + orders + bounce;
+    // B, H, escape weights, row and col, and a gather's sums (acc, escape, dark).
+    let bounce = 24 + 24 + 8 + 16 + (24 + 8 + 8);
+    let per_voxel = scene + prepared + sweep + orders + bounce;
+    let scatter_sums = 2 * (12 + 4 + 4 + 4);
     let pairs = crate::directions::sphere_count(crate::directions::radius_for(directions)) / 2;
     let workers = (threads.max(1) as u64).min(pairs.max(1));
     let [x, y, z] = dims.map(u64::from);
@@ -577,8 +591,8 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threa
         .unwrap_or(0);
     let direction_bytes = pairs * std::mem::size_of::<crate::directions::Direction>() as u64;
     voxels
-        .saturating_mul(per_voxel + workers * 2 * side_sums)
-        .saturating_add(workers.saturating_mul(lines * 16))
+        .saturating_mul(per_voxel + workers * scatter_sums)
+        .saturating_add((workers + 1).saturating_mul(lines * 16))
         .saturating_add(direction_bytes)
 }
 
@@ -700,18 +714,21 @@ pub(crate) fn iterate(
     };
     while state.bounces < options.bounces {
         let scales = state.balance.as_ref().unwrap_or(&plain);
-        let sent: Vec<[f32; 3]> = state
-            .radiosity
-            .iter()
-            .zip(&scales.col)
-            .map(|(b, c)| b.map(|x| x * c))
-            .collect();
-        let sums = pass(Mode::Gather(&sent));
-        drop(sent);
-        let (b, h) = prep.update(&sums.acc, &scales.row);
-        state.bounce_flux.push(flux(&prep.area, &b));
-        state.radiosity = b;
-        state.irradiance = h;
+        let sums = if state.balance.is_some() {
+            let sent: Vec<[f32; 3]> = state
+                .radiosity
+                .iter()
+                .zip(&scales.col)
+                .map(|(b, c)| b.map(|x| x * c))
+                .collect();
+            pass(Mode::Gather(&sent))
+        } else {
+            // Senders unscaled: B itself, no copy.
+            pass(Mode::Gather(&state.radiosity))
+        };
+        state.irradiance = Vec::new();
+        state.irradiance = prep.update(sums.acc, &scales.row, &mut state.radiosity);
+        state.bounce_flux.push(flux(&prep.area, &state.radiosity));
         // Every gather measures the escape too; it is the same each bounce.
         state.escape_weight = sums.escape;
         state.bounces += 1;

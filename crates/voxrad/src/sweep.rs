@@ -173,7 +173,13 @@ impl<'d> LineSweep<'d> {
             self.geometry = Some(std::mem::take(&mut self.measuring));
         }
         let geometry = self.geometry.as_deref().unwrap_or_default();
-        let mut sums = PassSums::new(2 * prep.pos.len());
+        let sides = 2 * prep.pos.len();
+        let mut sums = PassSums {
+            acc: vec![[0.0; 3]; sides],
+            col: Vec::new(), // only scatters collect
+            escape: vec![0.0; sides],
+            dark: vec![0.0; sides],
+        };
         for (i, (s, g)) in self.sides.iter().zip(geometry).enumerate() {
             for side in 0..2 {
                 let k = 2 * i + side;
@@ -238,6 +244,10 @@ fn slice_rows(
     }
     rows
 }
+
+/// Per voxel, what a gather pass holds: a record, sums, and the geometry weights.
+pub(crate) const BYTES_PER_VOXEL: usize =
+    std::mem::size_of::<Record>() + std::mem::size_of::<Sides>() + std::mem::size_of::<Geometry>();
 
 const TWO_SIDED: u16 = 1;
 /// A backing voxel: it stands for (and shows) a surface voxel; it does not receive.
