@@ -31,6 +31,7 @@ pub(crate) struct LineSweep<'d> {
     measuring: Vec<Geometry>,
     table: Vec<Entry>,
     stamp: u32,
+    offsets: Vec<(i64, i64)>,
     /// Scatter passes (balancing with `conserve`) keep the per-worker chunked sweep.
     chunks: Vec<&'d [Direction]>,
     workers: Vec<Sweeper>,
@@ -59,6 +60,7 @@ impl<'d> LineSweep<'d> {
             measuring: Vec::new(),
             table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
             stamp: 0,
+            offsets: Vec::new(),
             chunks,
             workers: Vec::new(),
         }
@@ -141,7 +143,15 @@ impl<'d> LineSweep<'d> {
             let size = rows as usize * width;
             debug_assert!(self.table.len() >= size);
             let stamp = self.next_stamp();
+            // The shear of every slice, once for all blocks (two divisions a slice).
+            let slices = self.orders.by_axis[frame.d].slices();
+            self.offsets.clear();
+            self.offsets.extend((0..slices as i64).map(|t| {
+                let (oe, of) = frame.offset(t);
+                (oe + e0, of + f0)
+            }));
             let sweep = PairSweep {
+                offsets: &self.offsets,
                 prep,
                 values,
                 records: &self.records,
@@ -149,8 +159,6 @@ impl<'d> LineSweep<'d> {
                 rows: &self.rows[frame.d],
                 dims_e: self.dims[frame.e] as i64,
                 frame,
-                e0,
-                f0,
                 width,
                 unit: d.unit.as_vec3(),
                 weight: (d.factor / std::f64::consts::PI) as f32,
@@ -350,6 +358,8 @@ impl<T> Shared<T> {
 /// lines, and the sums of the voxels on them (a receiver gathers only into its own sums),
 /// so blocks never write the same element and run in parallel.
 struct PairSweep<'a> {
+    /// Per slice: the shear plus the key range's origin, per key component.
+    offsets: &'a [(i64, i64)],
     prep: &'a Prepared,
     values: &'a [[f32; 3]],
     records: &'a [Record],
@@ -357,8 +367,6 @@ struct PairSweep<'a> {
     rows: &'a [u32],
     dims_e: i64,
     frame: LineFrame,
-    e0: i64,
-    f0: i64,
     width: usize,
     unit: Vec3,
     weight: f32,
@@ -378,8 +386,7 @@ impl PairSweep<'_> {
         let stride = self.dims_e as usize + 1;
         let (back, ahead) = (-self.unit, self.unit);
         for t in 0..slices {
-            let (oe, of) = self.frame.offset(t as i64);
-            let shift = oe + self.e0;
+            let (shift, shift_f) = self.offsets[t];
             let lo = (lines.0 + shift).clamp(0, self.dims_e) as usize;
             let hi = (lines.1 + shift).clamp(0, self.dims_e) as usize;
             let row = &self.rows[t * stride..];
@@ -393,7 +400,7 @@ impl PairSweep<'_> {
                 }
                 let r = &self.records[i as usize];
                 let ke = (r.pos[self.frame.e] as i64 - shift) as usize;
-                let kf = (r.pos[self.frame.f] as i64 - of - self.f0) as usize;
+                let kf = (r.pos[self.frame.f] as i64 - shift_f) as usize;
                 // SAFETY: line `(ke, kf)` belongs to this block (ke in `lines`), inside the
                 // table the pass sized for this frame; voxel `i` lies on it.
                 let (entry, link) = unsafe {
