@@ -179,12 +179,15 @@ fn rate_per_core(row: &Value) -> f64 {
     visits(row) / seconds(row) / row["threads"].as_f64().unwrap_or(1.0)
 }
 
-/// A visit is one voxel met in one sweep: `bounces x directions x voxels` in a solve.
+/// A visit is one voxel met on one line partition, as the seed counts them: a partition
+/// serves a direction pair `{sigma, -sigma}`, so a solve makes
+/// `bounces x directions / 2 x voxels` visits (the seed's workload: 9e10).
 fn visits(row: &Value) -> f64 {
     ["bounces", "directions", "voxels"]
         .iter()
         .map(|k| row[k].as_f64().unwrap_or(0.0))
-        .product()
+        .product::<f64>()
+        / 2.0
 }
 
 /// Solve seconds, kept away from zero so that rates stay finite on tiny rows.
@@ -194,7 +197,7 @@ fn seconds(row: &Value) -> f64 {
 
 /// The columns of one row, from its measurements.
 fn row_columns(spec: Spec, m: &Value, reference_rate: f64) -> Value {
-    let seed_rate = SEED_VOXELS * SEED_DIRECTIONS * SEED_BOUNCES / SEED_SECONDS;
+    let seed_rate = SEED_VOXELS * SEED_DIRECTIONS / 2.0 * SEED_BOUNCES / SEED_SECONDS;
     let voxels = m["voxels"].as_u64().unwrap_or(0);
     let peak = m["peak_rss_bytes"].as_u64().unwrap_or(0);
     json!({
@@ -305,7 +308,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         }
         rows.push(row);
     }
-    let seed_rate = SEED_VOXELS * SEED_DIRECTIONS * SEED_BOUNCES / SEED_SECONDS;
+    let seed_rate = SEED_VOXELS * SEED_DIRECTIONS / 2.0 * SEED_BOUNCES / SEED_SECONDS;
     let total = start.elapsed().as_secs_f64();
     if args.json {
         let report = json!({

@@ -430,9 +430,10 @@ fn bench_quick_json() {
         ] {
             assert!(num(k) > 0.0 && num(k).is_finite(), "{k} in {row}");
         }
+        // One visit per voxel per line partition (direction pair) per bounce.
         assert_eq!(
             num("visits"),
-            num("voxels") * num("directions") * num("bounces")
+            num("voxels") * num("directions") / 2.0 * num("bounces")
         );
         let per_core = num("visits") / num("solve_seconds") / num("threads");
         assert!((num("visits_per_second_per_core") / per_core - 1.0).abs() < 1e-9);
