@@ -29,7 +29,7 @@ pub struct BenchArgs {
     #[arg(long, conflicts_with = "seed_workload")]
     quick: bool,
     /// Run the seed paper's whole workload instead: about 2e6 voxels, 15 000 directions,
-    /// 6 bounces, on all cores (about 21 minutes on 2 cores at 14 ns a visit).
+    /// 6 bounces, on all cores (26 minutes on this project's 2 cores).
     #[arg(long)]
     seed_workload: bool,
     /// Print JSON on stdout instead of the table.
@@ -60,7 +60,7 @@ type Spec = (u32, u32, u32, usize);
 
 /// The default suite. Resolutions 128, 290 and 555 give about 1.1e5, 5.6e5 and 2.0e6
 /// voxels; big rows do one bounce (the cost per bounce is what matters) so that the
-/// whole suite takes two to four minutes on this 2-core machine (14 ns a visit on the
+/// whole suite takes about a minute on this 2-core machine (15 ns a visit on the
 /// small scene, about twice that on the big ones, where the voxel data leave the cache).
 const DEFAULT_SUITE: [Spec; 7] = [
     (128, 1000, 2, 1),

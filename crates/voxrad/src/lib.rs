@@ -12,7 +12,9 @@
 //! * [`directions`]: the discrete sphere of directions and their direction factors.
 //! * [`lines`]: the partition of space into 3D naive discrete lines, one per direction.
 //! * [`order`]: slice orders that list every line's voxels in order without sorting.
-//! * [`solver`]: Jacobi iterations (bounces) by sweeping lines; [`reference`] is the brute-force oracle.
+//! * [`solver`]: Jacobi iterations (bounces); each pass walks the lines (module `sweep`:
+//!   one walk per direction pair, parallel over blocks of lines). [`reference`] is the
+//!   brute-force oracle.
 //! * [`render`]: ray-cast images of a solution; [`io`]: PLY, stats and atomic file output.
 //! * [`checkpoint`]: the solver state saved between bounces, to stop and resume long solves.
 

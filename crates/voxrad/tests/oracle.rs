@@ -115,22 +115,29 @@ proptest! {
 fn thread_count_does_not_change_the_result() {
     let scene = Scene::builtin("cornell").expect("built-in cornell");
     let vs = voxelize(&scene, 40).unwrap();
-    let opts = SolveOptions::new(500, 3);
-    let on = |threads| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| solve(&vs, &opts, &NoProgress).unwrap())
-    };
-    let one = on(1);
-    for threads in [2, 3, 7] {
-        let many = on(threads);
-        for (x, y) in one.radiosity.iter().zip(&many.radiosity) {
-            for c in 0..3 {
-                let rel = (x[c] - y[c]).abs() / x[c].abs().max(1e-6);
-                assert!(rel < 1e-5, "{threads} threads: {} vs {}", x[c], y[c]);
-            }
+    // Gathers split lines into blocks, scatters (conserve) split directions into chunks:
+    // both must add every sum in an order independent of the threads.
+    for conserve in [false, true] {
+        let opts = SolveOptions {
+            conserve,
+            ..SolveOptions::new(500, 3)
+        };
+        let on = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| solve(&vs, &opts, &NoProgress).unwrap())
+        };
+        let one = on(1);
+        for threads in [2, 3, 7] {
+            let many = on(threads);
+            assert_eq!(one.radiosity, many.radiosity, "{threads} threads, {opts:?}");
+            assert_eq!(
+                one.irradiance, many.irradiance,
+                "{threads} threads, {opts:?}"
+            );
+            assert_eq!(one.escape, many.escape, "{threads} threads, {opts:?}");
         }
     }
 }
