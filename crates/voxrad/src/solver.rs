@@ -544,7 +544,7 @@ pub fn solve_with(
     } else {
         0
     };
-    let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs);
+    let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
     let total_work =
         ((options.bounces - done_bounces) as u64 + balance_passes) * sweep.work_per_pass();
     let done = std::sync::atomic::AtomicU64::new(0);
@@ -563,7 +563,8 @@ pub fn solve_with(
 ///
 /// Per voxel (two sides): the voxel scene (about 60 bytes), the solver's per-voxel data
 /// (69), the sweep's records, sums and geometry (112) and slice orders (12), and for a
-/// bounce B, H, the escape weights, the scales and the pass's sums (112). One line table
+/// bounce B, H, the escape weights, the scales, the pass's sums and, with `--conserve`,
+/// a scaled copy of B (136). One line table
 /// of 16 bytes a line for the direction with the most lines (at most
 /// `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). With `--conserve`, each worker thread
 /// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
@@ -577,8 +578,9 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threa
     let prepared = 12 + 12 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8;
     let sweep = crate::sweep::BYTES_PER_VOXEL as u64;
     let orders = 12;
-    // B, H, escape weights, row and col, and a gather's sums (acc, escape, dark).
-    let bounce = 24 + 24 + 8 + 16 + (24 + 8 + 8);
+    // B, H, escape weights, row and col, a gather's sums (acc, escape, dark), and with
+    // `conserve` the scaled copy of B the gather reads.
+    let bounce = 24 + 24 + 8 + 16 + (24 + 8 + 8) + 24;
     let per_voxel = scene + prepared + sweep + orders + bounce;
     let scatter_sums = 2 * (12 + 4 + 4 + 4);
     let pairs = crate::directions::sphere_count(crate::directions::radius_for(directions)) / 2;

@@ -44,7 +44,31 @@ pub(crate) struct LineSweep<'d> {
 const BLOCK_ROWS: i64 = 4;
 
 impl<'d> LineSweep<'d> {
-    pub fn new(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
+    /// The sweep of `prep`'s voxels on a grid of `dims`. Its parallel blocks rely on the
+    /// voxels being sorted by position inside the grid and on 16-bit coordinates; a
+    /// [`VoxelScene`](crate::voxelize::VoxelScene) is made so, but its fields are public,
+    /// so this is checked (O(N)) rather than assumed.
+    pub fn new(
+        prep: &Prepared,
+        dims: [u32; 3],
+        dirs: &'d DirectionSet,
+    ) -> crate::Result<LineSweep<'d>> {
+        if dims.iter().any(|&d| d > u32::from(u16::MAX)) {
+            return Err(crate::Error::input(format!(
+                "voxel scene: grid {dims:?} is larger than 65535 voxels on a side"
+            )));
+        }
+        let inside = prep.pos.iter().all(|p| (0..3).all(|a| p[a] < dims[a]));
+        let sorted = prep.pos.windows(2).all(|w| w[0] < w[1]);
+        if !inside || !sorted {
+            return Err(crate::Error::input(
+                "voxel scene: voxels must lie inside the grid, sorted by position, one per cell",
+            ));
+        }
+        Ok(Self::checked(prep, dims, dirs))
+    }
+
+    fn checked(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
         let chunk = dirs.pairs.len().div_ceil(64).max(1);
         let chunks: Vec<&[Direction]> = dirs.pairs.chunks(chunk).collect();
         let orders = Orders::new(&prep.pos, dims);
@@ -244,11 +268,6 @@ fn slice_rows(
             }
             *r = (start + j) as u32;
         }
-        debug_assert!(
-            slice
-                .windows(2)
-                .all(|w| pos[w[0] as usize][e] <= pos[w[1] as usize][e])
-        );
     }
     rows
 }

@@ -141,3 +141,15 @@ fn thread_count_does_not_change_the_result() {
         }
     }
 }
+
+/// Regression: the parallel sweep relies on the voxels' order; a scene whose public
+/// fields were reordered must be refused, not raced over.
+#[test]
+fn reordered_voxels_are_refused() {
+    let scene = Scene::builtin("cornell").expect("built-in cornell");
+    let mut vs = voxelize(&scene, 16).unwrap();
+    assert!(solve(&vs, &SolveOptions::new(100, 1), &NoProgress).is_ok());
+    vs.voxels.reverse();
+    let err = solve(&vs, &SolveOptions::new(100, 1), &NoProgress).unwrap_err();
+    assert!(err.to_string().contains("sorted by position"), "{err}");
+}
