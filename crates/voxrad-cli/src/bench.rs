@@ -93,18 +93,18 @@ pub fn stop_child() {
 /// The child side: solve one row and print its measurements as one JSON object.
 pub fn run_row(args: &RowArgs) -> anyhow::Result<()> {
     let scene = Scene::load(&args.scene)?;
-    let t = Instant::now();
-    let voxels = voxrad::voxelize::voxelize(&scene, args.resolution)?;
-    let voxelize = t.elapsed().as_secs_f64();
     let options = SolveOptions::new(args.directions, args.bounces);
-    let (solution, solve) = crate::with_threads(Some(args.threads), || {
+    let (voxels, voxelize, solution, solve) = crate::with_threads(Some(args.threads), || {
+        let t = Instant::now();
+        let voxels = voxrad::voxelize::voxelize(&scene, args.resolution)?;
+        let voxelize = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let solution = if args.reference {
             voxrad::reference::solve_reference(&voxels, &options)?
         } else {
             voxrad::solver::solve(&voxels, &options, &NoProgress)?
         };
-        Ok((solution, t.elapsed().as_secs_f64()))
+        Ok((voxels, voxelize, solution, t.elapsed().as_secs_f64()))
     })?;
     let row = json!({
         "voxels": voxels.voxels.len(),
@@ -137,13 +137,17 @@ fn measure(spec: Spec, reference: bool) -> anyhow::Result<Value> {
     if reference {
         command.arg("--reference");
     }
+    // Held from the spawn until the child is stored, so a signal in between cannot miss
+    // it (the handler's `stop_child` waits for the lock).
+    let mut slot = CHILD.lock().unwrap_or_else(PoisonError::into_inner);
     let mut child = command
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .context("bench: cannot start a row's process")?;
     let (mut stdout, mut stderr) = (child.stdout.take(), child.stderr.take());
-    *CHILD.lock().unwrap_or_else(PoisonError::into_inner) = Some(child);
+    *slot = Some(child);
+    drop(slot);
     // The row prints one short line on stdout and at most an error line on stderr, so
     // reading one pipe after the other cannot fill the other and block.
     let (mut out, mut err) = (String::new(), String::new());

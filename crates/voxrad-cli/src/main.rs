@@ -134,7 +134,15 @@ fn main() -> ExitCode {
     install_panic_hook();
     #[cfg(unix)]
     stop_on_signals();
-    match panic::catch_unwind(AssertUnwindSafe(|| run(cli))) {
+    let result = panic::catch_unwind(AssertUnwindSafe(|| run(cli)));
+    if STOPPING.load(std::sync::atomic::Ordering::SeqCst) {
+        // A signal arrived: what failed since (a write refused, a bench row killed) is
+        // its consequence. The handler prints the one line and exits with 128 + signal.
+        loop {
+            std::thread::park();
+        }
+    }
+    match result {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(err)) => {
             eprintln!("error: {}", one_line(&format!("{err:#}")));
@@ -205,6 +213,9 @@ fn install_panic_hook() {
 /// then exit with 128 + the signal's number (130 for Ctrl-C). Outputs are written only at
 /// the end and atomically, so what is left is either complete or nothing; a checkpoint
 /// already saved stays valid.
+/// Set by the signal handler before it removes unfinished outputs.
+static STOPPING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 #[cfg(unix)]
 fn stop_on_signals() {
     use signal_hook::consts::{SIGINT, SIGTERM};
@@ -214,6 +225,7 @@ fn stop_on_signals() {
     };
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
+            STOPPING.store(true, std::sync::atomic::Ordering::SeqCst);
             voxrad::io::abandon_writes();
             bench::stop_child();
             let name = if signal == SIGINT {
