@@ -2,42 +2,10 @@
 //!
 //! Scenes are kept tiny (resolution <= 24, directions <= 300) so the suite stays fast.
 
-use std::path::Path;
-use std::process::Output;
-
 use tempfile::TempDir;
 
-/// Run `voxrad args...` in `dir`.
-fn voxrad(dir: &Path, args: &[&str]) -> Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_voxrad"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("cannot run the voxrad binary")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn assert_ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "failed: {:?}\n{}",
-        out.status,
-        stderr(out)
-    );
-}
-
-/// Names of the files in `dir`, sorted.
-fn files(dir: &Path) -> Vec<String> {
-    let mut names = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect::<Vec<_>>();
-    names.sort();
-    names
-}
+mod common;
+use common::{assert_ok, files, stderr, voxrad};
 
 /// A valid one-quad scene; `material`, `reflectance` and `vertex` are spliced in.
 fn scene_toml(material: &str, reflectance: &str, vertex: &str) -> String {

@@ -7,13 +7,8 @@ use std::time::{Duration, Instant};
 
 use tempfile::TempDir;
 
-fn voxrad(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_voxrad"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("cannot run the voxrad binary")
-}
+mod common;
+use common::{assert_ok, files, stderr, voxrad};
 
 fn spawn(dir: &Path, args: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_voxrad"))
@@ -23,28 +18,6 @@ fn spawn(dir: &Path, args: &[&str]) -> Child {
         .stderr(Stdio::piped())
         .spawn()
         .expect("cannot run the voxrad binary")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn assert_ok(out: &Output) {
-    assert!(
-        out.status.success(),
-        "failed: {:?}\n{}",
-        out.status,
-        stderr(out)
-    );
-}
-
-fn files(dir: &Path) -> Vec<String> {
-    let mut names = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect::<Vec<_>>();
-    names.sort();
-    names
 }
 
 /// Wait until `path` exists while `child` runs; panics if the child ends first.
