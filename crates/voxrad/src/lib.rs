@@ -27,6 +27,7 @@ pub mod order;
 pub mod reference;
 pub mod render;
 pub mod scene;
+pub mod solid;
 pub mod solver;
 mod sweep;
 pub mod voxelize;

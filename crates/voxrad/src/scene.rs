@@ -15,6 +15,7 @@ use glam::DVec3;
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::solid::Solid;
 use crate::{Error, Result};
 
 /// A diffuse material. `emission` is emitted radiosity (exitance, W/m^2), i.e. pi x radiance.
@@ -88,8 +89,36 @@ pub struct Scene {
     pub name: String,
     pub materials: Vec<Material>,
     pub triangles: Vec<Triangle>,
+    /// Voxel inputs (MagicaVoxel models, labelled volumes): solids whose surface is
+    /// extracted on the voxel grid rather than voxelised from triangles.
+    pub solids: Vec<Solid>,
+    /// Light arriving from outside the scene along every direction that leaves it.
+    pub sky: Option<Sky>,
+    /// A directional light with exact hard shadows.
+    pub sun: Option<Sun>,
+    /// Things the loader fell back on (a missing MTL, say), for the front end to show.
+    pub warnings: Vec<String>,
     pub camera: Camera,
     pub settings: Settings,
+}
+
+/// Radiance of the sky, linear RGB, W/(m^2 sr): `horizon` on the horizon and below it,
+/// blending linearly in the sine of the elevation to `zenith` straight up (`up`). A
+/// uniform sky has `zenith == horizon`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sky {
+    pub zenith: [f32; 3],
+    pub horizon: [f32; 3],
+    /// Unit vector towards the zenith.
+    pub up: DVec3,
+}
+
+/// A directional light: `irradiance` (W/m^2, linear RGB, colour included) on a surface
+/// facing it, arriving from unit direction `direction` (from the scene towards the sun).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sun {
+    pub direction: DVec3,
+    pub irradiance: [f32; 3],
 }
 
 /// Largest accepted `[voxels] resolution`; it bounds the voxel grid's memory.
@@ -233,9 +262,18 @@ impl Scene {
         &BUILTIN_NAMES
     }
 
-    /// Axis-aligned bounds `(min, max)` of all triangles; `(0, 0)` when there are none.
+    /// Axis-aligned bounds `(min, max)` of all triangles and solids; `(0, 0)` when there
+    /// are none.
     pub fn bounds(&self) -> (DVec3, DVec3) {
-        let mut points = self.triangles.iter().flat_map(|t| t.vertices);
+        let solid_corners = self.solids.iter().flat_map(|s| {
+            let (lo, hi) = s.bounds();
+            [lo, hi]
+        });
+        let mut points = self
+            .triangles
+            .iter()
+            .flat_map(|t| t.vertices)
+            .chain(solid_corners);
         let Some(first) = points.next() else {
             return (DVec3::ZERO, DVec3::ZERO);
         };
@@ -249,6 +287,10 @@ impl Scene {
             name: name.to_string(),
             materials: Vec::new(),
             triangles: Vec::new(),
+            solids: Vec::new(),
+            sky: None,
+            sun: None,
+            warnings: Vec::new(),
             camera: Camera::looking_at_box(DVec3::ZERO, DVec3::ONE),
             settings: Settings::default(),
         }
