@@ -74,6 +74,19 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
             .chain(&m.emission)
             .for_each(|&c| h.f32(c));
     }
+    // Light from outside changes every bounce's answer.
+    h.bytes(&[scene.sky.is_some() as u8, scene.sun.is_some() as u8]);
+    if let Some(sky) = &scene.sky {
+        sky.zenith
+            .iter()
+            .chain(&sky.horizon)
+            .for_each(|&c| h.f32(c));
+        sky.up.to_array().iter().for_each(|&c| h.f64(c));
+    }
+    if let Some(sun) = &scene.sun {
+        sun.direction.to_array().iter().for_each(|&c| h.f64(c));
+        sun.irradiance.iter().for_each(|&c| h.f32(c));
+    }
     h.u64(scene.voxels.len() as u64);
     for (i, v) in scene.voxels.iter().enumerate() {
         v.pos.iter().for_each(|&c| h.u32(c));

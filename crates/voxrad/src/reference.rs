@@ -13,6 +13,7 @@ use crate::directions::DirectionSet;
 use crate::lines::LineFrame;
 use crate::solver::{
     Mode, PassSums, Prepared, Solution, SolveHooks, SolveOptions, check_options, iterate,
+    lit_sides, sun_line,
 };
 use crate::voxelize::VoxelScene;
 
@@ -20,7 +21,22 @@ use crate::voxelize::VoxelScene;
 pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Solution> {
     check_options(options)?;
     let dirs = DirectionSet::with_at_least(options.directions);
-    let prep = Prepared::new(scene, &dirs);
+    let mut prep = Prepared::new(scene, &dirs);
+    if let Some(sun) = &scene.sun {
+        // The sun's line from every voxel, walked to the end: lit when nothing is met.
+        let line = sun_line(sun.direction);
+        let towards = line.unit.as_vec3();
+        let open: Vec<f32> = (0..2 * scene.voxels.len())
+            .map(|k| match prep.receiving(k / 2, towards) {
+                Some((side, cos)) if side == k % 2 => {
+                    let seen = first_seen(scene, &prep, k / 2, line.v);
+                    if seen.is_none() { cos } else { 0.0 }
+                }
+                _ => 0.0,
+            })
+            .collect();
+        prep.sun = lit_sides(&prep, towards, &open, sun);
+    }
     let all: Vec<_> = dirs.all().collect();
     let n = scene.voxels.len();
 
@@ -40,6 +56,10 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                         let w = cos * (d.factor / std::f64::consts::PI) as f32;
                         let seen =
                             first_seen(scene, &prep, i, d.v).map(|q| prep.seen(q, -view, i, side));
+                        if let (None, Some(sky)) = (seen, &prep.sky) {
+                            let l = sky.radiance(d.unit).map(|c| c * std::f32::consts::PI);
+                            sums.add_sky(2 * i + side, 2 * n, l, w);
+                        }
                         sums.add(2 * i + side, seen, w, mode);
                     }
                     sums

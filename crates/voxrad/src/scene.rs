@@ -113,6 +113,14 @@ pub struct Sky {
     pub up: DVec3,
 }
 
+impl Sky {
+    /// Radiance arriving along `towards_sky` (unit, from the scene out to the sky).
+    pub fn radiance(&self, towards_sky: DVec3) -> [f32; 3] {
+        let t = towards_sky.dot(self.up).max(0.0) as f32;
+        [0, 1, 2].map(|c| self.horizon[c] + (self.zenith[c] - self.horizon[c]) * t)
+    }
+}
+
 /// A directional light: `irradiance` (W/m^2, linear RGB, colour included) on a surface
 /// facing it, arriving from unit direction `direction` (from the scene towards the sun).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -245,6 +253,12 @@ impl Scene {
             return Err(src.err(0..0, "objects", "the scene has no surfaces"));
         }
         scene.camera = src.camera(raw.camera.as_ref(), &scene)?;
+        if let Some(sky) = &raw.sky {
+            scene.sky = Some(src.sky(sky, scene.camera.up)?);
+        }
+        if let Some(sun) = &raw.sun {
+            scene.sun = Some(src.sun(sun.get_ref())?);
+        }
         Ok(scene)
     }
 
@@ -374,6 +388,26 @@ struct RawScene {
     #[serde(default)]
     objects: Vec<Spanned<RawObject>>,
     camera: Option<Spanned<RawCamera>>,
+    sky: Option<Spanned<RawSky>>,
+    sun: Option<Spanned<RawSun>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSky {
+    radiance: Option<Spanned<[f64; 3]>>,
+    zenith: Option<Spanned<[f64; 3]>>,
+    horizon: Option<Spanned<[f64; 3]>>,
+    up: Option<Spanned<[f64; 3]>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawSun {
+    direction: Spanned<[f64; 3]>,
+    irradiance: Spanned<f64>,
+    #[serde(alias = "color")]
+    colour: Option<Spanned<[f64; 3]>>,
 }
 
 #[derive(Deserialize)]
@@ -529,6 +563,72 @@ impl Src<'_> {
         let p = DVec3::from_array(*v.get_ref());
         check_point(p).map_err(|m| self.err(v.span(), field, m))?;
         Ok(p)
+    }
+
+    /// A unit vector from a nonzero one.
+    fn direction(&self, v: &Spanned<[f64; 3]>, field: &str) -> Result<DVec3> {
+        let d = self.vec3(v, field)?;
+        let unit = d.normalize_or_zero();
+        if unit == DVec3::ZERO || !unit.is_finite() {
+            return Err(self.err(v.span(), field, "must be a nonzero vector"));
+        }
+        Ok(unit)
+    }
+
+    fn radiance(&self, v: &Spanned<[f64; 3]>, field: &str) -> Result<[f32; 3]> {
+        to_rgb(*v.get_ref(), true).map_err(|m| self.err(v.span(), field, m))
+    }
+
+    fn sky(&self, raw: &Spanned<RawSky>, camera_up: DVec3) -> Result<Sky> {
+        let r = raw.get_ref();
+        let up = match &r.up {
+            Some(u) => self.direction(u, "sky.up")?,
+            None => camera_up.normalize(),
+        };
+        match (&r.radiance, &r.zenith, &r.horizon) {
+            (Some(l), None, None) => {
+                let l = self.radiance(l, "sky.radiance")?;
+                Ok(Sky {
+                    zenith: l,
+                    horizon: l,
+                    up,
+                })
+            }
+            (None, Some(z), Some(h)) => Ok(Sky {
+                zenith: self.radiance(z, "sky.zenith")?,
+                horizon: self.radiance(h, "sky.horizon")?,
+                up,
+            }),
+            (Some(l), _, _) => Err(self.err(
+                l.span(),
+                "sky.radiance",
+                "give either `radiance` (uniform) or `zenith` and `horizon`, not both",
+            )),
+            _ => Err(self.err(
+                raw.span(),
+                "sky",
+                "needs `radiance` (uniform) or both `zenith` and `horizon`",
+            )),
+        }
+    }
+
+    fn sun(&self, r: &RawSun) -> Result<Sun> {
+        let direction = self.direction(&r.direction, "sun.direction")?;
+        let e = *r.irradiance.get_ref();
+        let irradiance = to_rgb([e; 3], true).map_err(|m| {
+            let m = m.replace("each channel", "it");
+            self.err(r.irradiance.span(), "sun.irradiance", m)
+        })?;
+        let colour = match &r.colour {
+            Some(c) => {
+                to_rgb(*c.get_ref(), true).map_err(|m| self.err(c.span(), "sun.colour", m))?
+            }
+            None => [1.0; 3],
+        };
+        Ok(Sun {
+            direction,
+            irradiance: [0, 1, 2].map(|c| irradiance[c] * colour[c]),
+        })
     }
 
     fn settings(&self, raw: &RawScene) -> Result<Settings> {
@@ -1542,6 +1642,44 @@ mod tests {
         );
         o("type = \"quad\"\ntwo_sided = 1", 10, "two_sided");
         bad(MAT, "[[materials]]", "objects");
+    }
+
+    #[test]
+    fn sky_and_sun_parse() {
+        let s = parse(&with("[sky]\nradiance = [0.1, 0.2, 0.3]\n")).unwrap();
+        let sky = s.sky.unwrap();
+        assert_eq!((sky.zenith, sky.horizon), ([0.1, 0.2, 0.3], [0.1, 0.2, 0.3]));
+        // The camera's up by default.
+        assert_eq!(sky.up, s.camera.up.normalize());
+        let s = parse(&with(
+            "[sky]\nzenith = [1, 1, 1]\nhorizon = [0.5, 0.5, 0.5]\nup = [0, 0, 2]\n\
+             [sun]\ndirection = [1, 1, 0]\nirradiance = 100\ncolour = [1, 0.5, 0.25]\n",
+        ))
+        .unwrap();
+        assert_eq!(s.sky.unwrap().up, DVec3::Z);
+        let sun = s.sun.unwrap();
+        assert!((sun.direction - DVec3::new(1.0, 1.0, 0.0).normalize()).length() < 1e-12);
+        assert_eq!(sun.irradiance, [100.0, 50.0, 25.0]);
+    }
+
+    #[test]
+    fn rejects_bad_sky_and_sun() {
+        for (body, marker, field) in [
+            ("[sky]\nradiance = [1, -1, 1]", "radiance", "sky.radiance"),
+            ("[sky]\nradiance = [1, 1, 1]\nzenith = [1, 1, 1]", "radiance", "sky.radiance"),
+            ("[sky]\nzenith = [1, 1, 1]", "[sky]", "sky"),
+            ("[sky]\nradiance = [1, 1, 1]\nup = [0, 0, 0]", "up =", "sky.up"),
+            ("[sun]\ndirection = [0, 0, 0]\nirradiance = 1", "direction", "sun.direction"),
+            ("[sun]\ndirection = [0, 1, 0]\nirradiance = -1", "irradiance", "sun.irradiance"),
+            ("[sun]\ndirection = [0, 1, 0]\nirradiance = nan", "irradiance", "sun.irradiance"),
+            (
+                "[sun]\ndirection = [0, 1, 0]\nirradiance = 1\ncolour = [1, 1, inf]",
+                "colour",
+                "sun.colour",
+            ),
+        ] {
+            bad(&with(&format!("{body}\n")), marker, field);
+        }
     }
 
     #[test]

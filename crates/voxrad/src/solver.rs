@@ -62,6 +62,9 @@ pub struct Solution {
     /// Irradiance H (incident), so that B = E + rho H. For a one-sided voxel, index
     /// `2 * i + 1` holds what its black back face receives.
     pub irradiance: Vec<[f32; 3]>,
+    /// The part of the irradiance arriving from outside the scene (sky and sun), per side;
+    /// empty when the scene has neither (or no bounce was computed).
+    pub external: Vec<[f32; 3]>,
     /// Cosine-weighted fraction of each side's hemisphere through which nothing is seen.
     pub escape: Vec<f32>,
     /// Total power leaving all surfaces, after each bounce (index 0 is B(0) = E).
@@ -77,6 +80,8 @@ pub struct Solution {
 pub struct PowerBalance {
     /// Sum of area x E.
     pub emitted: [f64; 3],
+    /// Sum of area x the irradiance from the sky and sun: power entering from outside.
+    pub received: [f64; 3],
     /// Sum of area x (1 - rho) x H, black backs of one-sided surfaces included.
     pub absorbed: [f64; 3],
     /// Sum of area x B x escape fraction: power leaving the scene.
@@ -88,6 +93,7 @@ impl Solution {
     pub fn power_balance(&self, scene: &VoxelScene) -> PowerBalance {
         let mut pb = PowerBalance {
             emitted: [0.0; 3],
+            received: [0.0; 3],
             absorbed: [0.0; 3],
             escaped: [0.0; 3],
         };
@@ -96,6 +102,11 @@ impl Solution {
             for s in 0..2 {
                 let k = 2 * i + s;
                 let a = areas[k] as f64;
+                if let Some(h) = self.external.get(k) {
+                    for (r, h) in pb.received.iter_mut().zip(h) {
+                        *r += a * *h as f64;
+                    }
+                }
                 let Some(m) = scene
                     .side_material(i, s)
                     .filter(|_| s == 0 || v.two_sided())
@@ -157,6 +168,11 @@ pub(crate) struct Prepared {
     /// Per side: the area it receives on (a black back receives on the front's area), with
     /// the areas of the voxels that show it (edge voxels) added to it as a sender.
     pub area: Vec<f32>,
+    /// The scene's sky: the gathers measure its light once, with the geometry.
+    pub sky: Option<crate::scene::Sky>,
+    /// Per side: the sun's irradiance (exact hard shadows, see [`sun_irradiance`]); empty
+    /// without a sun.
+    pub sun: Vec<[f32; 3]>,
 }
 
 impl Prepared {
@@ -204,6 +220,8 @@ impl Prepared {
             edge,
             edge_surfaces,
             area: Vec::new(),
+            sky: scene.sky,
+            sun: Vec::new(),
         }
         .with_areas(scene)
     }
@@ -298,13 +316,34 @@ impl Prepared {
         Some((2 * owner + side, self.coverage[q]))
     }
 
-    /// The next Jacobi iterate from gathered light `acc` and the receivers' scales `row`:
-    /// writes B into `b` and returns H (made in place from `acc`: a bounce allocates
-    /// nothing per voxel beyond its pass).
-    pub fn update(&self, acc: Vec<[f32; 3]>, row: &[f32], b: &mut [[f32; 3]]) -> Vec<[f32; 3]> {
+    /// The next Jacobi iterate from gathered light `acc`, the sky's light `sky` (empty for
+    /// none) and the receivers' scales `row`, the sun's irradiance added: writes B into `b`
+    /// and returns H (made in place from `acc`: a bounce allocates nothing per voxel beyond
+    /// its pass).
+    pub fn update(
+        &self,
+        acc: Vec<[f32; 3]>,
+        sky: &[[f32; 3]],
+        row: &[f32],
+        b: &mut [[f32; 3]],
+    ) -> Vec<[f32; 3]> {
         let mut h = acc;
         for (a, r) in h.iter_mut().zip(row) {
             *a = a.map(|x| x * r);
+        }
+        if !sky.is_empty() {
+            for ((a, s), r) in h.iter_mut().zip(sky).zip(row) {
+                for c in 0..3 {
+                    a[c] += s[c] * r;
+                }
+            }
+        }
+        if !self.sun.is_empty() {
+            for (a, s) in h.iter_mut().zip(&self.sun) {
+                for c in 0..3 {
+                    a[c] += s[c];
+                }
+            }
         }
         for i in 0..self.proxy.len() {
             if self.proxy[i] != NONE {
@@ -537,7 +576,11 @@ pub fn solve_with(
         state.check(2 * scene.voxels.len(), options)?;
     }
     let dirs = DirectionSet::with_at_least(options.directions);
-    let prep = Prepared::new(scene, &dirs);
+    let mut prep = Prepared::new(scene, &dirs);
+    if let Some(sun) = &scene.sun {
+        // Before the bounces' sweep is allocated: the two never coexist.
+        prep.sun = sun_irradiance(&prep, scene.grid.dims, sun)?;
+    }
     let done_bounces = hooks.resume.as_ref().map_or(0, |s| s.bounces);
     let balance_passes = if options.conserve && options.bounces > 0 && hooks.resume.is_none() {
         BALANCE_PASSES
@@ -555,6 +598,84 @@ pub fn solve_with(
         })
     };
     iterate(&prep, options, dirs.len(), &mut pass, hooks)
+}
+
+/// Largest component of the line direction standing for the sun: the integer vector
+/// nearest the sun's direction at this scale is within 0.2 degrees of it.
+const SUN_STEPS: f64 = 256.0;
+
+/// The sun's direction (unit, towards the sun) as a direction of lines: the nearest integer
+/// vector with components up to [`SUN_STEPS`], in lowest terms, its factor pi so that a
+/// gather's weight (factor / pi x cosine) is the cosine itself. It points towards the sun,
+/// which need not be its pair's representative (the sweep walks representatives).
+pub(crate) fn sun_line(towards_sun: glam::DVec3) -> crate::directions::Direction {
+    let scale = SUN_STEPS / towards_sun.abs().max_element();
+    let mut v = (towards_sun * scale).round().to_array().map(|c| c as i32);
+    let gcd = v.iter().fold(0, |g, &c| gcd(g, c.unsigned_abs()));
+    if gcd > 1 {
+        v = v.map(|c| c / gcd as i32);
+    }
+    let unit = glam::DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64).normalize();
+    crate::directions::Direction {
+        v,
+        unit,
+        factor: std::f64::consts::PI,
+    }
+}
+
+fn gcd(a: u32, b: u32) -> u32 {
+    if b == 0 { a } else { gcd(b, a % b) }
+}
+
+/// Per side, the sun's irradiance: one extra partition into lines along the sun's
+/// direction, swept once; a side facing the sun is lit (irradiance x cosine) when nothing
+/// lies between it and the outside along its line, which gives exact hard shadows.
+fn sun_irradiance(
+    prep: &Prepared,
+    dims: [u32; 3],
+    sun: &crate::scene::Sun,
+) -> Result<Vec<[f32; 3]>> {
+    let line = sun_line(sun.direction);
+    let towards = line.unit.as_vec3();
+    let pair = if crate::directions::is_representative(line.v) {
+        line
+    } else {
+        crate::directions::Direction {
+            v: line.v.map(|c| -c),
+            unit: -line.unit,
+            factor: line.factor,
+        }
+    };
+    let dirs = DirectionSet {
+        radius: 0,
+        pairs: vec![pair],
+    };
+    let mut sweep = LineSweep::new(prep, dims, &dirs)?;
+    let zeros = vec![[0.0f32; 3]; prep.area.len()];
+    let sums = sweep.pass(prep, Mode::Gather(&zeros), &|_| {});
+    Ok(lit_sides(prep, towards, &sums.escape, sun))
+}
+
+/// The sun's irradiance per side from the cosine weights of the sides that see nothing
+/// along the sun's line: only the sides facing the sun take it (the walk also looks the
+/// other way).
+pub(crate) fn lit_sides(
+    prep: &Prepared,
+    towards_sun: Vec3,
+    open: &[f32],
+    sun: &crate::scene::Sun,
+) -> Vec<[f32; 3]> {
+    open.iter()
+        .enumerate()
+        .map(|(k, &cos)| {
+            let n = prep.normal[k / 2] * if k % 2 == 0 { 1.0 } else { -1.0 };
+            if n.dot(towards_sun) > 0.0 {
+                sun.irradiance.map(|e| e * cos)
+            } else {
+                [0.0; 3]
+            }
+        })
+        .collect()
 }
 
 /// An estimate of the peak memory, in bytes, of solving a scene of `voxels` voxels on a
@@ -714,6 +835,8 @@ pub(crate) fn iterate(
             }
         }
     };
+    // The sky's light, as the last gather measured it.
+    let mut sky: Vec<[f32; 3]> = Vec::new();
     while state.bounces < options.bounces {
         let scales = state.balance.as_ref().unwrap_or(&plain);
         let sums = if state.balance.is_some() {
@@ -729,7 +852,8 @@ pub(crate) fn iterate(
             pass(Mode::Gather(&state.radiosity))
         };
         state.irradiance = Vec::new();
-        state.irradiance = prep.update(sums.acc, &scales.row, &mut state.radiosity);
+        state.irradiance = prep.update(sums.acc, &sums.sky, &scales.row, &mut state.radiosity);
+        sky = sums.sky;
         state.bounce_flux.push(flux(&prep.area, &state.radiosity));
         // Every gather measures the escape too; it is the same each bounce.
         state.escape_weight = sums.escape;
@@ -743,9 +867,21 @@ pub(crate) fn iterate(
         .zip(row)
         .map(|(e, r)| e * r)
         .collect();
+    let external = if sky.is_empty() && prep.sun.is_empty() {
+        Vec::new()
+    } else {
+        (0..prep.area.len())
+            .map(|k| {
+                let s = sky.get(k).map_or([0.0; 3], |s| s.map(|x| x * row[k]));
+                let sun = prep.sun.get(k).copied().unwrap_or([0.0; 3]);
+                [0, 1, 2].map(|c| s[c] + sun[c])
+            })
+            .collect()
+    };
     Ok(Solution {
         radiosity: state.radiosity,
         irradiance: state.irradiance,
+        external,
         escape,
         bounce_flux: state.bounce_flux,
         directions,
@@ -772,6 +908,9 @@ pub(crate) struct PassSums {
     pub escape: Vec<f32>,
     /// Weight of the directions in which a black back face is seen.
     pub dark: Vec<f32>,
+    /// The sky's light through the directions in which nothing is seen, weighted as
+    /// `acc` (before the receivers' scales); empty without a sky.
+    pub sky: Vec<[f32; 3]>,
 }
 
 impl PassSums {
@@ -781,6 +920,7 @@ impl PassSums {
             col: vec![0.0; sides],
             escape: vec![0.0; sides],
             dark: vec![0.0; sides],
+            sky: Vec::new(),
         }
     }
 
@@ -793,6 +933,10 @@ impl PassSums {
 
     pub fn add_all(&mut self, other: &PassSums) {
         add_into(&mut self.acc, &other.acc);
+        if !other.sky.is_empty() {
+            self.sky.resize(other.sky.len(), [0.0; 3]);
+            add_into(&mut self.sky, &other.sky);
+        }
         for (a, b) in [
             (&mut self.col, &other.col),
             (&mut self.escape, &other.escape),
@@ -801,6 +945,15 @@ impl PassSums {
             for (x, y) in a.iter_mut().zip(b) {
                 *x += y;
             }
+        }
+    }
+
+    /// Receiver side `k` of `sides` sees the sky, of radiosity `seen` (pi x radiance), with
+    /// weight `w`.
+    pub fn add_sky(&mut self, k: usize, sides: usize, seen: [f32; 3], w: f32) {
+        self.sky.resize(sides, [0.0; 3]);
+        for (a, s) in self.sky[k].iter_mut().zip(seen) {
+            *a += s * w;
         }
     }
 

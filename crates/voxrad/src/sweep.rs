@@ -29,6 +29,9 @@ pub(crate) struct LineSweep<'d> {
     /// Per voxel, once measured; the first gather measures it into `measuring`.
     geometry: Option<Vec<Geometry>>,
     measuring: Vec<Geometry>,
+    /// Per voxel and side, the sky's light through the escaping directions (weighted as a
+    /// gather weighs a voxel's radiosity), measured with the geometry; empty without a sky.
+    sky: Vec<[[f32; 3]; 2]>,
     table: Vec<Entry>,
     stamp: u32,
     offsets: Vec<(i64, i64)>,
@@ -82,6 +85,7 @@ impl<'d> LineSweep<'d> {
             sides: huge_vec(prep.pos.len(), Sides::default()),
             geometry: None,
             measuring: Vec::new(),
+            sky: Vec::new(),
             table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
             stamp: 0,
             offsets: Vec::new(),
@@ -159,6 +163,9 @@ impl<'d> LineSweep<'d> {
         let measure = self.geometry.is_none();
         if measure {
             self.measuring = vec![Geometry::default(); prep.pos.len()];
+            if prep.sky.is_some() {
+                self.sky = vec![[[0.0; 3]; 2]; prep.pos.len()];
+            }
         }
         for d in self.pairs {
             let frame = LineFrame::new(d.v);
@@ -174,7 +181,20 @@ impl<'d> LineSweep<'d> {
                 let (oe, of) = frame.offset(t);
                 (oe + e0, of + f0)
             }));
+            // A gather weighs what it sees by its radiosity, pi x radiance.
+            let sky_seen = |towards: glam::DVec3| {
+                prep.sky.map_or([0.0; 3], |s| {
+                    s.radiance(towards).map(|c| c * std::f32::consts::PI)
+                })
+            };
             let sweep = PairSweep {
+                sky_ahead: sky_seen(d.unit),
+                sky_back: sky_seen(-d.unit),
+                sky: Shared(if measure && prep.sky.is_some() {
+                    self.sky.as_mut_ptr()
+                } else {
+                    std::ptr::null_mut()
+                }),
                 offsets: &self.offsets,
                 prep,
                 values,
@@ -211,6 +231,7 @@ impl<'d> LineSweep<'d> {
             col: Vec::new(), // only scatters collect
             escape: vec![0.0; sides],
             dark: vec![0.0; sides],
+            sky: self.sky.iter().flatten().copied().collect(),
         };
         for (i, (s, g)) in self.sides.iter().zip(geometry).enumerate() {
             for side in 0..2 {
@@ -393,6 +414,11 @@ struct PairSweep<'a> {
     sides: Shared<Sides>,
     /// Where the first gather measures the [`Geometry`].
     geometry: Shared<Geometry>,
+    /// What a gather along `+sigma` (`-sigma`) sees of the sky when nothing is in the way.
+    sky_ahead: [f32; 3],
+    sky_back: [f32; 3],
+    /// Where the first gather measures the sky's light; null when it does not.
+    sky: Shared<[[f32; 3]; 2]>,
 }
 
 impl PairSweep<'_> {
@@ -504,6 +530,18 @@ impl PairSweep<'_> {
         if seen == NONE {
             if MEASURE {
                 geometry().escape[side] += w;
+                if !self.sky.0.is_null() {
+                    let sky = if view.dot(self.unit) > 0.0 {
+                        self.sky_ahead
+                    } else {
+                        self.sky_back
+                    };
+                    // SAFETY: as `sums`; non-null only while measuring with a sky.
+                    let a = unsafe { &mut self.sky.at(i as usize)[side] };
+                    for c in 0..3 {
+                        a[c] += sky[c] * w;
+                    }
+                }
             }
             return;
         }

@@ -21,7 +21,7 @@ use std::collections::{HashMap, HashSet};
 
 use glam::{DVec3, Vec3};
 
-use crate::scene::{Material, Scene, Triangle};
+use crate::scene::{Material, Scene, Sky, Sun, Triangle};
 use crate::{Error, Result};
 
 /// Marks an absent back side.
@@ -134,6 +134,9 @@ pub struct VoxelScene {
     pub grid: Grid,
     pub voxels: Vec<Voxel>,
     pub materials: Vec<Material>,
+    /// The scene's sky and sun (light from outside it), as the solver needs them.
+    pub sky: Option<Sky>,
+    pub sun: Option<Sun>,
     /// `voxels[columns[x * dims_y + y]..columns[x * dims_y + y + 1]]` is the column `(x, y)`.
     columns: Vec<u32>,
     /// Per voxel: for a backing voxel, the surface voxel whose radiosity it shows; else NONE.
@@ -167,6 +170,8 @@ impl VoxelScene {
             grid,
             voxels,
             materials,
+            sky: None,
+            sun: None,
             columns,
             proxy: vec![NO_PROXY; n],
             coverage: vec![1.0; n],
@@ -427,6 +432,8 @@ pub fn voxelize(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
         voxels.push(voxel);
     }
     let mut vs = VoxelScene::new(grid, voxels, scene.materials.clone());
+    vs.sky = scene.sky;
+    vs.sun = scene.sun;
     vs.coverage = coverage;
     vs.height = height;
     vs.back_height = back_height;

@@ -6,7 +6,7 @@ mod common;
 use glam::DVec3;
 use proptest::prelude::*;
 use voxrad::reference::solve_reference;
-use voxrad::scene::Scene;
+use voxrad::scene::{Scene, Sky, Sun};
 use voxrad::solver::{NoProgress, Solution, SolveOptions, solve};
 use voxrad::voxelize::{VoxelScene, voxelize};
 
@@ -40,12 +40,25 @@ fn shape() -> impl Strategy<Value = Shape> {
 }
 
 fn scene() -> impl Strategy<Value = Scene> {
+    let sky = prop::option::of((colour(), colour(), point()));
+    let sun = prop::option::of((point(), 0.1f32..5.0));
     (
         prop::collection::vec((shape(), colour(), colour()), 2..6),
-        0.0f32..1.0,
+        sky,
+        sun,
     )
-        .prop_map(|(shapes, _)| {
+        .prop_map(|(shapes, sky, sun)| {
             let mut s = Scene::new("random");
+            // Light from outside, on some cases: the sky's gathers and the sun's line.
+            s.sky = sky.map(|(zenith, horizon, up)| Sky {
+                zenith,
+                horizon,
+                up: (up - 0.5).try_normalize().unwrap_or(DVec3::Y),
+            });
+            s.sun = sun.map(|(d, e)| Sun {
+                direction: (d - 0.5).try_normalize().unwrap_or(DVec3::Z),
+                irradiance: [e, 0.8 * e, 0.6 * e],
+            });
             for (i, (shape, rho, e)) in shapes.into_iter().enumerate() {
                 // Every other surface emits, so light has to travel.
                 let e = if i % 2 == 0 {

@@ -145,3 +145,17 @@ pub fn closed_room() -> Scene {
     );
     s
 }
+
+/// Area-weighted mean irradiance of channel `c` over the sides of `material`.
+pub fn mean_irradiance_channel(vs: &VoxelScene, sol: &Solution, material: u32, c: usize) -> f64 {
+    let (mut sum, mut area) = (0.0, 0.0);
+    for (i, v) in vs.voxels.iter().enumerate() {
+        for s in 0..2 {
+            if v.material[s] == material && v.area[s] > 0.0 {
+                sum += v.area[s] as f64 * sol.irradiance[2 * i + s][c] as f64;
+                area += v.area[s] as f64;
+            }
+        }
+    }
+    sum / area
+}
