@@ -91,6 +91,10 @@ struct Common {
     /// or T (powers of 1024), e.g. 512M, 8G [default: 80 % of the physical memory].
     #[arg(long, value_name = "SIZE", value_parser = parse_size)]
     max_memory: Option<u64>,
+    /// Refuse a voxelisation of more than N surface voxels: checked on an estimate before
+    /// voxelising, and on the exact count before the solver allocates.
+    #[arg(long, value_name = "N")]
+    max_voxels: Option<u64>,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     quiet: bool,
@@ -376,6 +380,11 @@ fn solve_scene(
     extra_bytes: &dyn Fn(&Scene) -> u64,
 ) -> anyhow::Result<Solved> {
     let mut scene = Scene::load(&common.scene)?;
+    if !common.quiet {
+        for warning in &scene.warnings {
+            eprintln!("warning: {warning}");
+        }
+    }
     let settings = &mut scene.settings;
     settings.resolution = common.resolution.unwrap_or(settings.resolution);
     settings.directions = common.directions.unwrap_or(settings.directions);
@@ -401,6 +410,15 @@ fn solve_scene(
             settings.directions
         )
     };
+    let too_many = |voxels: u64, how: &str| match common.max_voxels {
+        Some(max) if voxels > max => Err(input(format!(
+            "{}: {how} {voxels} voxels at resolution {}, more than --max-voxels {max} \
+             (lower --resolution)",
+            scene.name, settings.resolution
+        ))),
+        _ => Ok(()),
+    };
+    too_many(guess, "about")?;
     check_memory(
         &scene.name,
         needed(guess, grid.dims),
@@ -412,6 +430,7 @@ fn solve_scene(
     let voxels = voxrad::voxelize::voxelize(&scene, settings.resolution)?;
     let voxelize = t.elapsed().as_secs_f64();
     let count = voxels.voxels.len() as u64;
+    too_many(count, "voxelised to")?;
     let estimated_bytes = needed(count, voxels.grid.dims);
     check_memory(
         &scene.name,

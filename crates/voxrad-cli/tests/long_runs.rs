@@ -338,6 +338,41 @@ fn max_memory_refuses_before_the_work() {
 }
 
 #[test]
+fn max_voxels_refuses_oversized_voxelisations() {
+    let dir = TempDir::new().unwrap();
+    let scene = voxrad::scene::Scene::builtin("cornell").unwrap();
+    let guess = voxrad::voxelize::estimate_voxels(&scene, 16).unwrap();
+    let count = voxrad::voxelize::voxelize(&scene, 16).unwrap().voxels.len() as u64;
+    // Refused on the estimate, before voxelising.
+    let below = (guess / 2).to_string();
+    assert_refused(
+        dir.path(),
+        &strs(&small(&["--max-voxels", &below])),
+        &["cornell", "about", "--max-voxels", &below],
+        &[],
+    );
+    // The estimate passes but the exact count does not: refused before the solve.
+    assert!(
+        count > guess,
+        "the cornell box has more voxels than estimated"
+    );
+    let between = guess.to_string();
+    assert_refused(
+        dir.path(),
+        &strs(&small(&["--max-voxels", &between])),
+        &["voxelised to", &count.to_string(), "--max-voxels"],
+        &[],
+    );
+    let enough = count.to_string();
+    assert_ok(&voxrad(
+        dir.path(),
+        &strs(&small(&["--max-voxels", &enough])),
+    ));
+    let out = voxrad(dir.path(), &strs(&small(&["--max-voxels", "-3"])));
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+}
+
+#[test]
 fn memory_estimate_is_honest() {
     let dir = TempDir::new().unwrap();
     for threads in ["1", "2"] {

@@ -1648,7 +1648,10 @@ mod tests {
     fn sky_and_sun_parse() {
         let s = parse(&with("[sky]\nradiance = [0.1, 0.2, 0.3]\n")).unwrap();
         let sky = s.sky.unwrap();
-        assert_eq!((sky.zenith, sky.horizon), ([0.1, 0.2, 0.3], [0.1, 0.2, 0.3]));
+        assert_eq!(
+            (sky.zenith, sky.horizon),
+            ([0.1, 0.2, 0.3], [0.1, 0.2, 0.3])
+        );
         // The camera's up by default.
         assert_eq!(sky.up, s.camera.up.normalize());
         let s = parse(&with(
@@ -1666,12 +1669,32 @@ mod tests {
     fn rejects_bad_sky_and_sun() {
         for (body, marker, field) in [
             ("[sky]\nradiance = [1, -1, 1]", "radiance", "sky.radiance"),
-            ("[sky]\nradiance = [1, 1, 1]\nzenith = [1, 1, 1]", "radiance", "sky.radiance"),
+            (
+                "[sky]\nradiance = [1, 1, 1]\nzenith = [1, 1, 1]",
+                "radiance",
+                "sky.radiance",
+            ),
             ("[sky]\nzenith = [1, 1, 1]", "[sky]", "sky"),
-            ("[sky]\nradiance = [1, 1, 1]\nup = [0, 0, 0]", "up =", "sky.up"),
-            ("[sun]\ndirection = [0, 0, 0]\nirradiance = 1", "direction", "sun.direction"),
-            ("[sun]\ndirection = [0, 1, 0]\nirradiance = -1", "irradiance", "sun.irradiance"),
-            ("[sun]\ndirection = [0, 1, 0]\nirradiance = nan", "irradiance", "sun.irradiance"),
+            (
+                "[sky]\nradiance = [1, 1, 1]\nup = [0, 0, 0]",
+                "up =",
+                "sky.up",
+            ),
+            (
+                "[sun]\ndirection = [0, 0, 0]\nirradiance = 1",
+                "direction",
+                "sun.direction",
+            ),
+            (
+                "[sun]\ndirection = [0, 1, 0]\nirradiance = -1",
+                "irradiance",
+                "sun.irradiance",
+            ),
+            (
+                "[sun]\ndirection = [0, 1, 0]\nirradiance = nan",
+                "irradiance",
+                "sun.irradiance",
+            ),
             (
                 "[sun]\ndirection = [0, 1, 0]\nirradiance = 1\ncolour = [1, 1, inf]",
                 "colour",
