@@ -386,11 +386,8 @@ pub fn voxelize(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
     let mut edges: Vec<(u32, EdgeClaims)> = Vec::new();
     for group in claims.chunk_by(|a, b| a.0 == b.0) {
         let pos = unkey(group[0].0, &grid);
-        let voxel = resolve(pos, group, &tris, &planes);
-        let owner = group
-            .iter()
-            .find(|c| planes[c.1.tri as usize] == voxel.plane)
-            .map_or(0, |c| c.1.tri as usize);
+        let (voxel, owner) = resolve(pos, group, &tris, &planes);
+        let owner = owner as usize;
         let centre = DVec3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64) + 0.5;
         let h = tris[owner].normal.dot(centre) - tris[owner].offset;
         height.push(h as f32);
@@ -582,7 +579,13 @@ struct Claim {
 }
 
 /// Decide the voxel made by a group of claims on one position.
-fn resolve(pos: [u32; 3], group: &[(u64, Claim)], tris: &[GridTriangle], planes: &[u32]) -> Voxel {
+/// The voxel a group of claims makes, and the triangle that owns it.
+fn resolve(
+    pos: [u32; 3],
+    group: &[(u64, Claim)],
+    tris: &[GridTriangle],
+    planes: &[u32],
+) -> (Voxel, u32) {
     let nearest = |backing: bool| {
         group
             .iter()
@@ -590,9 +593,36 @@ fn resolve(pos: [u32; 3], group: &[(u64, Claim)], tris: &[GridTriangle], planes:
             .filter(|c| c.backing == backing)
             .min_by(|a, b| a.dist.total_cmp(&b.dist).then(a.tri.cmp(&b.tri)))
     };
-    let owner = nearest(false)
+    let first = nearest(false)
         .or_else(|| nearest(true))
         .expect("a claim group is never empty");
+    let centre = DVec3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64) + 0.5;
+    let height = |c: &Claim| {
+        let t = &tris[c.tri as usize];
+        t.normal.dot(centre) - t.offset
+    };
+    let parallel = |c: &Claim, by: &Claim| {
+        let (a, b) = (&tris[c.tri as usize], &tris[by.tri as usize]);
+        a.normal.dot(b.normal) > PARALLEL
+    };
+    // `by`'s surface stands in front of `c`'s: parallel, facing the same way, further
+    // along the normal (not merely coplanar within rounding).
+    let hides = |c: &Claim, by: &Claim| parallel(c, by) && height(c) - height(by) > 1e-3;
+    // Of parallel surfaces facing the same way through one voxel (a lamp hung just under
+    // a ceiling, closer than the plane merging's quarter voxel), the front one is what
+    // its side sees: it owns the voxel, not the nearest, and the one behind is hidden.
+    let owner = group
+        .iter()
+        .map(|c| c.1)
+        .filter(|c| !c.backing && !first.backing && parallel(c, &first))
+        .chain([first])
+        .min_by(|a, b| {
+            height(a)
+                .total_cmp(&height(b))
+                .then(a.dist.total_cmp(&b.dist))
+                .then(a.tri.cmp(&b.tri))
+        })
+        .expect("the nearest claim is a candidate");
     let t = &tris[owner.tri as usize];
     let back = if t.two_sided {
         Some(t.material)
@@ -605,7 +635,12 @@ fn resolve(pos: [u32; 3], group: &[(u64, Claim)], tris: &[GridTriangle], planes:
             .map(|c| tris[c.tri as usize].material)
     };
     let mut area = [0.0f64; 2];
-    for c in group.iter().map(|c| c.1).filter(|c| !c.backing) {
+    // A surface hidden behind the owner's (see above) carries no light here.
+    for c in group
+        .iter()
+        .map(|c| c.1)
+        .filter(|c| !c.backing && !hides(c, &owner))
+    {
         let ct = &tris[c.tri as usize];
         let side = if ct.normal.dot(t.normal) < 0.0 && back.is_some() {
             1
@@ -617,14 +652,18 @@ fn resolve(pos: [u32; 3], group: &[(u64, Claim)], tris: &[GridTriangle], planes:
             area[1 - side] += c.area;
         }
     }
-    Voxel {
+    let voxel = Voxel {
         pos,
         normal: t.normal.as_vec3(),
         plane: planes[owner.tri as usize],
         material: [t.material, back.unwrap_or(NO_MATERIAL)],
         area: area.map(|a| a as f32),
-    }
+    };
+    (voxel, owner.tri)
 }
+
+/// Normals closer than this (cosine) are parallel for [`resolve`].
+const PARALLEL: f64 = 1.0 - 1e-6;
 
 fn key(p: [i64; 3], grid: &Grid) -> u64 {
     let [_, dy, dz] = grid.dims.map(|d| d as u64);
@@ -1067,6 +1106,48 @@ mod tests {
             assert_eq!(vs.find(v.pos.map(|c| c as i64)), Some(i));
         }
         assert_eq!(vs.find([-1, 0, 0]), None);
+    }
+
+    /// Regression: the Cornell box OBJ hangs its lamp 0.01 under the ceiling, a quarter
+    /// voxel at resolution 48, where the two merge into one plane; the ceiling, nearer the
+    /// voxel centres, owned every voxel and the box was dark.
+    #[test]
+    fn lamp_just_under_a_ceiling_owns_its_voxels() {
+        let mut s = Scene::new("lamp");
+        let ceiling = s.add_material("ceiling", [0.7; 3], [0.0; 3]);
+        let lamp = s.add_material("lamp", [0.7; 3], [10.0; 3]);
+        let quad = |y: f64, a: f64, b: f64| {
+            // Facing down (-y).
+            [
+                DVec3::new(a, y, a),
+                DVec3::new(b, y, a),
+                DVec3::new(b, y, b),
+                DVec3::new(a, y, b),
+            ]
+        };
+        s.add_quad(quad(1.0, 0.0, 1.0), ceiling, false);
+        s.add_quad(quad(0.995, 0.3, 0.7), lamp, false);
+        assert!(s.triangles.iter().all(|t| t.cross().y < 0.0));
+        let vs = voxelize(&s, 48).unwrap();
+        let area = |m: u32| -> f64 {
+            vs.voxels
+                .iter()
+                .filter(|v| v.material[0] == m)
+                .map(|v| v.area[0] as f64)
+                .sum()
+        };
+        // The lamp keeps its area (0.16) up to its rim's voxels; the ceiling loses what
+        // the lamp hides.
+        assert!((area(lamp) / 0.16 - 1.0).abs() < 0.1, "{}", area(lamp));
+        assert!(
+            (area(ceiling) / 0.84 - 1.0).abs() < 0.1,
+            "{}",
+            area(ceiling)
+        );
+        let centre = vs.grid.to_grid(DVec3::new(0.51, 0.995, 0.51)).floor();
+        let lamp_voxel = vs.find(centre.to_array().map(|c| c as i64));
+        let v = vs.voxels[lamp_voxel.expect("a voxel at the lamp's centre")];
+        assert_eq!(v.material[0], lamp);
     }
 
     #[test]
