@@ -95,6 +95,14 @@ struct Common {
     /// voxelising, and on the exact count before the solver allocates.
     #[arg(long, value_name = "N")]
     max_voxels: Option<u64>,
+    /// Stop once a bounce changes the total flux by less than this fraction of it (e.g.
+    /// 1e-3); the bounce count becomes a limit, 1000 unless --bounces is given.
+    #[arg(long, value_name = "T", value_parser = parse_tolerance)]
+    tolerance: Option<f64>,
+    /// Add an estimate of the bounces not computed to the result: the last bounce's
+    /// increment continued as a geometric series (ratio measured from the last two).
+    #[arg(long)]
+    remainder: bool,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     quiet: bool,
@@ -388,7 +396,12 @@ fn solve_scene(
     let settings = &mut scene.settings;
     settings.resolution = common.resolution.unwrap_or(settings.resolution);
     settings.directions = common.directions.unwrap_or(settings.directions);
-    settings.bounces = common.bounces.unwrap_or(settings.bounces);
+    settings.bounces = match (common.bounces, common.tolerance) {
+        (Some(k), _) => k,
+        // The tolerance decides when to stop; the bounce count is only a safety net.
+        (None, Some(_)) => TOLERANCE_BOUNCES,
+        (None, None) => settings.bounces,
+    };
     settings.conserve |= common.conserve;
     // The same limits as in a scene file, so a flag cannot ask for more than a file can.
     settings.check().map_err(|e| input(format!("--{e}")))?;
@@ -444,6 +457,8 @@ fn solve_scene(
         directions: settings.directions,
         bounces: settings.bounces,
         conserve: settings.conserve,
+        tolerance: common.tolerance,
+        remainder: common.remainder,
     };
     let fingerprint = (common.checkpoint.is_some() || common.resume.is_some())
         .then(|| voxrad::checkpoint::fingerprint(&voxels, &options));
@@ -620,6 +635,9 @@ fn finish(
             peak_rss_bytes: voxrad::io::peak_rss_bytes(),
             estimated_bytes: solved.estimated_bytes,
             bounce_flux: solved.solution.bounce_flux.clone(),
+            bounce_residual: solved.solution.bounce_residuals(),
+            remainder: solved.solution.remainder,
+            power: Some(solved.solution.power_balance(&solved.voxels)),
         };
         voxrad::io::write_stats(path, &stats)?;
     }
@@ -685,6 +703,16 @@ fn positive<T: Default + PartialEq>(flag: &str, value: Option<T>) -> anyhow::Res
         return Err(input(format!("{flag}: must be at least 1")));
     }
     Ok(())
+}
+
+/// The bounce limit with `--tolerance` and no `--bounces`.
+const TOLERANCE_BOUNCES: u32 = 1000;
+
+fn parse_tolerance(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(t) if t.is_finite() && t > 0.0 && t < 1.0 => Ok(t),
+        _ => Err(format!("must be a number in (0, 1), got {s:?}")),
+    }
 }
 
 /// Fail before any work when an output cannot be created (missing directory): a long

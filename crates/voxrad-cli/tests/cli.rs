@@ -416,6 +416,47 @@ fn conserve_closes_the_energy_balance_of_a_closed_room() {
 }
 
 #[test]
+fn tolerance_stops_early_and_stats_show_the_residuals() {
+    let dir = TempDir::new().unwrap();
+    let args = [
+        "solve",
+        "furnace",
+        "--resolution",
+        "10",
+        "--directions",
+        "200",
+        "--tolerance",
+        "0.001",
+        "--remainder",
+        "-q",
+        "-o",
+        "f.ply",
+        "--stats",
+        "s.json",
+    ];
+    assert_ok(&voxrad(dir.path(), &args));
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
+    // rho = 0.5: the relative change after bounce k is 2^-k / (2 - 2^-k): 0.00196 at 8,
+    // 0.00098 at 9.
+    assert_eq!(stats["bounces"], 9, "{stats}");
+    let residual = stats["bounce_residual"].as_array().unwrap();
+    assert_eq!(residual.len(), 9);
+    assert!(residual[8][0].as_f64().unwrap() < 1e-3);
+    assert!(residual[7][0].as_f64().unwrap() >= 1e-3);
+    let ratio = stats["remainder"]["ratio"][0].as_f64().unwrap();
+    assert!((ratio - 0.5).abs() < 1e-2, "{stats}");
+    let power = &stats["power"];
+    assert!(power["emitted"][0].as_f64().unwrap() > 0.0, "{stats}");
+    for bad in ["0", "1", "-0.1", "nan", "x"] {
+        let flag = format!("--tolerance={bad}");
+        let out = voxrad(dir.path(), &["solve", "furnace", &flag]);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {}", stderr(&out));
+        assert!(stderr(&out).contains("--tolerance"), "{}", stderr(&out));
+    }
+}
+
+#[test]
 fn command_line_limits_match_the_scene_file_limits() {
     let dir = TempDir::new().unwrap();
     for args in [

@@ -304,6 +304,13 @@ pub struct Stats {
     pub estimated_bytes: u64,
     /// Total power leaving all surfaces after each bounce (index 0 is emission).
     pub bounce_flux: Vec<[f64; 3]>,
+    /// Per bounce from the first, the relative change of each channel's flux, which is
+    /// also the relative L1 residual ([`Solution::bounce_residuals`](crate::solver::Solution::bounce_residuals)).
+    pub bounce_residual: Vec<[f64; 3]>,
+    /// The estimate of the bounces not computed, with `--remainder`.
+    pub remainder: Option<crate::solver::Remainder>,
+    /// Power from emitters, from outside (sky, sun), absorbed, and escaping.
+    pub power: Option<crate::solver::PowerBalance>,
 }
 
 /// Write `stats` as pretty-printed JSON.

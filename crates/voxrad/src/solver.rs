@@ -41,6 +41,12 @@ pub struct SolveOptions {
     /// Balance senders against receivers (see [`Scales`]) so that power is conserved
     /// exactly; otherwise only receivers are normalised, which keeps a furnace exact.
     pub conserve: bool,
+    /// Stop before `bounces` once a bounce changes the total flux (summed over channels)
+    /// by less than this fraction of it.
+    pub tolerance: Option<f64>,
+    /// Add to the last bounce an estimate of the bounces not computed (see
+    /// [`Solution::remainder`]).
+    pub remainder: bool,
 }
 
 impl SolveOptions {
@@ -50,6 +56,8 @@ impl SolveOptions {
             directions,
             bounces,
             conserve: false,
+            tolerance: None,
+            remainder: false,
         }
     }
 }
@@ -71,12 +79,50 @@ pub struct Solution {
     pub bounce_flux: Vec<[f64; 3]>,
     /// Number of sphere directions used (sigma and -sigma both counted).
     pub directions: usize,
-    /// Bounces computed.
+    /// Bounces computed (fewer than asked when the tolerance stopped the iteration).
     pub bounces: u32,
+    /// With [`SolveOptions::remainder`]: per channel, the ratio `q` of the last two
+    /// bounces' flux increments and the flux added for the bounces not computed. The
+    /// increments of a Jacobi iteration from B(0) = E shrink geometrically by about the
+    /// scene's mean reflectance per bounce, so the rest of the series is the last
+    /// increment times q / (1 - q); each side's irradiance gets its own last increment
+    /// times that factor. `radiosity` and `irradiance` include it; `bounce_flux` does not.
+    pub remainder: Option<Remainder>,
+}
+
+/// The estimate of the bounces not computed; see [`Solution::remainder`].
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Remainder {
+    pub ratio: [f64; 3],
+    pub flux: [f64; 3],
+}
+
+impl Solution {
+    /// Per bounce `k >= 1`, the change of each channel's total flux relative to it:
+    /// `(F_k - F_(k-1)) / F_k`. B grows monotonically from B(0) = E (every term of the
+    /// iteration is non-negative), so this is also the area-weighted L1 residual
+    /// `|B_k - B_(k-1)| / |B_k|`.
+    pub fn bounce_residuals(&self) -> Vec<[f64; 3]> {
+        relative_changes(&self.bounce_flux)
+    }
+}
+
+fn relative_changes(flux: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    flux.windows(2)
+        .map(|w| {
+            [0, 1, 2].map(|c| {
+                if w[1][c] > 0.0 {
+                    (w[1][c] - w[0][c]) / w[1][c]
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect()
 }
 
 /// Where the power of a solution goes, per channel.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct PowerBalance {
     /// Sum of area x E.
     pub emitted: [f64; 3],
@@ -837,6 +883,8 @@ pub(crate) fn iterate(
     };
     // The sky's light, as the last gather measured it.
     let mut sky: Vec<[f32; 3]> = Vec::new();
+    // The irradiance before the last bounce, kept only to extrapolate the remainder.
+    let mut previous: Vec<[f32; 3]> = Vec::new();
     while state.bounces < options.bounces {
         let scales = state.balance.as_ref().unwrap_or(&plain);
         let sums = if state.balance.is_some() {
@@ -851,6 +899,11 @@ pub(crate) fn iterate(
             // Senders unscaled: B itself, no copy.
             pass(Mode::Gather(&state.radiosity))
         };
+        previous = if options.remainder {
+            std::mem::take(&mut state.irradiance)
+        } else {
+            Vec::new()
+        };
         state.irradiance = Vec::new();
         state.irradiance = prep.update(sums.acc, &sums.sky, &scales.row, &mut state.radiosity);
         sky = sums.sky;
@@ -859,7 +912,22 @@ pub(crate) fn iterate(
         state.escape_weight = sums.escape;
         state.bounces += 1;
         report(&state)?;
+        if let Some(tolerance) = options.tolerance {
+            let f = &state.bounce_flux;
+            let (now, before) = (f[f.len() - 1], f[f.len() - 2]);
+            let total: f64 = now.iter().sum();
+            let change: f64 = (0..3).map(|c| (now[c] - before[c]).abs()).sum();
+            if total <= 0.0 || change <= tolerance * total {
+                break;
+            }
+        }
     }
+    let remainder = if options.remainder && state.bounces >= 2 && previous.len() == prep.area.len()
+    {
+        Some(extrapolate(prep, &previous, &mut state))
+    } else {
+        None
+    };
     let row = &state.balance.as_ref().unwrap_or(&plain).row;
     let escape = state
         .escape_weight
@@ -885,8 +953,40 @@ pub(crate) fn iterate(
         escape,
         bounce_flux: state.bounce_flux,
         directions,
-        bounces: options.bounces,
+        bounces: state.bounces,
+        remainder,
     })
+}
+
+/// Adds the geometric tail of the series to `state` (see [`Solution::remainder`]).
+fn extrapolate(prep: &Prepared, previous: &[[f32; 3]], state: &mut SolverState) -> Remainder {
+    let flux = &state.bounce_flux;
+    let n = flux.len();
+    let (last, before) = (
+        [0, 1, 2].map(|c| flux[n - 1][c] - flux[n - 2][c]),
+        [0, 1, 2].map(|c| flux[n - 2][c] - flux[n - 3][c]),
+    );
+    // A ratio outside [0, 1) means no geometric decay to extrapolate; 0.99 caps the tail at
+    // 99 more increments.
+    let ratio = [0, 1, 2].map(|c| {
+        if before[c] > 0.0 && last[c] >= 0.0 {
+            (last[c] / before[c]).clamp(0.0, 0.99)
+        } else {
+            0.0
+        }
+    });
+    let factor = ratio.map(|q| q / (1.0 - q));
+    for (k, (h, p)) in state.irradiance.iter_mut().zip(previous).enumerate() {
+        let (e, r) = prep.surfaces[prep.surface[k] as usize];
+        for c in 0..3 {
+            h[c] += ((h[c] - p[c]) as f64 * factor[c]) as f32;
+            state.radiosity[k][c] = e[c] + r[c] * h[c];
+        }
+    }
+    Remainder {
+        ratio,
+        flux: [0, 1, 2].map(|c| last[c] * factor[c]),
+    }
 }
 
 /// What a pass accumulates.

@@ -383,3 +383,62 @@ fn emission_is_counted_up_to_the_edges() {
         );
     }
 }
+
+#[test]
+fn tolerance_stops_when_the_flux_settles() {
+    // Furnace fluxes grow by rho^k: the relative change after bounce k is
+    // rho^k (1 - rho) / (1 - rho^(k+1)): 0.0114 at k = 7, 0.0068 at k = 8 for rho = 0.6.
+    let scene = furnace(1.0, 0.6);
+    let vs = voxrad::voxelize::voxelize(&scene, 10).unwrap();
+    let options = voxrad::solver::SolveOptions {
+        tolerance: Some(1e-2),
+        ..voxrad::solver::SolveOptions::new(300, 100)
+    };
+    let sol = voxrad::solver::solve(&vs, &options, &voxrad::solver::NoProgress).unwrap();
+    assert_eq!(sol.bounces, 8, "{:?}", sol.bounce_residuals());
+    let residuals = sol.bounce_residuals();
+    assert_eq!(residuals.len(), 8);
+    assert!(
+        residuals[7][0] < 1e-2 && residuals[6][0] >= 1e-2,
+        "{residuals:?}"
+    );
+    let rho: f64 = 0.6;
+    for (k, r) in residuals.iter().enumerate() {
+        let k = k as i32 + 1;
+        let want = rho.powi(k) * (1.0 - rho) / (1.0 - rho.powi(k + 1));
+        assert!(
+            (r[0] / want - 1.0).abs() < 1e-3,
+            "bounce {k}: {} vs {want}",
+            r[0]
+        );
+    }
+}
+
+#[test]
+fn remainder_completes_the_geometric_series() {
+    // In a furnace every increment is rho times the last: the tail is exact.
+    let (e, rho) = (1.0f32, 0.6f32);
+    let scene = furnace(e, rho);
+    let vs = voxrad::voxelize::voxelize(&scene, 10).unwrap();
+    let options = voxrad::solver::SolveOptions {
+        remainder: true,
+        ..voxrad::solver::SolveOptions::new(300, 4)
+    };
+    let sol = voxrad::solver::solve(&vs, &options, &voxrad::solver::NoProgress).unwrap();
+    let converged = e as f64 / (1.0 - rho as f64);
+    let truncated = e as f64 * (1.0 - (rho as f64).powi(5)) / (1.0 - rho as f64);
+    let r = sol.remainder.expect("a remainder estimate");
+    assert!((r.ratio[0] - rho as f64).abs() < 1e-3, "{r:?}");
+    for (i, _) in vs.voxels.iter().enumerate() {
+        let b = sol.radiosity[2 * i][0] as f64;
+        assert!(
+            (b / converged - 1.0).abs() < 5e-3,
+            "B = {b}, converged {converged}"
+        );
+    }
+    // Without it, four bounces miss 8 % of the light.
+    assert!(truncated / converged < 0.93);
+    let flux = sol.bounce_flux.last().unwrap()[0] + r.flux[0];
+    let area = vs.total_area();
+    assert!((flux / (area * converged) - 1.0).abs() < 5e-3);
+}
