@@ -949,7 +949,7 @@ fn to_rgb(c: [f64; 3], emission: bool) -> std::result::Result<[f32; 3], String> 
 }
 
 /// Whether a triangle's area is zero relative to its size (or not computable).
-fn is_degenerate(t: &[DVec3; 3]) -> bool {
+pub(crate) fn is_degenerate(t: &[DVec3; 3]) -> bool {
     let [a, b, c] = *t;
     let longest = (b - a)
         .length_squared()

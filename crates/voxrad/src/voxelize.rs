@@ -488,8 +488,14 @@ fn on_an_edge(group: &[(u64, Claim)], tris: &[GridTriangle]) -> bool {
         return false;
     };
     let n = tris[first.1.tri as usize].normal;
-    surface.any(|c| tris[c.1.tri as usize].normal.dot(n).abs() < 0.999)
+    surface.any(|c| tris[c.1.tri as usize].normal.dot(n).abs() < CREASE)
 }
+
+/// Surfaces meeting at a smaller angle than this (cosine of 40 degrees) in a voxel are one
+/// smooth surface there, not an edge: the triangles of a finely tessellated curved mesh
+/// each make their own plane, and treating every voxel of a bunny as an edge between
+/// planes left most of it showing no surface at all.
+const CREASE: f64 = 0.766;
 
 /// Whether a voxel of another plane lies within two voxels of voxel `i`.
 fn near_other_surface(vs: &VoxelScene, i: usize, planes: &[u32]) -> bool {
@@ -1106,6 +1112,59 @@ mod tests {
             assert_eq!(vs.find(v.pos.map(|c| c as i64)), Some(i));
         }
         assert_eq!(vs.find([-1, 0, 0]), None);
+    }
+
+    /// Regression: on a finely tessellated curved mesh every triangle is its own plane, and
+    /// every voxel was an "edge" between planes whose surfaces had no voxel of their own to
+    /// show: most of the Stanford bunny rendered black.
+    #[test]
+    fn fine_curved_mesh_shows_its_surface_from_outside() {
+        let mut s = Scene::new("sphere");
+        let m = s.add_material("white", [0.5; 3], [1.0; 3]);
+        let (rings, segments) = (40, 80);
+        let point = |i: u32, j: u32| {
+            let theta = std::f64::consts::PI * i as f64 / rings as f64;
+            let phi = 2.0 * std::f64::consts::PI * j as f64 / segments as f64;
+            DVec3::new(
+                theta.sin() * phi.cos(),
+                theta.cos(),
+                theta.sin() * phi.sin(),
+            )
+        };
+        for i in 0..rings {
+            for j in 0..segments {
+                let (a, b, c, d) = (
+                    point(i, j),
+                    point(i + 1, j),
+                    point(i + 1, j + 1),
+                    point(i, j + 1),
+                );
+                // Outward: counter-clockwise seen from outside.
+                for t in [[a, c, b], [a, d, c]] {
+                    if !crate::scene::is_degenerate(&t) {
+                        s.add_triangle(t, m, false);
+                    }
+                }
+            }
+        }
+        assert!(
+            s.triangles
+                .iter()
+                .all(|t| t.cross().dot(t.vertices[0]) > 0.0)
+        );
+        let vs = voxelize(&s, 32).unwrap();
+        let hidden = (0..vs.voxels.len())
+            .filter(|&i| {
+                let out = vs.grid.center(vs.voxels[i].pos).normalize().as_vec3();
+                // A voxel with area faces outwards: it must show some surface's front.
+                vs.voxels[i].area[0] > 0.0 && vs.shown_side(i, out).is_none()
+            })
+            .count();
+        assert!(
+            hidden * 100 <= vs.voxels.len(),
+            "{hidden} of {} voxels show nothing from outside",
+            vs.voxels.len()
+        );
     }
 
     /// Regression: the Cornell box OBJ hangs its lamp 0.01 under the ceiling, a quarter
