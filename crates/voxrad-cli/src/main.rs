@@ -389,8 +389,8 @@ fn solve_scene(
     let limit = memory_limit(common.max_memory);
     let threads = rayon::current_num_threads();
     let guess = voxrad::voxelize::estimate_voxels(&scene, settings.resolution)?;
-    let (min, max) = scene.bounds();
-    let grid = Grid::for_bounds(min, max, settings.resolution)?;
+    // The voxeliser's own grid: a solid's lattice when the scene has solids.
+    let grid = Grid::for_scene(&scene, settings.resolution)?;
     let needed = |voxels: u64, dims| {
         voxrad::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
             .saturating_add(extra_bytes(&scene))

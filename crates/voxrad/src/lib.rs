@@ -9,6 +9,8 @@
 //!
 //! * [`scene`]: the scene description, parsed and validated, compiled to triangles.
 //! * [`voxelize`]: conservative, leak-free voxelisation of the triangles into surface voxels.
+//! * [`input`]: voxel inputs (MagicaVoxel `.vox`, labelled volumes) read into [`solid`]s,
+//!   whose surfaces [`surface`] extracts on the voxel grid.
 //! * [`directions`]: the discrete sphere of directions and their direction factors.
 //! * [`lines`]: the partition of space into 3D naive discrete lines, one per direction.
 //! * [`order`]: slice orders that list every line's voxels in order without sorting.
@@ -21,6 +23,7 @@
 pub mod checkpoint;
 pub mod directions;
 pub mod error;
+pub mod input;
 pub mod io;
 pub mod lines;
 pub mod order;
@@ -29,6 +32,7 @@ pub mod render;
 pub mod scene;
 pub mod solid;
 pub mod solver;
+pub mod surface;
 mod sweep;
 pub mod voxelize;
 

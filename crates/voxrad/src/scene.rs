@@ -241,8 +241,18 @@ impl Scene {
         for (i, object) in raw.objects.iter().enumerate() {
             src.object(i, object, &by_name, &mut names, &mut scene)?;
         }
-        if scene.triangles.is_empty() {
+        if scene.triangles.is_empty() && scene.solids.is_empty() {
             return Err(src.err(0..0, "objects", "the scene has no surfaces"));
+        }
+        // Without `[voxels] resolution`, solids are solved on their own lattice.
+        let explicit = raw.voxels.as_ref().is_some_and(|v| v.resolution.is_some());
+        if let Some(native) = crate::voxelize::native_resolution(&scene).filter(|_| !explicit) {
+            scene.settings.resolution = native.min(MAX_RESOLUTION);
+            if native > MAX_RESOLUTION {
+                scene.warnings.push(format!(
+                    "the solids span {native} voxels, more than {MAX_RESOLUTION}: resampled"
+                ));
+            }
         }
         scene.camera = src.camera(raw.camera.as_ref(), &scene)?;
         Ok(scene)
@@ -413,6 +423,10 @@ struct RawObject {
     path: Option<Spanned<String>>,
     scale: Option<Spanned<f64>>,
     translate: Option<Spanned<[f64; 3]>>,
+    voxel_size: Option<Spanned<toml::Value>>,
+    labels: Option<Spanned<HashMap<String, Spanned<String>>>>,
+    dims: Option<Spanned<[i64; 3]>>,
+    dtype: Option<Spanned<String>>,
 }
 
 impl RawObject {
@@ -432,6 +446,10 @@ impl RawObject {
         add("path", self.path.as_ref().map(Spanned::span));
         add("scale", self.scale.as_ref().map(Spanned::span));
         add("translate", self.translate.as_ref().map(Spanned::span));
+        add("voxel_size", self.voxel_size.as_ref().map(Spanned::span));
+        add("labels", self.labels.as_ref().map(Spanned::span));
+        add("dims", self.dims.as_ref().map(Spanned::span));
+        add("dtype", self.dtype.as_ref().map(Spanned::span));
         out
     }
 }
@@ -601,11 +619,16 @@ impl Src<'_> {
             "quad" | "triangle" => &["vertices", "material", "two_sided"],
             "box" => &["min", "max", "material"],
             "mesh" => &["path", "material", "two_sided", "scale", "translate"],
+            "vox" => &["path", "material", "voxel_size", "translate"],
+            "volume" => &["path", "voxel_size", "translate", "labels", "dims", "dtype"],
             other => {
                 return Err(self.err(
                     o.kind.span(),
                     &field("type"),
-                    format!("unknown object type {other:?} (expected quad, triangle, box or mesh)"),
+                    format!(
+                        "unknown object type {other:?} (expected quad, triangle, box, mesh, vox \
+                         or volume)"
+                    ),
                 ));
             }
         };
@@ -672,8 +695,190 @@ impl Src<'_> {
                 }
                 scene.add_box(min, max, material);
             }
+            "vox" | "volume" => self.solid(i, o, material, by_name, scene)?,
             _ => self.mesh(i, o, material, two_sided, names, scene)?,
         }
+        Ok(())
+    }
+
+    /// Loads a `vox` or `volume` object into a [`Solid`] (see `docs/scene-format.md`).
+    fn solid(
+        &self,
+        i: usize,
+        o: &RawObject,
+        material: Option<u32>,
+        by_name: &HashMap<String, u32>,
+        scene: &mut Scene,
+    ) -> Result<()> {
+        let field = |f: &str| format!("objects[{i}].{f}");
+        let path_field = o
+            .path
+            .as_ref()
+            .ok_or_else(|| self.err(o.kind.span(), &field("path"), "missing (required)"))?;
+        let voxel_size = match &o.voxel_size {
+            Some(v) => {
+                let x = match v.get_ref() {
+                    toml::Value::Float(x) => *x,
+                    toml::Value::Integer(n) => *n as f64,
+                    _ => {
+                        return Err(self.err(
+                            v.span(),
+                            &field("voxel_size"),
+                            "must be one number (voxels are cubes)",
+                        ));
+                    }
+                };
+                if !(x.is_finite() && x > 0.0 && x <= MAX_COORDINATE) {
+                    return Err(self.err(
+                        v.span(),
+                        &field("voxel_size"),
+                        format!("must be a finite number > 0, got {x}"),
+                    ));
+                }
+                x
+            }
+            None => 1.0,
+        };
+        let translate = match &o.translate {
+            Some(t) => self.vec3(t, &field("translate"))?,
+            None => DVec3::ZERO,
+        };
+        let here = |msg: String| self.err(path_field.span(), &field("path"), msg);
+        let folder = self.file.parent().unwrap_or(Path::new(""));
+        let path = folder.join(path_field.get_ref());
+        let shown = path.display().to_string();
+        let bytes = std::fs::read(&path).map_err(|e| here(format!("{shown}: cannot read: {e}")))?;
+        let kind = o.kind.get_ref().as_str();
+        let solid = if kind == "vox" {
+            let vox = crate::input::vox::parse(&bytes, &shown).map_err(|e| here(e.to_string()))?;
+            let mut materials = vec![u32::MAX; vox.colours.len()];
+            let mut used = vec![false; vox.colours.len()];
+            for &l in &vox.labels {
+                used[l as usize] = true;
+            }
+            for l in 1..materials.len() {
+                if !used[l] {
+                    continue;
+                }
+                materials[l] = match material {
+                    Some(m) => m,
+                    None => {
+                        let rgb =
+                            [0, 1, 2].map(|c| crate::input::vox::srgb_to_linear(vox.colours[l][c]));
+                        let e = vox.emission[l];
+                        scene.add_material(
+                            &format!("{shown}#{l}"),
+                            rgb.map(|c| c.min(0.99)),
+                            rgb.map(|c| std::f32::consts::PI * c * e),
+                        )
+                    }
+                };
+            }
+            let min = DVec3::new(vox.min[0] as f64, vox.min[1] as f64, vox.min[2] as f64);
+            Solid {
+                origin: translate + min * voxel_size,
+                voxel_size,
+                dims: vox.dims,
+                labels: vox.labels,
+                materials,
+            }
+        } else {
+            let volume = match (&o.dims, &o.dtype) {
+                (None, None) => crate::input::volume::parse_npy(&bytes, &shown),
+                (Some(d), Some(t)) => {
+                    let dims = d.get_ref().map(|x| x.max(0) as u64);
+                    if d.get_ref().iter().any(|&x| x <= 0) {
+                        return Err(self.err(d.span(), &field("dims"), "each must be at least 1"));
+                    }
+                    let dtype =
+                        crate::input::volume::Dtype::from_name(t.get_ref()).ok_or_else(|| {
+                            self.err(
+                                t.span(),
+                                &field("dtype"),
+                                format!(
+                                    "unknown dtype {:?} (expected u8, u16le or u16be)",
+                                    t.get_ref()
+                                ),
+                            )
+                        })?;
+                    crate::input::volume::parse_raw(&bytes, dims, dtype, &shown)
+                }
+                _ => {
+                    return Err(self.err(
+                        o.kind.span(),
+                        &field("dims"),
+                        "a raw volume needs both `dims` and `dtype` (an .npy file neither)",
+                    ));
+                }
+            }
+            .map_err(|e| here(e.to_string()))?;
+            let table = o.labels.as_ref().ok_or_else(|| {
+                self.err(
+                    o.kind.span(),
+                    &field("labels"),
+                    "missing: map labels to materials, e.g. labels = { 1 = \"bone\" }",
+                )
+            })?;
+            // Label -> compact solid label; unlisted labels are empty unless `default`.
+            let mut to_material: HashMap<u16, u32> = HashMap::new();
+            let mut default = None;
+            let mut keys: Vec<_> = table.get_ref().iter().collect();
+            keys.sort_by(|a, b| a.0.cmp(b.0));
+            for (key, name) in keys {
+                let m = *by_name.get(name.get_ref()).ok_or_else(|| {
+                    self.err(
+                        name.span(),
+                        &field(&format!("labels.{key}")),
+                        format!("unknown material {:?}", name.get_ref()),
+                    )
+                })?;
+                if key == "default" {
+                    default = Some(m);
+                    continue;
+                }
+                match key.parse::<u16>() {
+                    Ok(l) if l > 0 => {
+                        to_material.insert(l, m);
+                    }
+                    _ => {
+                        return Err(self.err(
+                            name.span(),
+                            &field(&format!("labels.{key}")),
+                            "keys must be labels 1 to 65535 or `default` (label 0 is empty)",
+                        ));
+                    }
+                }
+            }
+            let mut compact = vec![0u16; 1 << 16];
+            let mut materials = vec![u32::MAX];
+            let mut by_material: HashMap<u32, u16> = HashMap::new();
+            for l in 1..=u16::MAX {
+                if let Some(m) = to_material.get(&l).copied().or(default) {
+                    compact[l as usize] = *by_material.entry(m).or_insert_with(|| {
+                        materials.push(m);
+                        (materials.len() - 1) as u16
+                    });
+                }
+            }
+            let labels: Vec<u16> = volume.labels.iter().map(|&l| compact[l as usize]).collect();
+            if labels.iter().all(|&l| l == 0) {
+                return Err(here(format!(
+                    "{shown}: no voxel has a label listed in objects[{i}].labels"
+                )));
+            }
+            Solid {
+                origin: translate,
+                voxel_size,
+                dims: volume.dims,
+                labels,
+                materials,
+            }
+        };
+        let (lo, hi) = solid.bounds();
+        for p in [lo, hi] {
+            check_point(p).map_err(|e| here(format!("{shown}: placed corner {e}")))?;
+        }
+        scene.solids.push(solid);
         Ok(())
     }
 

@@ -73,6 +73,30 @@ impl Grid {
         })
     }
 
+    /// The grid [`voxelize`] uses for `scene` at `resolution`. With solids on one lattice
+    /// (see [`solid_lattice`]) and `resolution` their native one ([`native_resolution`]),
+    /// the grid is that lattice: same voxel size, origin on a lattice point, an empty
+    /// margin around the bounds. Otherwise [`Grid::for_bounds`], and solids are resampled.
+    pub fn for_scene(scene: &Scene, resolution: u32) -> Result<Grid> {
+        let (min, max) = scene.bounds();
+        match solid_lattice(scene) {
+            Some((h, anchor)) if native_resolution(scene) == Some(resolution) => {
+                let lo = ((min - anchor) / h).floor() - MARGIN as f64;
+                let origin = anchor + lo * h;
+                let dims = [0, 1, 2].map(|a| {
+                    let cells = ((max[a] - origin[a]) / h - 1e-9).ceil().max(1.0);
+                    cells as u32 + MARGIN
+                });
+                Ok(Grid {
+                    origin,
+                    voxel_size: h,
+                    dims,
+                })
+            }
+            _ => Grid::for_bounds(min, max, resolution),
+        }
+    }
+
     /// World position of the centre of voxel `p`.
     pub fn center(&self, p: [u32; 3]) -> DVec3 {
         self.origin + (DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64) + 0.5) * self.voxel_size
@@ -100,6 +124,37 @@ pub struct EdgeSurface {
     /// when the surface has no voxel of its own nearby, as on the rim of a thin slab: it
     /// is then never shown).
     pub proxy: u32,
+}
+
+/// A surface voxel with the heights of its sides, as a solid's surface extraction makes
+/// it (no proxies, no edges, full coverage).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SurfaceVoxel {
+    pub voxel: Voxel,
+    pub height: f32,
+    pub back_height: f32,
+}
+
+/// The common voxel size and a lattice point of the scene's solids, when they share one
+/// lattice (same voxel size, origins a whole number of voxels apart); `None` otherwise or
+/// without solids.
+pub fn solid_lattice(scene: &Scene) -> Option<(f64, DVec3)> {
+    let first = scene.solids.first()?;
+    let h = first.voxel_size;
+    let aligned = scene.solids.iter().all(|s| {
+        let steps = (s.origin - first.origin) / h;
+        (s.voxel_size - h).abs() <= 1e-9 * h && (steps - steps.round()).abs().max_element() < 1e-6
+    });
+    aligned.then_some((h, first.origin))
+}
+
+/// The resolution at which the grid is the solids' own lattice: the scene's longest extent
+/// in solid voxels. `None` without solids, or when they are on different lattices.
+pub fn native_resolution(scene: &Scene) -> Option<u32> {
+    let (h, _) = solid_lattice(scene)?;
+    let (min, max) = scene.bounds();
+    let cells = ((max - min).max_element() / h - 1e-9).ceil().max(1.0);
+    Some(cells.min(u32::MAX as f64) as u32)
 }
 
 /// One surface voxel. Side 0 (front) has normal `normal`; side 1 (back), present only for
@@ -174,6 +229,101 @@ impl VoxelScene {
             back_height: vec![0.0; n],
             edges: HashMap::new(),
         }
+    }
+
+    /// A voxel scene of surface voxels only (any order, one per cell).
+    pub(crate) fn from_surface(
+        grid: Grid,
+        surface: Vec<SurfaceVoxel>,
+        materials: Vec<Material>,
+    ) -> VoxelScene {
+        let mut surface = surface;
+        surface.sort_by_key(|v| v.voxel.pos);
+        VoxelScene::new(grid, Vec::new(), materials).with_surface(surface, |_| false)
+    }
+
+    /// This scene with the surface voxels `surface` (sorted by position, one per cell)
+    /// added, and its own voxels at `covered` cells (or at a surface voxel's) dropped.
+    /// The surface's plane ids are moved past this scene's, so none is shared.
+    pub(crate) fn with_surface(
+        self,
+        surface: Vec<SurfaceVoxel>,
+        covered: impl Fn([u32; 3]) -> bool,
+    ) -> VoxelScene {
+        let base = self.voxels.iter().map(|v| v.plane + 1).max().unwrap_or(0);
+        let n = self.voxels.len() + surface.len();
+        let mut remap = vec![NO_PROXY; self.voxels.len()];
+        let (mut voxels, mut height, mut back_height) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        let (mut coverage, mut proxy) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut extra = surface.into_iter().peekable();
+        let mut own = 0..self.voxels.len();
+        let mut next_own = own.next();
+        loop {
+            let take_surface = match (next_own, extra.peek()) {
+                (None, None) => break,
+                (Some(i), Some(e)) => e.voxel.pos <= self.voxels[i].pos,
+                (None, Some(_)) => true,
+                (Some(_), None) => false,
+            };
+            if take_surface {
+                let e = extra.next().expect("peeked");
+                if next_own.is_some_and(|i| self.voxels[i].pos == e.voxel.pos) {
+                    next_own = own.next(); // the solid wins the cell
+                }
+                let mut v = e.voxel;
+                v.plane += base;
+                voxels.push(v);
+                height.push(e.height);
+                back_height.push(e.back_height);
+                coverage.push(1.0);
+                proxy.push(NO_PROXY);
+            } else {
+                let i = next_own.expect("checked");
+                next_own = own.next();
+                if covered(self.voxels[i].pos) {
+                    continue;
+                }
+                remap[i] = voxels.len() as u32;
+                voxels.push(self.voxels[i]);
+                height.push(self.height[i]);
+                back_height.push(self.back_height[i]);
+                coverage.push(self.coverage[i]);
+                proxy.push(self.proxy[i]);
+            }
+        }
+        let moved = |p: u32| {
+            if p == NO_PROXY {
+                NO_PROXY
+            } else {
+                remap[p as usize]
+            }
+        };
+        for p in &mut proxy {
+            *p = moved(*p);
+        }
+        let edges = self
+            .edges
+            .into_iter()
+            .filter(|(i, _)| remap[*i as usize] != NO_PROXY)
+            .map(|(i, mut surfaces)| {
+                for s in &mut surfaces {
+                    s.proxy = moved(s.proxy);
+                }
+                (remap[i as usize], surfaces)
+            })
+            .collect();
+        let mut vs = VoxelScene::new(self.grid, voxels, self.materials);
+        debug_assert_eq!(vs.voxels.len(), proxy.len());
+        vs.height = height;
+        vs.back_height = back_height;
+        vs.coverage = coverage;
+        vs.proxy = proxy;
+        vs.edges = edges;
+        vs
     }
 
     /// The side of voxel `i` seen from direction `towards_viewer` (unit, from the voxel to
@@ -278,9 +428,18 @@ impl VoxelScene {
 /// triangles smaller than a voxel, add some: the cornell box at resolutions 128 to 580 has
 /// 5 to 15 % more voxels than this. Capped at the grid's size.
 pub fn estimate_voxels(scene: &Scene, resolution: u32) -> Result<u64> {
-    let (min, max) = scene.bounds();
-    let grid = Grid::for_bounds(min, max, resolution)?;
+    let grid = Grid::for_scene(scene, resolution)?;
     let h2 = grid.voxel_size * grid.voxel_size;
+    // A solid's surface voxels are its 26-boundary cells (counted, O(cells)), in
+    // proportion to the area: resampled by a factor k, about k^2 as many.
+    let solid_voxels: f64 = scene
+        .solids
+        .iter()
+        .map(|s| {
+            let k = s.voxel_size / grid.voxel_size;
+            crate::surface::count_boundary(s) as f64 * k * k
+        })
+        .sum();
     let voxels: f64 = scene
         .triangles
         .iter()
@@ -293,13 +452,50 @@ pub fn estimate_voxels(scene: &Scene, resolution: u32) -> Result<u64> {
         })
         .sum();
     let cells = grid.dims.iter().map(|&d| d as f64).product::<f64>();
-    Ok(voxels.min(cells).ceil() as u64)
+    Ok((voxels + solid_voxels).min(cells).ceil() as u64)
 }
 
-/// Voxelise `scene` with `resolution` voxels along the longest side of its bounds.
+/// Voxelise `scene` with `resolution` voxels along the longest side of its bounds (on
+/// the grid of [`Grid::for_scene`]).
+///
+/// Solids' surfaces are extracted on the grid (module [`surface`](crate::surface)) and
+/// merged with the triangles' voxels. Where a solid's cell (surface or interior) and a
+/// triangle both claim a voxel, the solid wins: its surface is the exact one there, and
+/// a triangle voxel inside a solid would only be a sink no light reaches. Where solids
+/// overlap, the first one listed wins.
 pub fn voxelize(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
-    let (min, max) = scene.bounds();
-    let grid = Grid::for_bounds(min, max, resolution)?;
+    let grid = Grid::for_scene(scene, resolution)?;
+    if scene.solids.is_empty() {
+        return voxelize_triangles(scene, grid);
+    }
+    let mut placed = Vec::with_capacity(scene.solids.len());
+    for s in &scene.solids {
+        placed.push(s.placed_on(&grid)?);
+    }
+    let mut estimated = Vec::new();
+    for (s, offset) in &placed {
+        estimated.extend(crate::surface::extract(s, *offset, grid.voxel_size));
+    }
+    let mut surface = crate::surface::assign_planes(estimated);
+    surface.sort_by_key(|v| v.voxel.pos);
+    surface.dedup_by_key(|v| v.voxel.pos);
+    let covered = |p: [u32; 3]| {
+        placed
+            .iter()
+            .any(|(s, o)| s.label([0, 1, 2].map(|a| p[a] as i64 - o[a])) != 0)
+    };
+    if scene.triangles.is_empty() {
+        return Ok(VoxelScene::from_surface(
+            grid,
+            surface,
+            scene.materials.clone(),
+        ));
+    }
+    Ok(voxelize_triangles(scene, grid)?.with_surface(surface, covered))
+}
+
+/// The triangles of `scene` voxelised on `grid`.
+fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
     let tris: Vec<GridTriangle> = scene
         .triangles
         .iter()
@@ -911,6 +1107,12 @@ fn clipped_area(tri: &[DVec3; 3], corner: DVec3) -> f64 {
                 return 0.0;
             }
         }
+    }
+    // A polygon lying in the cube's upper face in some axis is counted by the cube above
+    // (whose lower face it is), not twice: triangles on the faces of a solid's lattice
+    // (a ground quad under a .vox model) keep their area.
+    if (0..3).any(|a| poly.iter().all(|p| p[a] == corner[a] + 1.0)) {
+        return 0.0;
     }
     let mut sum = DVec3::ZERO;
     for i in 1..poly.len() - 1 {

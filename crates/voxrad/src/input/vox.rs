@@ -1,0 +1,412 @@
+//! MagicaVoxel `.vox` files, read with the `dot_vox` crate into one dense label grid.
+//!
+//! * **Scene graph.** Every model an `nSHP` node shows is placed by the `nTRN` transforms
+//!   above it (frame 0: rotation `_r` as a signed permutation, translation `_t`), composed
+//!   through the `nGRP` groups, so scenes of many models, larger than 256 a side, come out
+//!   whole. A model's centre cell `floor(size / 2)` sits at its frame's translation (the
+//!   editor's convention; for a flipped axis of odd size the model lands one cell off the
+//!   unflipped one, as voxel centres are rotated about that cell's centre). Nodes marked
+//!   `_hidden` and nodes on hidden layers are skipped, with what they hold. A file without
+//!   a scene graph (format 150) places each model with its cell `(0, 0, 0)` at the origin.
+//!   Later voxels overwrite earlier ones in the same cell.
+//! * **Axes.** The file's: z up, right-handed; cell `(i, j, k)` of the result is the
+//!   file's voxel `min + (i, j, k)`. The scene keeps these axes (its camera frames any up).
+//! * **Colours.** Label `l > 0` is palette entry `l - 1` (`dot_vox`'s 0-based index, the
+//!   file's index `l`). Emission comes from `MATL` chunks with `_type = _emit` and the
+//!   same id: strength `_emit` times `10^_flux`. The format's documentation names `_flux`
+//!   (the editor's "power") without a formula; a decade a step is our reading, and a
+//!   scene can override the material. `_ldr` only blends the editor's display and is
+//!   ignored.
+//!
+//! **Hostile files.** Before `dot_vox` sees the bytes, every chunk header is walked: its
+//! sizes must fit its parent, `SIZE` must be 1..=256 a side and `XYZI`'s count must fit
+//! its chunk. `dot_vox` itself checks counts against the bytes left before allocating;
+//! its call is wrapped in `catch_unwind` as a backstop. Voxels outside their model's
+//! size, bad rotations and scene graphs that loop or fan out beyond bounds are refused.
+
+use std::collections::HashMap;
+
+use dot_vox::{DotVoxData, SceneNode};
+
+use crate::solid::MAX_CELLS;
+use crate::{Error, Result};
+
+/// Largest model side the format allows.
+pub const MAX_MODEL_SIDE: u32 = 256;
+/// Bounds on the scene graph walk: nesting depth and model placements.
+const MAX_DEPTH: usize = 64;
+const MAX_PLACEMENTS: usize = 1 << 16;
+
+/// A `.vox` file's visible voxels as a dense label grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VoxVolume {
+    /// The file's voxel coordinates (z up) of cell `(0, 0, 0)`.
+    pub min: [i64; 3],
+    pub dims: [u32; 3],
+    /// `labels[(z * ny + y) * nx + x]`: 0 empty, else 1 + the 0-based palette index.
+    pub labels: Vec<u16>,
+    /// Per label (index 0 unused): sRGB colour, 8 bits a channel, and alpha.
+    pub colours: Vec<[u8; 4]>,
+    /// Per label: emission strength (`_emit x 10^_flux`), 0 for a diffuse material.
+    pub emission: Vec<f32>,
+}
+
+fn bad(name: &str, msg: impl std::fmt::Display) -> Error {
+    Error::input(format!("{name}: {msg}"))
+}
+
+/// Walk the chunks of `bytes[at..end]`, checking each one's sizes (see the module docs).
+fn prescan(bytes: &[u8], mut at: usize, end: usize, depth: usize, name: &str) -> Result<()> {
+    if depth > 2 {
+        return Err(bad(name, "chunks nested too deep"));
+    }
+    while at < end {
+        let header = bytes
+            .get(at..at + 12)
+            .filter(|_| at + 12 <= end)
+            .ok_or_else(|| bad(name, format!("truncated chunk header at byte {at}")))?;
+        let id = &header[..4];
+        let content = u32::from_le_bytes(header[4..8].try_into().expect("4 bytes")) as usize;
+        let children = u32::from_le_bytes(header[8..12].try_into().expect("4 bytes")) as usize;
+        let body = at + 12;
+        let content_end = body
+            .checked_add(content)
+            .filter(|&e| e <= end)
+            .ok_or_else(|| {
+                bad(
+                    name,
+                    format!(
+                        "chunk {} at byte {at} claims {content} bytes, only {} left",
+                        String::from_utf8_lossy(id),
+                        end - body
+                    ),
+                )
+            })?;
+        let children_end = content_end
+            .checked_add(children)
+            .filter(|&e| e <= end)
+            .ok_or_else(|| {
+                bad(
+                    name,
+                    format!(
+                        "chunk {} at byte {at} claims {children} bytes of children, only {} left",
+                        String::from_utf8_lossy(id),
+                        end - content_end
+                    ),
+                )
+            })?;
+        let c = &bytes[body..content_end];
+        let word = |k: usize| {
+            c.get(4 * k..4 * k + 4)
+                .map(|w| u32::from_le_bytes(w.try_into().expect("4 bytes")))
+        };
+        match id {
+            b"SIZE" => {
+                let size = [word(0), word(1), word(2)];
+                let Some(size) = size.into_iter().collect::<Option<Vec<u32>>>() else {
+                    return Err(bad(name, format!("SIZE chunk at byte {at} is truncated")));
+                };
+                if size.iter().any(|&s| s == 0 || s > MAX_MODEL_SIDE) {
+                    return Err(bad(
+                        name,
+                        format!(
+                            "model size {size:?} at byte {at}: each side must be 1 to {MAX_MODEL_SIDE}"
+                        ),
+                    ));
+                }
+            }
+            b"XYZI" => {
+                let n = word(0)
+                    .ok_or_else(|| bad(name, format!("XYZI chunk at byte {at} is truncated")))?;
+                if (n as u64) * 4 + 4 > content as u64 {
+                    return Err(bad(
+                        name,
+                        format!("XYZI chunk at byte {at} claims {n} voxels in {content} bytes"),
+                    ));
+                }
+            }
+            _ => {}
+        }
+        if children > 0 {
+            prescan(bytes, content_end, children_end, depth + 1, name)?;
+        }
+        at = children_end;
+    }
+    Ok(())
+}
+
+/// A signed permutation matrix (rows) from an `_r` byte, or `None` if it is not one.
+fn rotation(byte: u8) -> Option<[[i64; 3]; 3]> {
+    let (a, b) = ((byte & 3) as usize, ((byte >> 2) & 3) as usize);
+    if a == 3 || b == 3 || a == b {
+        return None;
+    }
+    let cols = [a, b, 3 - a - b];
+    let mut r = [[0i64; 3]; 3];
+    for (row, &col) in cols.iter().enumerate() {
+        r[row][col] = if byte & (1 << (4 + row)) == 0 { 1 } else { -1 };
+    }
+    Some(r)
+}
+
+fn mul(a: &[[i64; 3]; 3], b: &[[i64; 3]; 3]) -> [[i64; 3]; 3] {
+    let mut out = [[0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            out[i][j] = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    out
+}
+
+fn apply(r: &[[i64; 3]; 3], v: [i64; 3]) -> [i64; 3] {
+    [0, 1, 2].map(|i| (0..3).map(|k| r[i][k] * v[k]).sum())
+}
+
+const IDENTITY: [[i64; 3]; 3] = [[1, 0, 0], [0, 1, 0], [0, 0, 1]];
+
+/// One model placed in the file's space: rotation and translation of its centre cell.
+struct Placement {
+    model: usize,
+    r: [[i64; 3]; 3],
+    t: [i64; 3],
+}
+
+struct Walk<'a> {
+    data: &'a DotVoxData,
+    name: &'a str,
+    out: Vec<Placement>,
+    visits: usize,
+}
+
+impl Walk<'_> {
+    fn node(&mut self, id: u32, r: [[i64; 3]; 3], t: [i64; 3], depth: usize) -> Result<()> {
+        self.visits += 1;
+        if depth > MAX_DEPTH || self.visits > MAX_PLACEMENTS {
+            return Err(bad(
+                self.name,
+                "scene graph loops or is too large (more than 64 levels or 65536 nodes visited)",
+            ));
+        }
+        let node = self.data.scenes.get(id as usize).ok_or_else(|| {
+            bad(
+                self.name,
+                format!("scene graph refers to missing node {id}"),
+            )
+        })?;
+        match node {
+            SceneNode::Transform {
+                attributes,
+                frames,
+                child,
+                layer_id,
+            } => {
+                let hidden_layer = self
+                    .data
+                    .layers
+                    .get(*layer_id as usize)
+                    .is_some_and(|l| l.hidden());
+                if attributes.get("_hidden").is_some_and(|h| h == "1") || hidden_layer {
+                    return Ok(());
+                }
+                let frame = frames.first().map(|f| &f.attributes);
+                let local_r = match frame.and_then(|f| f.get("_r")) {
+                    Some(s) => s
+                        .trim()
+                        .parse::<u8>()
+                        .ok()
+                        .and_then(rotation)
+                        .ok_or_else(|| {
+                            bad(self.name, format!("bad rotation _r {s:?} in node {id}"))
+                        })?,
+                    None => IDENTITY,
+                };
+                let local_t = match frame.and_then(|f| f.get("_t")) {
+                    Some(s) => {
+                        let v: Vec<i64> = s
+                            .split_whitespace()
+                            .map(str::parse::<i32>)
+                            .map(|x| x.map(i64::from))
+                            .collect::<std::result::Result<_, _>>()
+                            .map_err(|_| {
+                                bad(self.name, format!("bad translation _t {s:?} in node {id}"))
+                            })?;
+                        <[i64; 3]>::try_from(v).map_err(|_| {
+                            bad(self.name, format!("bad translation _t {s:?} in node {id}"))
+                        })?
+                    }
+                    None => [0; 3],
+                };
+                let moved = apply(&r, local_t);
+                let t = [0, 1, 2].map(|a| t[a] + moved[a]);
+                self.node(*child, mul(&r, &local_r), t, depth + 1)
+            }
+            SceneNode::Group {
+                attributes,
+                children,
+            } => {
+                if attributes.get("_hidden").is_some_and(|h| h == "1") {
+                    return Ok(());
+                }
+                for &c in children {
+                    self.node(c, r, t, depth + 1)?;
+                }
+                Ok(())
+            }
+            SceneNode::Shape { models, .. } => {
+                for m in models {
+                    let model = m.model_id as usize;
+                    if model >= self.data.models.len() {
+                        return Err(bad(
+                            self.name,
+                            format!("shape node {id} shows missing model {model}"),
+                        ));
+                    }
+                    if self.out.len() >= MAX_PLACEMENTS {
+                        return Err(bad(self.name, "scene graph places more than 65536 models"));
+                    }
+                    self.out.push(Placement { model, r, t });
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// Reads a `.vox` file from its bytes. `name` names it in messages.
+pub fn parse(bytes: &[u8], name: &str) -> Result<VoxVolume> {
+    if bytes.len() < 8 || &bytes[..4] != b"VOX " {
+        return Err(bad(name, "not a MagicaVoxel file (no \"VOX \" magic)"));
+    }
+    prescan(bytes, 8, bytes.len(), 0, name)?;
+    let data = std::panic::catch_unwind(|| dot_vox::load_bytes(bytes))
+        .map_err(|_| bad(name, "malformed .vox file (the reader gave up)"))?
+        .map_err(|e| bad(name, e))?;
+    for (k, m) in data.models.iter().enumerate() {
+        let s = [m.size.x, m.size.y, m.size.z];
+        if let Some(v) = m
+            .voxels
+            .iter()
+            .find(|v| u32::from(v.x) >= s[0] || u32::from(v.y) >= s[1] || u32::from(v.z) >= s[2])
+        {
+            return Err(bad(
+                name,
+                format!(
+                    "model {k}: voxel ({}, {}, {}) outside its size {s:?}",
+                    v.x, v.y, v.z
+                ),
+            ));
+        }
+    }
+
+    let placements = if data.scenes.is_empty() {
+        // No scene graph: each model's cell (0, 0, 0) at the origin.
+        (0..data.models.len())
+            .map(|model| {
+                let s = &data.models[model].size;
+                let t = [s.x, s.y, s.z].map(|d| i64::from(d / 2));
+                Placement {
+                    model,
+                    r: IDENTITY,
+                    t,
+                }
+            })
+            .collect()
+    } else {
+        let mut walk = Walk {
+            data: &data,
+            name,
+            out: Vec::new(),
+            visits: 0,
+        };
+        walk.node(0, IDENTITY, [0; 3], 0)?;
+        walk.out
+    };
+
+    // Cell of voxel v: centre (v + 1/2 - floor(size / 2)) rotated, plus t; in doubled
+    // coordinates, to stay in integers.
+    let cell = |p: &Placement, v: &dot_vox::Voxel| -> [i64; 3] {
+        let s = &data.models[p.model].size;
+        let c = [s.x, s.y, s.z].map(|d| i64::from(d / 2));
+        let local = [i64::from(v.x), i64::from(v.y), i64::from(v.z)];
+        let doubled = apply(&p.r, [0, 1, 2].map(|a| 2 * (local[a] - c[a]) + 1));
+        [0, 1, 2].map(|a| (doubled[a] + 2 * p.t[a]).div_euclid(2))
+    };
+    let mut lo = [i64::MAX; 3];
+    let mut hi = [i64::MIN; 3];
+    let mut count = 0u64;
+    for p in &placements {
+        for v in &data.models[p.model].voxels {
+            let q = cell(p, v);
+            for a in 0..3 {
+                lo[a] = lo[a].min(q[a]);
+                hi[a] = hi[a].max(q[a]);
+            }
+            count += 1;
+        }
+    }
+    if count == 0 {
+        return Err(bad(name, "no visible voxels"));
+    }
+    let dims = [0, 1, 2].map(|a| (hi[a] - lo[a] + 1) as u64);
+    let cells = dims.iter().try_fold(1u64, |acc, &d| acc.checked_mul(d));
+    if cells.is_none_or(|c| c > MAX_CELLS) || dims.iter().any(|&d| d > u64::from(u16::MAX)) {
+        return Err(bad(
+            name,
+            format!(
+                "the placed models span {dims:?} voxels, beyond {MAX_CELLS} cells or 65535 a side"
+            ),
+        ));
+    }
+    let dims = dims.map(|d| d as u32);
+    let mut labels = vec![0u16; cells.unwrap_or(0) as usize];
+    for p in &placements {
+        for v in &data.models[p.model].voxels {
+            let q = cell(p, v);
+            let [x, y, z] = [0, 1, 2].map(|a| (q[a] - lo[a]) as usize);
+            labels[(z * dims[1] as usize + y) * dims[0] as usize + x] = u16::from(v.i) + 1;
+        }
+    }
+
+    let mut colours = vec![[0u8; 4]; 257];
+    for (k, c) in data.palette.iter().take(256).enumerate() {
+        colours[k + 1] = [c.r, c.g, c.b, c.a];
+    }
+    let by_id: HashMap<u32, &dot_vox::Material> =
+        data.materials.iter().map(|m| (m.id, m)).collect();
+    let emission = (0..257u32)
+        .map(|l| {
+            let Some(m) = by_id.get(&l).filter(|m| m.material_type() == Some("_emit")) else {
+                return 0.0;
+            };
+            let emit = m
+                .emission()
+                .filter(|e| e.is_finite())
+                .unwrap_or(0.0)
+                .max(0.0);
+            let flux = m
+                .radiant_flux()
+                .filter(|f| f.is_finite())
+                .unwrap_or(0.0)
+                .clamp(0.0, 8.0);
+            emit * 10f32.powf(flux)
+        })
+        .collect();
+    Ok(VoxVolume {
+        min: lo,
+        dims,
+        labels,
+        colours,
+        emission,
+    })
+}
+
+/// sRGB (8 bits) to linear.
+pub fn srgb_to_linear(c: u8) -> f32 {
+    let c = c as f32 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}

@@ -1,0 +1,562 @@
+//! Voxel inputs: MagicaVoxel files and labelled volumes as solids, their surfaces on the
+//! voxel grid, and what the solver makes of them (no leaks, energy balance).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use common::run;
+use dot_vox::{Dict, DotVoxData, Frame, Model, SceneNode, ShapeModel, Size, Voxel};
+use glam::DVec3;
+use voxrad::scene::Scene;
+use voxrad::solid::Solid;
+use voxrad::voxelize::{NO_MATERIAL, estimate_voxels, native_resolution, voxelize};
+
+fn data_dir() -> Option<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/vox");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        println!("skipped: {} is absent", dir.display());
+        None
+    }
+}
+
+/// A hollow box: `n^3` cells, walls `wall` thick; the wall's cavity-side layer is label 2.
+fn hollow_box(n: u32, wall: u32, origin: DVec3, materials: Vec<u32>) -> Solid {
+    let mut labels = Vec::new();
+    let inside = |c: u32, w: u32| c >= w && c < n - w;
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let l = if [x, y, z].iter().all(|&c| inside(c, wall)) {
+                    0
+                } else if [x, y, z].iter().all(|&c| inside(c, wall - 1)) {
+                    2
+                } else {
+                    1
+                };
+                labels.push(l);
+            }
+        }
+    }
+    Solid {
+        origin,
+        voxel_size: 0.25,
+        dims: [n; 3],
+        labels,
+        materials,
+    }
+}
+
+#[test]
+fn hollow_emitting_box_leaks_nothing() {
+    let mut s = Scene::new("hollow box");
+    let grey = s.add_material("grey", [0.5; 3], [0.0; 3]);
+    let light = s.add_material("light", [0.5; 3], [3.0; 3]);
+    let floor = s.add_material("floor", [0.5; 3], [0.0; 3]);
+    // The box floats over a floor quad (triangles, merged into the same grid), which
+    // would see any light leaking through the walls.
+    s.solids.push(hollow_box(
+        16,
+        3,
+        DVec3::new(0.0, 0.0, 1.0),
+        vec![u32::MAX, grey, light],
+    ));
+    s.add_quad(
+        [
+            DVec3::new(-2.0, -2.0, 0.0),
+            DVec3::new(6.0, -2.0, 0.0),
+            DVec3::new(6.0, 6.0, 0.0),
+            DVec3::new(-2.0, 6.0, 0.0),
+        ],
+        floor,
+        false,
+    );
+    let native = native_resolution(&s).expect("one lattice");
+    assert_eq!(native, 32);
+    let (vs, sol) = run(&s, native, 800, 6);
+    assert!((vs.grid.voxel_size - 0.25).abs() < 1e-12);
+    let (mut lit_inside, mut outer, mut floors) = (0, 0, 0);
+    for (i, v) in vs.voxels.iter().enumerate() {
+        let m = v.material[0];
+        if m == light {
+            lit_inside += 1;
+            assert_eq!(sol.escape[2 * i], 0.0, "cavity voxel {:?} sees out", v.pos);
+        } else if m == grey {
+            outer += 1;
+            assert_eq!(
+                sol.radiosity[2 * i],
+                [0.0; 3],
+                "outer voxel {:?} is lit",
+                v.pos
+            );
+            assert_eq!(
+                sol.irradiance[2 * i],
+                [0.0; 3],
+                "outer voxel {:?} is lit",
+                v.pos
+            );
+        } else {
+            assert_eq!(m, floor);
+            floors += 1;
+            for s in 0..2 {
+                assert_eq!(
+                    sol.irradiance[2 * i + s],
+                    [0.0; 3],
+                    "floor {:?} is lit",
+                    v.pos
+                );
+            }
+        }
+    }
+    println!(
+        "hollow box: {lit_inside} cavity voxels, {outer} outer voxels and {floors} floor \
+         voxels; every outer and floor voxel receives exactly 0"
+    );
+    assert!(lit_inside > 0 && outer > 0 && floors > 0);
+    // Inside, the light is absorbed: nothing escapes.
+    let pb = sol.power_balance(&vs);
+    println!(
+        "hollow box: emitted {:.3}, absorbed {:.3}, escaped {:.3e}",
+        pb.emitted[0], pb.absorbed[0], pb.escaped[0]
+    );
+    assert_eq!(pb.escaped[0], 0.0);
+}
+
+#[test]
+fn sphere_lit_from_outside_balances_its_energy() {
+    let mut s = Scene::new("sphere");
+    let white = s.add_material("white", [0.7; 3], [0.0; 3]);
+    let light = s.add_material("light", [0.0; 3], [1.0; 3]);
+    let (n, r) = (24u32, 10.0);
+    let mut labels = Vec::new();
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let p = DVec3::new(x as f64, y as f64, z as f64) + 0.5 - n as f64 / 2.0;
+                labels.push(u16::from(p.length() <= r));
+            }
+        }
+    }
+    s.solids.push(Solid {
+        origin: DVec3::ZERO,
+        voxel_size: 1.0,
+        dims: [n; 3],
+        labels,
+        materials: vec![u32::MAX, white],
+    });
+    // An emitting quad above, facing down.
+    s.add_quad(
+        [
+            DVec3::new(4.0, 4.0, 30.0),
+            DVec3::new(4.0, 20.0, 30.0),
+            DVec3::new(20.0, 20.0, 30.0),
+            DVec3::new(20.0, 4.0, 30.0),
+        ],
+        light,
+        false,
+    );
+    let native = native_resolution(&s).unwrap();
+    let (vs, sol) = run(&s, native, 2000, 4);
+    let pb = sol.power_balance(&vs);
+    let out = pb.absorbed[0] + pb.escaped[0];
+    println!(
+        "lit sphere: emitted {:.2}, absorbed {:.2} + escaped {:.2} = {:.2} ({:+.2} %)",
+        pb.emitted[0],
+        pb.absorbed[0],
+        pb.escaped[0],
+        out,
+        100.0 * (out / pb.emitted[0] - 1.0)
+    );
+    assert!((out / pb.emitted[0] - 1.0).abs() < 0.05);
+    // Top lit, bottom dark (nothing below it to bounce light up).
+    let (mut top, mut bottom) = (0.0f32, 0.0f32);
+    for (i, v) in vs.voxels.iter().enumerate() {
+        if v.material[0] != white {
+            continue;
+        }
+        if v.normal.z > 0.9 {
+            top = top.max(sol.irradiance[2 * i][0]);
+        }
+        if v.normal.z < -0.5 {
+            bottom = bottom.max(sol.irradiance[2 * i][0]);
+        }
+    }
+    assert!(top > 0.0 && bottom == 0.0, "top {top}, bottom {bottom}");
+}
+
+#[test]
+fn every_shared_vox_file_loads_and_voxelises() {
+    let Some(dir) = data_dir() else { return };
+    let mut names: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "vox"))
+        .collect();
+    names.sort();
+    assert!(!names.is_empty());
+    for path in names {
+        let bytes = std::fs::read(&path).unwrap();
+        let v = voxrad::input::vox::parse(&bytes, &path.display().to_string()).unwrap();
+        let filled = v.labels.iter().filter(|&&l| l != 0).count();
+        let text = format!(
+            "[[objects]]\ntype = \"vox\"\npath = {:?}\nvoxel_size = 0.1\n",
+            path.display().to_string()
+        );
+        let scene = Scene::from_toml_str(&text, Path::new("scene.toml")).unwrap();
+        let res = scene.settings.resolution;
+        assert_eq!(Some(res), native_resolution(&scene));
+        let guess = estimate_voxels(&scene, res).unwrap();
+        let vs = voxelize(&scene, res).unwrap();
+        println!(
+            "{}: {:?} cells, {filled} filled, {} surface voxels (estimate {guess}), \
+             {} materials",
+            path.file_name().unwrap().to_string_lossy(),
+            v.dims,
+            vs.voxels.len(),
+            scene.materials.len()
+        );
+        assert_eq!(guess, vs.voxels.len() as u64);
+        assert!(!vs.voxels.is_empty());
+        assert!(
+            vs.voxels
+                .iter()
+                .all(|v| v.area[0].is_finite() && v.normal.is_normalized())
+        );
+    }
+}
+
+fn cube(n: u8, i: u8) -> Model {
+    let mut voxels = Vec::new();
+    for x in 0..n {
+        for y in 0..n {
+            for z in 0..n {
+                voxels.push(Voxel { x, y, z, i });
+            }
+        }
+    }
+    Model {
+        size: Size {
+            x: n as u32,
+            y: n as u32,
+            z: n as u32,
+        },
+        voxels,
+    }
+}
+
+fn dict(pairs: &[(&str, &str)]) -> Dict {
+    pairs
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect()
+}
+
+fn transform(child: u32, frame: &[(&str, &str)], attributes: &[(&str, &str)]) -> SceneNode {
+    SceneNode::Transform {
+        attributes: dict(attributes),
+        frames: vec![Frame::new(dict(frame))],
+        child,
+        layer_id: u32::MAX,
+    }
+}
+
+fn shape(model: u32) -> SceneNode {
+    SceneNode::Shape {
+        attributes: Dict::new(),
+        models: vec![ShapeModel {
+            model_id: model,
+            attributes: Dict::new(),
+        }],
+    }
+}
+
+#[test]
+fn scene_graph_places_rotates_and_hides_models() {
+    let rod = Model {
+        size: Size { x: 3, y: 1, z: 1 },
+        voxels: (0..3)
+            .map(|x| Voxel {
+                x,
+                y: 0,
+                z: 0,
+                i: 4,
+            })
+            .collect(),
+    };
+    let mut palette = dot_vox::DEFAULT_PALETTE.to_vec();
+    palette[4] = dot_vox::Color {
+        r: 255,
+        g: 0,
+        b: 0,
+        a: 255,
+    };
+    let data = DotVoxData {
+        version: 150,
+        index_map: dot_vox::DEFAULT_INDEX_MAP.to_vec(),
+        models: vec![cube(2, 0), rod],
+        palette,
+        materials: Vec::new(),
+        scenes: vec![
+            transform(1, &[], &[]),
+            SceneNode::Group {
+                attributes: Dict::new(),
+                children: vec![2, 4, 6],
+            },
+            // The cube's centre cell (1, 1, 1) at (10, 0, 0).
+            transform(3, &[("_t", "10 0 0")], &[]),
+            shape(0),
+            // The rod, x and y swapped, its centre cell (1, 0, 0) at (0, 0, 5).
+            transform(5, &[("_t", "0 0 5"), ("_r", "1")], &[]),
+            shape(1),
+            // A hidden copy of the cube far away.
+            transform(7, &[("_t", "300 300 300")], &[("_hidden", "1")]),
+            shape(0),
+        ],
+        layers: Vec::new(),
+    };
+    let mut bytes = Vec::new();
+    data.write_vox(&mut bytes).unwrap();
+    let v = voxrad::input::vox::parse(&bytes, "graph.vox").unwrap();
+    assert_eq!(v.min, [0, -1, -1]);
+    assert_eq!(v.dims, [11, 3, 7]);
+    let at = |p: [i64; 3]| {
+        let q = [0, 1, 2].map(|a| (p[a] - v.min[a]) as usize);
+        v.labels[(q[2] * 3 + q[1]) * 11 + q[0]]
+    };
+    for p in [[9, -1, -1], [10, 0, 0], [9, 0, -1]] {
+        assert_eq!(at(p), 1, "cube cell {p:?}");
+    }
+    for y in -1..=1 {
+        assert_eq!(at([0, y, 5]), 5, "rod cell y = {y}");
+    }
+    assert_eq!(v.labels.iter().filter(|&&l| l != 0).count(), 8 + 3);
+    assert_eq!(v.colours[5], [255, 0, 0, 255]);
+}
+
+/// A .vox file of the given chunks inside MAIN.
+fn vox_bytes(chunks: &[(&[u8; 4], Vec<u8>)]) -> Vec<u8> {
+    let mut children = Vec::new();
+    for (id, content) in chunks {
+        children.extend(*id);
+        children.extend((content.len() as u32).to_le_bytes());
+        children.extend(0u32.to_le_bytes());
+        children.extend(content);
+    }
+    let mut out = b"VOX ".to_vec();
+    out.extend(150u32.to_le_bytes());
+    out.extend(b"MAIN");
+    out.extend(0u32.to_le_bytes());
+    out.extend((children.len() as u32).to_le_bytes());
+    out.extend(children);
+    out
+}
+
+fn words(w: &[u32]) -> Vec<u8> {
+    w.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+#[test]
+fn hostile_vox_files_are_refused_with_one_line() {
+    let mut xyzi = words(&[1 << 31]);
+    xyzi.extend([0, 0, 0, 1]);
+    let mut outside = words(&[1]);
+    outside.extend([5, 0, 0, 1]);
+    let mut good = words(&[1]);
+    good.extend([0, 0, 0, 1]);
+    let valid = vox_bytes(&[(b"SIZE", words(&[2, 2, 2])), (b"XYZI", good.clone())]);
+    assert!(voxrad::input::vox::parse(&valid, "ok.vox").is_ok());
+    let mut lying_main = valid.clone();
+    lying_main[16..20].copy_from_slice(&u32::MAX.to_le_bytes());
+    let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+        ("empty", Vec::new(), "magic"),
+        (
+            "garbage",
+            b"VOX \x96\x00\x00\x00garbage!garbage!".to_vec(),
+            "chunk",
+        ),
+        ("truncated", valid[..valid.len() - 3].to_vec(), "claims"),
+        ("lying MAIN", lying_main, "claims"),
+        (
+            "2^31 voxels",
+            vox_bytes(&[(b"SIZE", words(&[256, 256, 256])), (b"XYZI", xyzi)]),
+            "claims 2147483648 voxels",
+        ),
+        (
+            "2^31 size",
+            vox_bytes(&[(b"SIZE", words(&[1 << 31, 1, 1])), (b"XYZI", good.clone())]),
+            "each side must be 1 to 256",
+        ),
+        (
+            "size 257",
+            vox_bytes(&[(b"SIZE", words(&[257, 1, 1])), (b"XYZI", good)]),
+            "each side must be 1 to 256",
+        ),
+        (
+            "voxel outside",
+            vox_bytes(&[(b"SIZE", words(&[2, 2, 2])), (b"XYZI", outside)]),
+            "outside its size",
+        ),
+        (
+            "no voxels",
+            vox_bytes(&[(b"SIZE", words(&[2, 2, 2])), (b"XYZI", words(&[0]))]),
+            "no visible voxels",
+        ),
+    ];
+    for (what, bytes, needle) in cases {
+        let e = voxrad::input::vox::parse(&bytes, "bad.vox").unwrap_err();
+        let msg = e.to_string();
+        assert!(e.is_input(), "{what}: {msg}");
+        assert!(
+            msg.starts_with("bad.vox: ") && !msg.contains('\n'),
+            "{what}: {msg}"
+        );
+        assert!(msg.contains(needle), "{what}: {msg:?} lacks {needle:?}");
+    }
+    // Every prefix of a valid file: an error or a model, never a panic.
+    for k in 0..valid.len() {
+        let _ = voxrad::input::vox::parse(&valid[..k], "prefix.vox");
+    }
+}
+
+fn write_scene(dir: &Path, body: &str) -> voxrad::Result<Scene> {
+    let path = dir.join("scene.toml");
+    std::fs::write(&path, body).unwrap();
+    Scene::load(path.to_str().unwrap())
+}
+
+#[test]
+fn volume_objects_load_and_refuse_bad_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 4 x 3 x 2 raw u8 volume: labels 1 and 2 and an unlisted 9.
+    let mut raw = vec![0u8; 24];
+    raw[0] = 1;
+    raw[5] = 2;
+    raw[23] = 9;
+    std::fs::write(dir.path().join("v.raw"), &raw).unwrap();
+    let head = "[[materials]]\nname = \"bone\"\nreflectance = [0.8, 0.8, 0.7]\n\
+                [[materials]]\nname = \"tissue\"\nreflectance = [0.6, 0.3, 0.3]\n\
+                [[objects]]\ntype = \"volume\"\npath = \"v.raw\"\n";
+    let ok = format!(
+        "{head}dims = [4, 3, 2]\ndtype = \"u8\"\nvoxel_size = 0.5\ntranslate = [1, 2, 3]\n\
+         labels = {{ 1 = \"bone\", 2 = \"tissue\" }}\n"
+    );
+    let s = write_scene(dir.path(), &ok).unwrap();
+    assert_eq!(s.solids.len(), 1);
+    let solid = &s.solids[0];
+    assert_eq!(solid.dims, [4, 3, 2]);
+    assert_eq!(solid.origin, DVec3::new(1.0, 2.0, 3.0));
+    assert_eq!(
+        solid.labels.iter().filter(|&&l| l != 0).count(),
+        2,
+        "9 is unlisted"
+    );
+    assert_eq!(s.settings.resolution, 4);
+    let vs = voxelize(&s, s.settings.resolution).unwrap();
+    assert_eq!(vs.voxels.len(), 2);
+    assert!(
+        vs.voxels
+            .iter()
+            .all(|v| v.material[1] == NO_MATERIAL || v.two_sided())
+    );
+    // With `default`, label 9 gets a material too.
+    let with_default = ok.replace("2 = \"tissue\" }", "2 = \"tissue\", default = \"bone\" }");
+    let s = write_scene(dir.path(), &with_default).unwrap();
+    assert_eq!(s.solids[0].labels.iter().filter(|&&l| l != 0).count(), 3);
+    // An explicit resolution resamples.
+    let s = write_scene(dir.path(), &format!("[voxels]\nresolution = 8\n{ok}")).unwrap();
+    let vs = voxelize(&s, s.settings.resolution).unwrap();
+    assert!((vs.grid.voxel_size - 0.25).abs() < 1e-9);
+
+    let bad = |text: String, needle: &str| {
+        let e = write_scene(dir.path(), &text).unwrap_err();
+        let msg = e.to_string();
+        assert!(e.is_input(), "{msg}");
+        assert!(!msg.contains('\n') && msg.contains("scene.toml:"), "{msg}");
+        assert!(msg.contains(needle), "{msg:?} lacks {needle:?}");
+    };
+    bad(
+        ok.replace("[4, 3, 2]", "[4, 3, 3]"),
+        "24 data bytes, but dimensions [4, 3, 3] of u8 need 36",
+    );
+    bad(
+        ok.replace("[4, 3, 2]", "[4000000, 3000000, 2000000]"),
+        "exceed",
+    );
+    bad(
+        ok.replace("voxel_size = 0.5", "voxel_size = nan"),
+        "voxel_size: must be a finite",
+    );
+    bad(
+        ok.replace("voxel_size = 0.5", "voxel_size = inf"),
+        "voxel_size: must be a finite",
+    );
+    bad(
+        ok.replace("voxel_size = 0.5", "voxel_size = [1, 1, 2]"),
+        "voxels are cubes",
+    );
+    bad(
+        ok.replace("[1, 2, 3]", "[1, nan, 3]"),
+        "objects[0].translate",
+    );
+    bad(
+        ok.replace("[1, 2, 3]", "[1, -inf, 3]"),
+        "objects[0].translate",
+    );
+    bad(ok.replace("\"u8\"", "\"f32\""), "unknown dtype");
+    bad(
+        ok.replace("\"tissue\" }", "\"skin\" }"),
+        "unknown material \"skin\"",
+    );
+    bad(
+        ok.replace("1 = \"bone\"", "0 = \"bone\""),
+        "label 0 is empty",
+    );
+    bad(
+        ok.replace("dtype = \"u8\"\n", ""),
+        "both `dims` and `dtype`",
+    );
+    bad(ok.replace("v.raw", "missing.raw"), "cannot read");
+    // An .npy whose shape lies about its data.
+    let mut npy = b"\x93NUMPY\x01\x00".to_vec();
+    let header = "{'descr': '|u1', 'fortran_order': False, 'shape': (1000, 1000, 1000), }\n";
+    npy.extend((header.len() as u16).to_le_bytes());
+    npy.extend(header.as_bytes());
+    npy.extend([1u8; 8]);
+    std::fs::write(dir.path().join("lie.npy"), &npy).unwrap();
+    let npy_scene = format!("{head}labels = {{ 1 = \"bone\" }}\n").replace("v.raw", "lie.npy");
+    bad(
+        npy_scene,
+        "8 data bytes, but dimensions [1000, 1000, 1000] of u8 need 1000000000",
+    );
+}
+
+#[test]
+fn vox_objects_take_palette_colours_or_an_override() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut good = words(&[2]);
+    good.extend([0, 0, 0, 1, 1, 0, 0, 2]);
+    let bytes = vox_bytes(&[(b"SIZE", words(&[2, 1, 1])), (b"XYZI", good)]);
+    std::fs::write(dir.path().join("m.vox"), &bytes).unwrap();
+    let text = "[[objects]]\ntype = \"vox\"\npath = \"m.vox\"\nvoxel_size = 2\n";
+    let s = write_scene(dir.path(), text).unwrap();
+    assert_eq!(s.materials.len(), 2, "one material per palette entry used");
+    assert!(
+        s.materials
+            .iter()
+            .all(|m| m.reflectance.iter().all(|&r| r <= 0.99))
+    );
+    assert_eq!(s.solids[0].bounds().1, DVec3::new(4.0, 2.0, 2.0));
+    let text = format!(
+        "[[materials]]\nname = \"w\"\nreflectance = [0.5, 0.5, 0.5]\n{text}material = \"w\"\n"
+    );
+    let s = write_scene(dir.path(), &text).unwrap();
+    assert_eq!(s.materials.len(), 1);
+    std::fs::write(dir.path().join("m.vox"), &bytes[..bytes.len() - 2]).unwrap();
+    let e = write_scene(dir.path(), &text).unwrap_err();
+    assert!(
+        e.is_input() && e.to_string().contains("m.vox: chunk"),
+        "{e}"
+    );
+}
