@@ -8,7 +8,8 @@
 //!
 //! **Normals.** An integral invariant: `n ~ -sum_q w(|q - p|) (q - p)` over the solid
 //! cells `q` of a ball of radius [`RADIUS`] around `p` (Gaussian weights), i.e. away from
-//! the local solid centroid. Where that sum vanishes the exposed 6-faces decide. A voxel
+//! the local solid centroid. Where that sum vanishes the exposed 6-faces decide. Inside a
+//! flat axis-aligned patch the face normal is kept exactly (see `flat_face`). A voxel
 //! exposed on two opposite faces (a wall one voxel thin) has no preferred side: it becomes
 //! two-sided, normal along that axis, with the same material both sides.
 //!
@@ -231,7 +232,9 @@ fn estimate(
     }
     let faces: DVec3 = exposed.iter().sum();
     let integral = -moment;
-    let n = if integral.length() > 1e-6 * wsum && integral.dot(empty26) > 0.0 {
+    let n = if let Some(f) = flat_face(&at, &exposed) {
+        f
+    } else if integral.length() > 1e-6 * wsum && integral.dot(empty26) > 0.0 {
         integral
     } else if faces.length() > 0.0 {
         faces
@@ -275,6 +278,31 @@ fn estimate(
         },
         plane_key: (code, false, (offset * 2.0).round() as i64),
     }
+}
+
+/// The face normal of a voxel in the middle of a flat axis-aligned patch: its only
+/// exposed face is `f`, and so is that of each of its 8 neighbours in the face's plane.
+/// Such a voxel is on a flat face, whatever the ball sees beyond it: voxel models are
+/// mostly flat faces with sharp edges, which the ball alone would round over its
+/// radius (a 16-voxel cube's top came out tilted up to 27 degrees two voxels in).
+fn flat_face(at: &impl Fn([i64; 3]) -> bool, exposed: &[DVec3]) -> Option<DVec3> {
+    let [f] = exposed else { return None };
+    let a = (0..3).find(|&a| f[a] != 0.0)?;
+    let (u, v) = ((a + 1) % 3, (a + 2) % 3);
+    let up = f[a] as i64;
+    for du in -1..=1i64 {
+        for dv in -1..=1i64 {
+            let mut d = [0i64; 3];
+            d[u] = du;
+            d[v] = dv;
+            let mut above = d;
+            above[a] += up;
+            if !at(d) || at(above) {
+                return None;
+            }
+        }
+    }
+    Some(*f)
 }
 
 /// Give every estimated voxel its plane id (one per distinct plane key, in first-seen

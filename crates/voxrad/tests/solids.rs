@@ -560,3 +560,59 @@ fn vox_objects_take_palette_colours_or_an_override() {
         "{e}"
     );
 }
+
+#[test]
+fn a_solid_cubes_flat_top_receives_the_form_factor() {
+    // A 16^3 cube under a wide emitter: each voxel of its flat top receives what a point
+    // of the face receives from the rectangle (no self-shadowing between voxels of one
+    // face, heights right).
+    let mut s = Scene::new("cube");
+    let white = s.add_material("white", [0.5; 3], [0.0; 3]);
+    let light = s.add_material("light", [0.0; 3], [1.0; 3]);
+    s.solids.push(Solid {
+        origin: DVec3::ZERO,
+        voxel_size: 1.0,
+        dims: [16; 3],
+        labels: vec![1; 16 * 16 * 16],
+        materials: vec![u32::MAX, white],
+    });
+    s.add_quad(
+        [
+            DVec3::new(-12.0, -12.0, 24.0),
+            DVec3::new(-12.0, 28.0, 24.0),
+            DVec3::new(28.0, 28.0, 24.0),
+            DVec3::new(28.0, -12.0, 24.0),
+        ],
+        light,
+        false,
+    );
+    let (vs, sol) = run(&s, native_resolution(&s).unwrap(), 3000, 1);
+    // The point-to-parallel-rectangle form factor, summed over the four corner rectangles.
+    let corner = |a: f64, b: f64, h: f64| {
+        let (x, y) = (a / h, b / h);
+        let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+        (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * std::f64::consts::PI)
+    };
+    let (mut top, mut worst) = (0, 0.0f64);
+    for (i, v) in vs.voxels.iter().enumerate() {
+        if v.material[0] != white || v.normal.z != 1.0 {
+            continue;
+        }
+        top += 1;
+        let c = vs.grid.center(v.pos);
+        let h = 24.0 - (c.z + 0.5 * vs.grid.voxel_size);
+        let f = corner(c.x + 12.0, c.y + 12.0, h)
+            + corner(28.0 - c.x, c.y + 12.0, h)
+            + corner(c.x + 12.0, 28.0 - c.y, h)
+            + corner(28.0 - c.x, 28.0 - c.y, h);
+        let got = sol.irradiance[2 * i][0] as f64;
+        worst = worst.max((got / f - 1.0).abs());
+    }
+    println!(
+        "cube top: {top} flat voxels, irradiance within {:.2} % of the form factor",
+        100.0 * worst
+    );
+    // Only the rim (45-degree normals at the edges) differs from the face's normal.
+    assert_eq!(top, 14 * 14);
+    assert!(worst < 0.05, "{worst}");
+}
