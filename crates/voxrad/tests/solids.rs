@@ -616,3 +616,54 @@ fn a_solid_cubes_flat_top_receives_the_form_factor() {
     assert_eq!(top, 14 * 14);
     assert!(worst < 0.05, "{worst}");
 }
+
+#[test]
+fn emissive_matl_gives_emission_strength_times_ten_to_the_flux() {
+    let mut palette = dot_vox::DEFAULT_PALETTE.to_vec();
+    palette[0] = dot_vox::Color {
+        r: 255,
+        g: 128,
+        b: 0,
+        a: 255,
+    };
+    let data = DotVoxData {
+        version: 200,
+        index_map: dot_vox::DEFAULT_INDEX_MAP.to_vec(),
+        models: vec![cube(2, 0)],
+        palette,
+        materials: vec![dot_vox::Material {
+            id: 1,
+            properties: dict(&[
+                ("_type", "_emit"),
+                ("_emit", "2"),
+                ("_flux", "1"),
+                ("_ldr", "0.5"),
+            ]),
+        }],
+        scenes: Vec::new(),
+        layers: Vec::new(),
+    };
+    let mut bytes = Vec::new();
+    data.write_vox(&mut bytes).unwrap();
+    let v = voxrad::input::vox::parse(&bytes, "lamp.vox").unwrap();
+    assert_eq!(v.emission[1], 20.0);
+    assert!(
+        v.emission
+            .iter()
+            .enumerate()
+            .all(|(l, &e)| l == 1 || e == 0.0)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("lamp.vox"), &bytes).unwrap();
+    let s = write_scene(
+        dir.path(),
+        "[[objects]]\ntype = \"vox\"\npath = \"lamp.vox\"\n",
+    )
+    .unwrap();
+    let m = &s.materials[0];
+    let pi = std::f32::consts::PI;
+    assert_eq!(m.emission[0], pi * 20.0);
+    assert!((m.emission[1] - pi * 20.0 * voxrad::input::vox::srgb_to_linear(128)).abs() < 1e-4);
+    assert_eq!(m.emission[2], 0.0);
+    assert_eq!(m.reflectance[0], 0.99, "capped");
+}

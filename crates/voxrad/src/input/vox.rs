@@ -379,11 +379,12 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<VoxVolume> {
             let Some(m) = by_id.get(&l).filter(|m| m.material_type() == Some("_emit")) else {
                 return 0.0;
             };
+            // Capped so that the product stays finite in f32 whatever the file says.
             let emit = m
                 .emission()
                 .filter(|e| e.is_finite())
                 .unwrap_or(0.0)
-                .max(0.0);
+                .clamp(0.0, 1e6);
             let flux = m
                 .radiant_flux()
                 .filter(|f| f.is_finite())
