@@ -667,3 +667,48 @@ fn emissive_matl_gives_emission_strength_times_ten_to_the_flux() {
     assert_eq!(m.emission[2], 0.0);
     assert_eq!(m.reflectance[0], 0.99, "capped");
 }
+
+#[test]
+fn models_spread_beyond_256_load_and_hidden_layers_are_skipped() {
+    let on_layer = |child: u32, t: &str, layer_id: u32| SceneNode::Transform {
+        attributes: Dict::new(),
+        frames: vec![Frame::new(dict(&[("_t", t)]))],
+        child,
+        layer_id,
+    };
+    let data = DotVoxData {
+        version: 200,
+        index_map: dot_vox::DEFAULT_INDEX_MAP.to_vec(),
+        models: vec![cube(2, 0)],
+        palette: dot_vox::DEFAULT_PALETTE.to_vec(),
+        materials: Vec::new(),
+        scenes: vec![
+            transform(1, &[], &[]),
+            SceneNode::Group {
+                attributes: Dict::new(),
+                children: vec![2, 4, 6],
+            },
+            on_layer(3, "0 0 0", 0),
+            shape(0),
+            on_layer(5, "400 0 300", 0),
+            shape(0),
+            // On the hidden layer 1: skipped.
+            on_layer(7, "-900 0 0", 1),
+            shape(0),
+        ],
+        layers: vec![
+            dot_vox::Layer {
+                attributes: Dict::new(),
+            },
+            dot_vox::Layer {
+                attributes: dict(&[("_hidden", "1")]),
+            },
+        ],
+    };
+    let mut bytes = Vec::new();
+    data.write_vox(&mut bytes).unwrap();
+    let v = voxrad::input::vox::parse(&bytes, "wide.vox").unwrap();
+    assert_eq!(v.min, [-1, -1, -1]);
+    assert_eq!(v.dims, [402, 2, 302]);
+    assert_eq!(v.labels.iter().filter(|&&l| l != 0).count(), 16);
+}
