@@ -15,12 +15,14 @@
 //! * [`solver`]: Jacobi iterations (bounces); each pass walks the lines (module `sweep`:
 //!   one walk per direction pair, parallel over blocks of lines). [`reference`] is the
 //!   brute-force oracle.
-//! * [`render`]: ray-cast images of a solution; [`io`]: PLY, stats and atomic file output.
+//! * [`render`]: ray-cast images of a solution; [`io`]: PLY, stats and atomic file output;
+//!   [`export`]: baked outputs for other tools (MagicaVoxel, glTF, baked meshes, NumPy).
 //! * [`checkpoint`]: the solver state saved between bounces, to stop and resume long solves.
 
 pub mod checkpoint;
 pub mod directions;
 pub mod error;
+pub mod export;
 pub mod io;
 pub mod lines;
 pub mod order;
