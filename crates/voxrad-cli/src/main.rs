@@ -34,7 +34,8 @@ struct Cli {
 enum Command {
     /// Solve a scene and render it from its camera to PNG (and optionally EXR).
     Render(RenderArgs),
-    /// Solve a scene and write the lit voxels as a PLY point cloud.
+    /// Solve a scene and write the lit voxels: PLY point cloud, MagicaVoxel .vox or glTF;
+    /// optionally also the scene's triangles with baked lighting, and NumPy arrays.
     Solve(SolveArgs),
     /// List the built-in scenes.
     Scenes,
@@ -118,12 +119,22 @@ struct RenderArgs {
 struct SolveArgs {
     #[command(flatten)]
     common: Common,
-    /// Output PLY [default: <scene name>.ply in the current directory].
+    /// Output file; its extension picks the format: .ply (point cloud), .vox
+    /// (MagicaVoxel, lit palette), .glb or .gltf (voxel faces with vertex colours)
+    /// [default: <scene name>.ply in the current directory].
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Write an ASCII PLY instead of binary little-endian.
+    /// Write an ASCII PLY instead of binary little-endian (PLY output only).
     #[arg(long)]
     ascii: bool,
+    /// Also write the scene's triangles, subdivided to about a voxel, with the radiosity
+    /// baked into each vertex: .ply, .glb or .gltf.
+    #[arg(long, value_name = "FILE")]
+    baked_mesh: Option<PathBuf>,
+    /// Also write per voxel side NumPy arrays into DIR (created if missing):
+    /// positions.npy, normals.npy, radiosity.npy, irradiance.npy, voxel_side.npy.
+    #[arg(long, value_name = "DIR")]
+    npy: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -308,7 +319,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
 
     with_threads(common.threads, || {
         let start = Instant::now();
-        let solved = solve_scene(common, start, &image_bytes)?;
+        let solved = solve_scene(common, start, &|scene| Ok(image_bytes(scene)))?;
         let image = voxrad::render::render(
             &solved.voxels,
             &solved.solution,
@@ -326,31 +337,90 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
 }
 
 fn solve(args: &SolveArgs) -> anyhow::Result<()> {
+    use voxrad::export::{self, GltfKind, MeshFormat, VoxelFormat};
     let common = &args.common;
     validate_common(common)?;
     let output = args
         .output
         .clone()
         .unwrap_or_else(|| default_output(&common.scene, "ply"));
+    // Formats and paths are checked before any work: a typo must not cost a solve.
+    let format = VoxelFormat::from_path(&output)?;
+    if args.ascii && format != VoxelFormat::Ply {
+        return Err(input(format!(
+            "--ascii: only for PLY output, not {}",
+            output.display()
+        )));
+    }
+    if let Some(mesh) = &args.baked_mesh {
+        MeshFormat::from_path(mesh)?;
+    }
+    if let Some(dir) = &args.npy {
+        export::check_npy_dir(dir)?;
+    }
     let outputs = [
         Some(&output),
+        args.baked_mesh.as_ref(),
         common.stats.as_ref(),
         common.checkpoint.as_ref(),
     ];
     check_outputs(outputs.into_iter().flatten())?;
+    // Beyond the solve: the PLY and the arrays are streamed from the solution; a glTF
+    // mesh holds about two faces of four 48-byte vertices a voxel, a baked mesh about
+    // one welded vertex (and its share of the weld table) per voxel of its surface.
+    let extra_bytes = |scene: &Scene| -> anyhow::Result<u64> {
+        if args.baked_mesh.is_some() && scene.triangles.is_empty() {
+            return Err(input(format!(
+                "--baked-mesh: {} has no triangles to bake (only voxel solids)",
+                scene.name
+            )));
+        }
+        let per_voxel = match format {
+            VoxelFormat::Glb | VoxelFormat::Gltf => 600,
+            VoxelFormat::Ply | VoxelFormat::Vox => 0,
+        } + if args.baked_mesh.is_some() { 200 } else { 0 };
+        if per_voxel == 0 {
+            return Ok(0);
+        }
+        let voxels = voxrad::voxelize::estimate_voxels(scene, scene.settings.resolution)?;
+        Ok(voxels.saturating_mul(per_voxel))
+    };
 
     with_threads(common.threads, || {
         let start = Instant::now();
-        // The PLY is streamed: nothing beyond the solve.
-        let solved = solve_scene(common, start, &|_| 0)?;
-        voxrad::io::write_ply(
-            &output,
-            &solved.voxels,
-            &solved.solution,
-            args.ascii,
-            common.exposure,
-        )?;
-        finish(common, &solved, start, &[&output])
+        let solved = solve_scene(common, start, &extra_bytes)?;
+        let (voxels, solution) = (&solved.voxels, &solved.solution);
+        match format {
+            VoxelFormat::Ply => {
+                voxrad::io::write_ply(&output, voxels, solution, args.ascii, common.exposure)?
+            }
+            VoxelFormat::Vox => export::write_vox(&output, voxels, solution, common.exposure)?,
+            VoxelFormat::Glb => {
+                export::write_gltf(&output, voxels, solution, GltfKind::Glb, common.exposure)?
+            }
+            VoxelFormat::Gltf => {
+                export::write_gltf(&output, voxels, solution, GltfKind::Json, common.exposure)?
+            }
+        }
+        let mut wrote = vec![&output];
+        if let Some(path) = &args.baked_mesh {
+            let mesh = export::bake_mesh(&solved.scene, voxels, solution, 1.0);
+            if mesh.unmatched > 0 && !common.quiet {
+                eprintln!(
+                    "warning: {path}: {} of {} vertices found no voxel of their surface and are black",
+                    mesh.unmatched,
+                    mesh.positions.len(),
+                    path = path.display()
+                );
+            }
+            export::write_baked_mesh(path, &mesh, common.exposure)?;
+            wrote.push(path);
+        }
+        if let Some(dir) = &args.npy {
+            export::write_npy(dir, voxels, solution)?;
+            wrote.push(dir);
+        }
+        finish(common, &solved, start, &wrote)
     })
 }
 
@@ -373,7 +443,7 @@ struct Solved {
 fn solve_scene(
     common: &Common,
     start: Instant,
-    extra_bytes: &dyn Fn(&Scene) -> u64,
+    extra_bytes: &dyn Fn(&Scene) -> anyhow::Result<u64>,
 ) -> anyhow::Result<Solved> {
     let mut scene = Scene::load(&common.scene)?;
     let settings = &mut scene.settings;
@@ -391,9 +461,10 @@ fn solve_scene(
     let guess = voxrad::voxelize::estimate_voxels(&scene, settings.resolution)?;
     let (min, max) = scene.bounds();
     let grid = Grid::for_bounds(min, max, settings.resolution)?;
+    let extra = extra_bytes(&scene)?;
     let needed = |voxels: u64, dims| {
         voxrad::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
-            .saturating_add(extra_bytes(&scene))
+            .saturating_add(extra)
     };
     let what = |voxels: String| {
         format!(

@@ -115,8 +115,11 @@ pub fn display_colour(b: [f32; 3], exposure_ev: f32) -> [u8; 3] {
 /// sRGB-encodes itself.
 pub fn linear_colour(b: [f32; 3], exposure_ev: f32) -> [f32; 3] {
     let scale = exposure_ev.exp2() * std::f32::consts::FRAC_1_PI;
-    // `max` first: NaN becomes 0.
-    b.map(|c| (c * scale).max(0.0).min(1.0))
+    b.map(|c| {
+        let v = c * scale;
+        // Not `clamp`: NaN becomes 0.
+        if v > 0.0 { v.min(1.0) } else { 0.0 }
+    })
 }
 
 const AXES: [Vec3; 6] = [
@@ -190,7 +193,7 @@ pub fn quantize(colours: &[[u8; 3]], max: usize) -> (Vec<[u8; 3]>, Vec<usize>) {
             })
             .fold((-1.0, 0), |best, e| if e.0 > best.0 { e } else { best })
     };
-    let mut boxes: Vec<std::ops::Range<usize>> = vec![0..unique.len()];
+    let mut boxes: Vec<std::ops::Range<usize>> = std::iter::once(0..unique.len()).collect();
     while boxes.len() < max {
         // The widest box that still holds two colours; ties to the first.
         let Some((b, (_, channel))) = boxes
@@ -648,6 +651,8 @@ fn gltf_root(
     let material = root.push(material::Material {
         double_sided,
         name: Some("baked".into()),
+        // The update is needed where another crate turns on more material extensions.
+        #[allow(clippy::needless_update)]
         extensions: Some(gltf_json::extensions::material::Material {
             unlit: Some(gltf_json::extensions::material::Unlit {}),
             ..Default::default()

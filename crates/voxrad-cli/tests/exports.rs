@@ -1,0 +1,226 @@
+//! End-to-end tests of `voxrad solve`'s baked exports: `.vox`, `.glb`, `.gltf`, the baked
+//! mesh and the NumPy arrays, read back with the crates other tools use.
+//!
+//! The cornell box at resolution 24, 200 directions and 2 bounces: small but lit.
+
+use std::path::Path;
+
+use tempfile::TempDir;
+
+mod common;
+use common::{assert_ok, files, stderr, voxrad};
+
+const LOW: [&str; 7] = [
+    "cornell",
+    "--resolution",
+    "24",
+    "--directions",
+    "200",
+    "--bounces",
+    "2",
+];
+
+/// `voxrad solve cornell <LOW> extra...` in a fresh folder.
+fn solve(extra: &[&str]) -> TempDir {
+    let dir = TempDir::new().unwrap();
+    let mut args = vec!["solve"];
+    args.extend(LOW);
+    args.extend(extra);
+    let out = voxrad(dir.path(), &args);
+    assert_ok(&out);
+    dir
+}
+
+/// An NPY v1.0 file's dtype, shape and data.
+fn npy(path: &Path) -> (String, Vec<usize>, Vec<u8>) {
+    let bytes = std::fs::read(path).unwrap();
+    assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00", "{}", path.display());
+    let len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    let header = std::str::from_utf8(&bytes[10..10 + len]).unwrap();
+    let field = |key: &str, open: char, close: char| {
+        let rest = &header[header.find(key).unwrap() + key.len()..];
+        let rest = &rest[rest.find(open).unwrap() + 1..];
+        rest[..rest.find(close).unwrap()].to_string()
+    };
+    let shape = field("'shape'", '(', ')')
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| s.trim().parse().unwrap())
+        .collect();
+    (
+        field("'descr'", '\'', '\''),
+        shape,
+        bytes[10 + len..].to_vec(),
+    )
+}
+
+fn f32s(data: &[u8]) -> Vec<f32> {
+    data.chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
+#[test]
+fn vox_and_npy_in_one_run() {
+    let dir = solve(&["-o", "box.vox", "--npy", "arrays", "-q"]);
+    assert_eq!(files(dir.path()), ["arrays", "box.vox"]);
+
+    let data = dot_vox::load_bytes(&std::fs::read(dir.path().join("box.vox")).unwrap()).unwrap();
+    let voxels: Vec<_> = data.models.iter().flat_map(|m| &m.voxels).collect();
+    let used: std::collections::HashSet<u8> = voxels.iter().map(|v| v.i).collect();
+    assert!(
+        used.len() <= 255 && used.len() > 3,
+        "{} colours",
+        used.len()
+    );
+    // The light is the brightest colour in the box, brighter than the darkest.
+    let lum = |i: u8| {
+        let c = data.palette[i as usize];
+        u32::from(c.r) + u32::from(c.g) + u32::from(c.b)
+    };
+    let (lo, hi) = used
+        .iter()
+        .map(|&i| lum(i))
+        .fold((u32::MAX, 0), |(lo, hi), l| (lo.min(l), hi.max(l)));
+    assert!(hi > lo + 100, "{lo} .. {hi}");
+
+    let arrays = dir.path().join("arrays");
+    assert_eq!(
+        files(&arrays),
+        [
+            "irradiance.npy",
+            "normals.npy",
+            "positions.npy",
+            "radiosity.npy",
+            "voxel_side.npy"
+        ]
+    );
+    let (descr, shape, data) = npy(&arrays.join("voxel_side.npy"));
+    assert_eq!(descr, "<u4");
+    assert_eq!(shape[1], 2);
+    let rows = shape[0];
+    let ints: Vec<u32> = data
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    // One .vox voxel per exported voxel, one array row per lit side.
+    let distinct: std::collections::HashSet<u32> = ints.chunks(2).map(|r| r[0]).collect();
+    assert_eq!(distinct.len(), voxels.len());
+    for name in ["positions", "normals", "radiosity", "irradiance"] {
+        let (descr, shape, data) = npy(&arrays.join(format!("{name}.npy")));
+        assert_eq!((descr.as_str(), shape), ("<f4", vec![rows, 3]), "{name}");
+        let values = f32s(&data);
+        assert_eq!(values.len(), rows * 3);
+        assert!(values.iter().all(|v| v.is_finite()), "{name}");
+    }
+    // Centres inside the box (millimetres), give or take the margin voxels.
+    let (_, _, data) = npy(&arrays.join("positions.npy"));
+    for p in f32s(&data).chunks(3) {
+        assert!(p.iter().all(|&c| (-60.0..620.0).contains(&c)), "{p:?}");
+    }
+}
+
+/// Read a glTF or GLB file and check the voxel-surface contract; returns the positions.
+fn read_gltf(path: &Path) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let (doc, buffers, _) = gltf::import(path).unwrap();
+    assert_eq!(doc.meshes().count(), 1);
+    let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+    let reader = prim.reader(|b| Some(&buffers[b.index()]));
+    let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+    let colours: Vec<[f32; 3]> = reader.read_colors(0).unwrap().into_rgb_f32().collect();
+    let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
+    assert!(!positions.is_empty());
+    assert_eq!(colours.len(), positions.len());
+    assert_eq!(indices.len() % 3, 0);
+    assert!(indices.iter().all(|&i| (i as usize) < positions.len()));
+    assert!(colours.iter().flatten().all(|c| (0.0..=1.0).contains(c)));
+    (positions, colours)
+}
+
+#[test]
+fn glb_and_gltf_voxel_surfaces() {
+    let dir = solve(&["-o", "box.glb", "-q"]);
+    let (positions, colours) = read_gltf(&dir.path().join("box.glb"));
+    for p in &positions {
+        assert!(p.iter().all(|&c| (-60.0..620.0).contains(&c)), "{p:?}");
+    }
+    // Some faces are lit, and the light is much brighter than the darkest lit face.
+    let lum = |c: &[f32; 3]| c.iter().sum::<f32>();
+    assert!(colours.iter().map(lum).fold(0.0, f32::max) > 1.0);
+
+    let dir2 = solve(&["-o", "box.gltf", "-q"]);
+    assert_eq!(files(dir2.path()), ["box.gltf"]);
+    let (again, colours2) = read_gltf(&dir2.path().join("box.gltf"));
+    // The same solve: the same mesh in both encodings.
+    assert_eq!(again, positions);
+    assert_eq!(colours2, colours);
+}
+
+#[test]
+fn baked_mesh_as_ply_and_glb() {
+    let dir = solve(&["-o", "v.ply", "--baked-mesh", "mesh.ply"]);
+    let bytes = std::fs::read(dir.path().join("mesh.ply")).unwrap();
+    let end = bytes
+        .windows(11)
+        .position(|w| w == b"end_header\n")
+        .unwrap()
+        + 11;
+    let header = std::str::from_utf8(&bytes[..end]).unwrap();
+    let count = |element: &str| -> usize {
+        header
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("element {element} ")))
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (vertices, faces) = (count("vertex"), count("face"));
+    // The cornell box has 32 triangles; subdivided to about a voxel there are far more.
+    assert!(faces > 32 * 10, "{faces}");
+    assert_eq!(bytes.len() - end, vertices * (9 * 4 + 3) + faces * 13);
+    let body = &bytes[end..];
+    for k in 0..vertices {
+        let floats = f32s(&body[k * 39..k * 39 + 36]);
+        assert!(
+            floats.iter().all(|f| f.is_finite()),
+            "vertex {k}: {floats:?}"
+        );
+    }
+
+    let dir = solve(&["-o", "v.vox", "--baked-mesh", "mesh.glb", "-q"]);
+    assert_eq!(files(dir.path()), ["mesh.glb", "v.vox"]);
+    let (positions, _) = read_gltf(&dir.path().join("mesh.glb"));
+    assert_eq!(positions.len(), vertices);
+}
+
+/// Exit code 2, one `error:` line naming `expect`, and nothing written.
+fn assert_refused(args: &[&str], expect: &str) {
+    let dir = TempDir::new().unwrap();
+    std::fs::write(dir.path().join("file"), b"x").unwrap();
+    let mut all = vec!["solve"];
+    all.extend(LOW);
+    all.extend(args);
+    let out = voxrad(dir.path(), &all);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    assert!(
+        err.starts_with("error: ") && err.contains(expect),
+        "{args:?}: {expect:?} not in {err}"
+    );
+    assert_eq!(files(dir.path()), ["file"], "{args:?}: something written");
+}
+
+#[test]
+fn bad_export_paths_fail_before_any_work() {
+    assert_refused(&["-o", "out.obj"], "out.obj: unknown output format");
+    assert_refused(&["-o", "noext"], "use .ply, .vox, .glb or .gltf");
+    assert_refused(&["-o", "out.vox", "--ascii"], "--ascii");
+    assert_refused(
+        &["--baked-mesh", "m.vox"],
+        "m.vox: unknown baked mesh format",
+    );
+    assert_refused(&["--baked-mesh", "gone/m.ply"], "gone");
+    assert_refused(&["--npy", "file"], "not a directory");
+    assert_refused(&["--npy", "gone/arrays"], "gone");
+}
