@@ -224,3 +224,90 @@ fn bad_export_paths_fail_before_any_work() {
     assert_refused(&["--npy", "file"], "not a directory");
     assert_refused(&["--npy", "gone/arrays"], "gone");
 }
+
+/// A real scanned mesh (curved, finely cut, noisy normals): every baked vertex finds
+/// voxels of its surface, and the side facing the light is brighter than the far side.
+#[test]
+fn baked_bunny_from_shared_data() {
+    let bunny = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/meshes/stanford-bunny.obj");
+    if !bunny.is_file() {
+        println!("skipped: {} is absent", bunny.display());
+        return;
+    }
+    let dir = TempDir::new().unwrap();
+    // The bunny spans about x -0.09..0.06, y 0.03..0.19; an emitter above it, facing down.
+    let toml = format!(
+        r#"
+[[materials]]
+name = "white"
+reflectance = [0.7, 0.7, 0.7]
+
+[[materials]]
+name = "light"
+reflectance = [0.0, 0.0, 0.0]
+emission = [10.0, 10.0, 10.0]
+
+[[objects]]
+type = "mesh"
+path = "{}"
+material = "white"
+
+[[objects]]
+type = "quad"
+material = "light"
+vertices = [[-0.1, 0.25, -0.1], [0.1, 0.25, -0.1], [0.1, 0.25, 0.1], [-0.1, 0.25, 0.1]]
+"#,
+        bunny.display()
+    );
+    std::fs::write(dir.path().join("bunny.toml"), toml).unwrap();
+    let out = voxrad(
+        dir.path(),
+        &[
+            "solve",
+            "bunny.toml",
+            "--resolution",
+            "48",
+            "--directions",
+            "200",
+            "--bounces",
+            "1",
+            "-o",
+            "b.ply",
+            "--baked-mesh",
+            "m.glb",
+        ],
+    );
+    assert_ok(&out);
+    assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
+    let (doc, buffers, _) = gltf::import(dir.path().join("m.glb")).unwrap();
+    let prim = doc.meshes().next().unwrap().primitives().next().unwrap();
+    let reader = prim.reader(|b| Some(&buffers[b.index()]));
+    let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+    let normals: Vec<[f32; 3]> = reader.read_normals().unwrap().collect();
+    let colours: Vec<[f32; 3]> = reader.read_colors(0).unwrap().into_rgb_f32().collect();
+    // The emitter (y = 0.25) is baked too: saturated white.
+    let light: Vec<usize> = (0..positions.len())
+        .filter(|&k| positions[k][1] > 0.2)
+        .collect();
+    assert!(!light.is_empty() && light.iter().all(|&k| colours[k] == [1.0; 3]));
+    // The bunny, welded: far fewer vertices than three per triangle (69 451 triangles).
+    let body = positions.len() - light.len();
+    assert!(body < 69_451, "{body}");
+    let mean = |up: bool| {
+        let sel: Vec<f32> = (0..normals.len())
+            .filter(|&k| positions[k][1] < 0.2)
+            .filter(|&k| {
+                if up {
+                    normals[k][1] > 0.7
+                } else {
+                    normals[k][1] < -0.7
+                }
+            })
+            .map(|k| colours[k].iter().sum())
+            .collect();
+        sel.iter().sum::<f32>() / sel.len() as f32
+    };
+    let (top, bottom) = (mean(true), mean(false));
+    assert!(top > 2.0 * bottom, "top {top}, bottom {bottom}");
+}

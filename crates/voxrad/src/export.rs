@@ -743,20 +743,30 @@ const BAKE_PLANE_DISTANCE: f64 = 0.9;
 /// Lowest cosine between a voxel side's normal and a triangle's for the side to count.
 const BAKE_MIN_COS: f32 = 0.5;
 
+/// Triangles meeting at a vertex share it (and a smoothed normal) when their normals are
+/// within about 37° (cosine 0.8): curved meshes blend, creases and box corners stay sharp.
+const CREASE_COS: f64 = 0.8;
+
 /// The scene's triangles with per-vertex radiosity from the voxel solution.
 ///
 /// A vertex gets the distance-weighted mean radiosity of the exported voxel sides within
-/// 1.5 voxels whose normal agrees with the triangle's (cosine above 0.5) and whose centre
-/// lies on its plane (within 0.9 voxels); failing that, the nearest such side within 8
-/// voxels. Triangles are subdivided so no edge is longer than about `spacing` voxels (a
-/// big quad with only its corners coloured would show no lighting), and vertices with
-/// the same position and normal are welded so colours blend across triangles. A
-/// two-sided triangle is written once, with the radiosity of its front.
+/// 1.5 voxels whose normal agrees with the vertex normal (cosine above 0.5) and whose
+/// centre lies on the tangent plane (within 0.9 voxels); failing that, the nearest side
+/// within 8 voxels that faces the same way (cosine above 0). Triangles are subdivided so
+/// no edge is longer than about `spacing` voxels (a big quad with only its corners
+/// coloured would show no lighting). Where triangles meet, those whose normals agree
+/// within a crease angle share one vertex with their area-weighted mean normal, so
+/// colours blend across a surface. A two-sided triangle is written once, with the
+/// radiosity of its front.
 pub fn bake_mesh(scene: &Scene, voxels: &VoxelScene, solution: &Solution, spacing: f64) -> Mesh {
-    let grid = &voxels.grid;
-    let step = spacing.max(0.1) * grid.voxel_size;
-    let mut mesh = Mesh::default();
-    let mut welded: HashMap<([u32; 3], [i32; 3]), u32> = HashMap::new();
+    let step = spacing.max(0.1) * voxels.grid.voxel_size;
+    // Pass 1: every triangle's lattice points, welded by position into groups.
+    let mut group_of: HashMap<[u64; 3], u32> = HashMap::new();
+    let mut points: Vec<DVec3> = Vec::new();
+    let mut incident: Vec<Vec<u32>> = Vec::new();
+    let mut crosses: Vec<DVec3> = Vec::new();
+    // Sub-triangles: their corner groups and the scene triangle they come from.
+    let mut subs: Vec<([u32; 3], u32)> = Vec::new();
     let mut lattice: Vec<u32> = Vec::new();
     for t in &scene.triangles {
         let cross = t.cross();
@@ -764,45 +774,85 @@ pub fn bake_mesh(scene: &Scene, voxels: &VoxelScene, solution: &Solution, spacin
         if !(len > 0.0 && len.is_finite()) {
             continue;
         }
-        let normal = (cross / len).as_vec3();
+        let tri = crosses.len() as u32;
+        crosses.push(cross);
         let [a, b, c] = t.vertices;
         let longest = (b - a).length().max((c - a).length()).max((c - b).length());
         // Capped: a sliver far longer than the grid is finely cut along all edges anyway.
         let n = ((longest / step).ceil() as usize).clamp(1, 2048);
-        // Vertex (i, j) = a + i/n (b - a) + j/n (c - a), for i + j <= n, row by row.
+        // Vertex (i, j) = a + i/n (b - a) + j/n (c - a), for i + j <= n, row by row; the
+        // same formula on a shared edge gives the same point, so neighbours weld.
         lattice.clear();
         for i in 0..=n {
             for j in 0..=n - i {
                 let p = a + (b - a) * (i as f64 / n as f64) + (c - a) * (j as f64 / n as f64);
-                let pf = p.as_vec3();
-                let key = (
-                    pf.to_array().map(|f| (f + 0.0).to_bits()),
-                    normal.to_array().map(|f| (f * 1e4).round() as i32),
-                );
-                let index = *welded.entry(key).or_insert_with(|| {
-                    let (value, found) = match sample(voxels, solution, p, normal) {
-                        Some(v) => (v, true),
-                        None => ([0.0; 3], false),
-                    };
-                    mesh.unmatched += usize::from(!found);
-                    mesh.positions.push(pf.to_array());
-                    mesh.normals.push(normal.to_array());
-                    mesh.radiosity.push(value);
-                    (mesh.positions.len() - 1) as u32
+                let key = p.to_array().map(|f| (f + 0.0).to_bits());
+                let g = *group_of.entry(key).or_insert_with(|| {
+                    points.push(p);
+                    incident.push(Vec::new());
+                    (points.len() - 1) as u32
                 });
-                lattice.push(index);
+                if incident[g as usize].last() != Some(&tri) {
+                    incident[g as usize].push(tri);
+                }
+                lattice.push(g);
             }
         }
         // Row i starts at sum_{k<i} (n + 1 - k).
         let at = |i: usize, j: usize| lattice[i * (n + 1) - i * i.saturating_sub(1) / 2 + j];
         for i in 0..n {
             for j in 0..n - i {
-                mesh.indices.extend([at(i, j), at(i + 1, j), at(i, j + 1)]);
+                subs.push(([at(i, j), at(i + 1, j), at(i, j + 1)], tri));
                 if i + j + 1 < n {
-                    mesh.indices
-                        .extend([at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
+                    subs.push(([at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)], tri));
                 }
             }
+        }
+    }
+    drop(group_of);
+
+    // Pass 2: at each point, cluster the triangles by normal; one vertex per cluster.
+    let mut mesh = Mesh::default();
+    let mut vertex_of: Vec<Vec<u32>> = Vec::with_capacity(points.len());
+    for (g, tris) in incident.iter().enumerate() {
+        // (first unit normal, area-weighted normal sum) of each cluster.
+        let mut clusters: Vec<(DVec3, DVec3)> = Vec::new();
+        let mut member = Vec::with_capacity(tris.len());
+        for &t in tris {
+            let cross = crosses[t as usize];
+            let unit = cross.normalize();
+            let k = match clusters.iter().position(|c| c.0.dot(unit) > CREASE_COS) {
+                Some(k) => k,
+                None => {
+                    clusters.push((unit, DVec3::ZERO));
+                    clusters.len() - 1
+                }
+            };
+            clusters[k].1 += cross;
+            member.push(k);
+        }
+        let base = mesh.positions.len() as u32;
+        for (first, sum) in &clusters {
+            let normal = sum.try_normalize().unwrap_or(*first).as_vec3();
+            let value = sample(voxels, solution, points[g], normal);
+            mesh.unmatched += usize::from(value.is_none());
+            mesh.positions.push(points[g].as_vec3().to_array());
+            mesh.normals.push(normal.to_array());
+            mesh.radiosity.push(value.unwrap_or([0.0; 3]));
+        }
+        vertex_of.push(member.iter().map(|&k| base + k as u32).collect());
+    }
+
+    // Pass 3: the sub-triangles, each corner the vertex of its triangle's cluster there.
+    mesh.indices.reserve(3 * subs.len());
+    for (corners, tri) in subs {
+        for g in corners {
+            let g = g as usize;
+            let k = incident[g]
+                .iter()
+                .position(|&t| t == tri)
+                .expect("triangle listed at its corner");
+            mesh.indices.push(vertex_of[g][k]);
         }
     }
     mesh
@@ -814,7 +864,7 @@ fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Op
     let g = scene.grid.to_grid(p);
     let n = normal.as_dvec3();
     // (distance, radiosity) of each matching side within `radius` voxels.
-    let around = |radius: f64| {
+    let around = |radius: f64, min_cos: f32| {
         let lo = (g - radius).floor();
         let hi = (g + radius).floor();
         let mut found = Vec::new();
@@ -829,7 +879,7 @@ fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Op
                     let Some(i) = scene.find([x, y, z]).filter(|&i| exported(scene, i)) else {
                         continue;
                     };
-                    if let Some(k) = facing_side(scene, i, normal) {
+                    if let Some(k) = facing_side(scene, i, normal, min_cos) {
                         found.push((d, solution.radiosity[k]));
                     }
                 }
@@ -837,7 +887,7 @@ fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Op
         }
         found
     };
-    let near = around(BAKE_RADIUS);
+    let near = around(BAKE_RADIUS, BAKE_MIN_COS);
     if !near.is_empty() {
         let mut sum = [0.0f64; 3];
         let mut total = 0.0;
@@ -851,27 +901,31 @@ fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Op
         }
         return Some(sum.map(|s| (s / total) as f32));
     }
-    around(8.0)
+    around(8.0, 0.0)
         .into_iter()
         .min_by(|a, b| a.0.total_cmp(&b.0))
         .map(|(_, b)| b)
 }
 
 /// The solution index (`2 * voxel + side`) of the side of voxel `i` that faces along
-/// `normal`, if any agrees with it well enough: an edge voxel's best surface (through
-/// its proxy), else its own side facing that way (a backing's through its proxy).
-fn facing_side(scene: &VoxelScene, i: usize, normal: Vec3) -> Option<usize> {
+/// `normal` with a cosine above `min_cos`, if any: an edge voxel's best surface (through
+/// its proxy), else the voxel's own side facing that way.
+fn facing_side(scene: &VoxelScene, i: usize, normal: Vec3, min_cos: f32) -> Option<usize> {
     if let Some(surfaces) = scene.edge_surfaces(i) {
-        return surfaces
+        let best = surfaces
             .iter()
-            .filter(|s| s.proxy != u32::MAX && s.normal.dot(normal) > BAKE_MIN_COS)
-            .max_by(|a, b| a.normal.dot(normal).total_cmp(&b.normal.dot(normal)))
-            .map(|s| 2 * s.proxy as usize);
+            .filter(|s| s.proxy != u32::MAX && s.normal.dot(normal) > min_cos)
+            .max_by(|a, b| a.normal.dot(normal).total_cmp(&b.normal.dot(normal)));
+        // On a curved, finely cut mesh most surfaces through an edge voxel have no voxel
+        // of their own: the voxel's own sides stand for them.
+        if let Some(s) = best {
+            return Some(2 * s.proxy as usize);
+        }
     }
     let v = &scene.voxels[i];
     let sides = if v.two_sided() { 2 } else { 1 };
     (0..sides)
-        .find(|&s| v.side_normal(s).dot(normal) > BAKE_MIN_COS)
+        .find(|&s| v.side_normal(s).dot(normal) > min_cos)
         .map(|s| 2 * scene.proxy(i).unwrap_or(i) + s)
 }
 
