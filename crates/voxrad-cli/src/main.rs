@@ -69,7 +69,8 @@ struct Common {
     /// over the directions [default: the scene's `[solver] conserve`, else off].
     #[arg(long)]
     conserve: bool,
-    /// Exposure of the 8-bit outputs, in stops (+1 doubles the brightness).
+    /// Exposure of the display colours (PNG, PLY, .vox, glTF), in stops (+1 doubles the
+    /// brightness).
     #[arg(
         long,
         value_name = "EV",
