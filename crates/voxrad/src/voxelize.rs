@@ -469,6 +469,14 @@ pub fn estimate_voxels(scene: &Scene, resolution: u32) -> Result<u64> {
 /// a triangle voxel inside a solid would only be a sink no light reaches. Where solids
 /// overlap, the first one listed wins.
 pub fn voxelize(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
+    let mut vs = voxelize_surfaces(scene, resolution)?;
+    // Light from outside travels with the voxels to the solver, whatever made them.
+    vs.sky = scene.sky;
+    vs.sun = scene.sun;
+    Ok(vs)
+}
+
+fn voxelize_surfaces(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
     let grid = Grid::for_scene(scene, resolution)?;
     if scene.solids.is_empty() {
         return voxelize_triangles(scene, grid);
@@ -625,8 +633,6 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
         voxels.push(voxel);
     }
     let mut vs = VoxelScene::new(grid, voxels, scene.materials.clone());
-    vs.sky = scene.sky;
-    vs.sun = scene.sun;
     vs.coverage = coverage;
     vs.height = height;
     vs.back_height = back_height;

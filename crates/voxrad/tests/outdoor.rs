@@ -135,6 +135,44 @@ fn sun_shadow(from: f64) {
     assert!((fraction - 0.1).abs() < 0.02, "{fraction}");
 }
 
+/// Regression: scenes of solids (.vox, volumes) lost their sky and sun on the way to the
+/// solver, and outdoor MagicaVoxel models rendered black.
+#[test]
+fn solids_are_lit_by_sky_and_sun() {
+    let mut s = Scene::new("slab");
+    let m = s.add_material("stone", [RHO; 3], [0.0; 3]);
+    let dims = [12, 12, 3];
+    s.solids.push(voxrad::solid::Solid {
+        origin: DVec3::ZERO,
+        voxel_size: 1.0,
+        dims,
+        labels: vec![1; 12 * 12 * 3],
+        materials: vec![0, m],
+    });
+    s.settings.resolution = 12;
+    let l = 0.5f32;
+    s.sky = Some(Sky {
+        zenith: [l; 3],
+        horizon: [l; 3],
+        up: DVec3::Z,
+    });
+    s.sun = Some(Sun {
+        direction: DVec3::Z,
+        irradiance: [2.0; 3],
+    });
+    let (vs, sol) = common::run(&s, 12, 500, 1);
+    let pb = sol.power_balance(&vs);
+    assert!(pb.received[0] > 0.0, "{pb:?}");
+    // The middle of the top face sees the whole sky and the sun overhead.
+    let centre = vs.grid.to_grid(DVec3::new(6.5, 6.5, 2.5)).floor();
+    let top = vs
+        .find(centre.to_array().map(|c| c as i64))
+        .expect("a voxel on the top face");
+    let h = sol.irradiance[2 * top][0];
+    let want = std::f32::consts::PI * l + 2.0;
+    assert!((h / want - 1.0).abs() < 0.01, "{h} vs {want}");
+}
+
 #[test]
 fn sun_behind_a_surface_does_not_light_it() {
     let (mut s, m) = floor();
