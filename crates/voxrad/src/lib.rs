@@ -3,11 +3,12 @@
 //! The method (Chatelier & Malgouyres, DGCI 2005) and the data flow, one module a concept:
 //!
 //! ```text
-//! scene (TOML, OBJ)  ->  voxelize  ->  VoxelScene  ->  solver (directions, lines, order)  ->  Solution
+//! scene (TOML, meshes)  ->  voxelize  ->  VoxelScene  ->  solver (directions, lines, order)  ->  Solution
 //!                                                                                     ->  render, io
 //! ```
 //!
 //! * [`scene`]: the scene description, parsed and validated, compiled to triangles.
+//! * [`input`]: mesh file readers (OBJ + MTL, PLY, glTF / GLB) behind `type = "mesh"`.
 //! * [`voxelize`]: conservative, leak-free voxelisation of the triangles into surface voxels.
 //! * [`directions`]: the discrete sphere of directions and their direction factors.
 //! * [`lines`]: the partition of space into 3D naive discrete lines, one per direction.
@@ -21,6 +22,7 @@
 pub mod checkpoint;
 pub mod directions;
 pub mod error;
+pub mod input;
 pub mod io;
 pub mod lines;
 pub mod order;

@@ -4,10 +4,9 @@
 //! See `docs/scene-format.md` for the file format. Built-in scenes (`cornell`, `furnace`,
 //! `plates`) are addressable by name wherever a path is accepted.
 
-use std::cell::{Cell, RefCell};
 use std::collections::HashMap;
 use std::fmt::Display;
-use std::io::{self, BufRead, Read};
+use std::io;
 use std::ops::Range;
 use std::path::Path;
 
@@ -15,6 +14,7 @@ use glam::DVec3;
 use serde::Deserialize;
 use toml::Spanned;
 
+use crate::input;
 use crate::solid::Solid;
 use crate::{Error, Result};
 
@@ -672,18 +672,18 @@ impl Src<'_> {
                 }
                 scene.add_box(min, max, material);
             }
-            _ => self.mesh(i, o, material, two_sided, names, scene)?,
+            _ => self.mesh(i, o, material, names, scene)?,
         }
         Ok(())
     }
 
-    /// Loads a `mesh` object's OBJ (and its MTL unless the material is overridden).
+    /// Loads a `mesh` object's file (OBJ with its MTL unless the material is
+    /// overridden, PLY, glTF or GLB), by its extension.
     fn mesh(
         &self,
         i: usize,
         o: &RawObject,
         material: Option<u32>,
-        two_sided: bool,
         names: &mut HashMap<String, u32>,
         scene: &mut Scene,
     ) -> Result<()> {
@@ -712,60 +712,79 @@ impl Src<'_> {
         };
         let here = |msg: String| self.err(path_field.span(), &field("path"), msg);
         let folder = self.file.parent().unwrap_or(Path::new(""));
-        let obj_path = folder.join(path_field.get_ref());
-        let obj = load_obj(&obj_path, material.is_none()).map_err(here)?;
-
-        // MTL materials become scene materials, once each per mesh file.
-        let mut mtl_index: HashMap<usize, u32> = HashMap::new();
-        let before = scene.triangles.len();
-        for group in &obj.groups {
-            let mut triangles = Vec::with_capacity(group.triangles.len());
-            for tri in &group.triangles {
-                let t = tri.map(|p| p * scale + translate);
-                for p in t {
-                    check_point(p).map_err(|e| {
-                        here(format!("{}: transformed vertex {e}", obj_path.display()))
-                    })?;
-                }
-                // Zero-area faces are common in real meshes and carry no light: drop them.
-                if !is_degenerate(&t) {
-                    triangles.push(t);
-                }
+        let mesh_path = folder.join(path_field.get_ref());
+        let shown = mesh_path.display();
+        let ext = mesh_path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        let loaded = match ext.as_deref() {
+            Some("obj") => {
+                let mtl = if material.is_some() {
+                    input::obj::MtlMode::Check
+                } else {
+                    input::obj::MtlMode::Load
+                };
+                input::obj::load(&mesh_path, mtl)
             }
-            if triangles.is_empty() {
+            Some("ply") => input::ply::load(&mesh_path),
+            Some("gltf" | "glb") => input::gltf::load(&mesh_path),
+            _ => {
+                return Err(here(format!(
+                    "{shown}: unknown mesh format (expected a .obj, .ply, .gltf or .glb file)"
+                )));
+            }
+        };
+        let mesh = loaded.map_err(|e| here(e.to_string()))?;
+        for w in &mesh.warnings {
+            let line = self.line_of(path_field.span().start);
+            scene.warnings.push(one_line(&format!(
+                "{}:{line}: {}: {w}",
+                self.file.display(),
+                field("path")
+            )));
+        }
+
+        // The file's materials become scene materials, once each per mesh file.
+        let mut local: HashMap<u32, u32> = HashMap::new();
+        let before = scene.triangles.len();
+        for tri in &mesh.triangles {
+            let t = tri.vertices.map(|p| p * scale + translate);
+            for p in t {
+                check_point(p).map_err(|e| here(format!("{shown}: transformed vertex {e}")))?;
+            }
+            // Zero-area faces are common in real meshes and carry no light: drop them.
+            if is_degenerate(&t) {
                 continue;
             }
-            let m = match (material, group.material) {
+            let m = match (material, tri.material) {
                 (Some(m), _) => m,
-                (None, Some(k)) => match mtl_index.get(&k) {
+                (None, Some(k)) => match local.get(&k) {
                     Some(&m) => m,
                     None => {
-                        let mtl = obj.materials.get(k).ok_or_else(|| {
-                            here(format!("{}: bad material index", obj_path.display()))
-                        })?;
-                        let m = intern_material(scene, names, mtl);
-                        mtl_index.insert(k, m);
+                        let mm = mesh
+                            .materials
+                            .get(k as usize)
+                            .ok_or_else(|| here(format!("{shown}: bad material index")))?;
+                        let m = intern_material(scene, names, mm);
+                        local.insert(k, m);
                         m
                     }
                 },
                 (None, None) => {
-                    return Err(here(format!(
-                        "{}: faces of group {:?} have no material (no `usemtl`, or it names \
-                         a material missing from the MTL); set objects[{i}].material",
-                        obj_path.display(),
-                        group.name
-                    )));
+                    let why = mesh
+                        .no_material
+                        .as_deref()
+                        .unwrap_or("faces have no material");
+                    return Err(here(format!("{shown}: {why}; set objects[{i}].material")));
                 }
             };
-            for t in triangles {
-                scene.add_triangle(t, m, two_sided);
-            }
+            // The object's `two_sided`, when set, wins over the file's.
+            let sides = o.two_sided.as_ref().map_or(tri.two_sided, |b| *b.get_ref());
+            scene.add_triangle(t, m, sides);
         }
         if scene.triangles.len() == before {
-            return Err(here(format!(
-                "{}: the OBJ has no faces with area",
-                obj_path.display()
-            )));
+            return Err(here(format!("{shown}: the mesh has no faces with area")));
         }
         Ok(())
     }
@@ -820,7 +839,7 @@ impl Src<'_> {
     }
 }
 
-fn check_point(p: DVec3) -> std::result::Result<(), String> {
+pub(crate) fn check_point(p: DVec3) -> std::result::Result<(), String> {
     if !p.is_finite() {
         return Err(format!("is not finite: {p}"));
     }
@@ -831,7 +850,7 @@ fn check_point(p: DVec3) -> std::result::Result<(), String> {
 }
 
 /// Converts a colour to `f32`, checking reflectance in [0, 1) or emission >= 0.
-fn to_rgb(c: [f64; 3], emission: bool) -> std::result::Result<[f32; 3], String> {
+pub(crate) fn to_rgb(c: [f64; 3], emission: bool) -> std::result::Result<[f32; 3], String> {
     // Checked after rounding to f32, which is what the solver sees.
     let out = c.map(|x| x as f32);
     let ok = out.iter().all(|&x| {
@@ -897,9 +916,13 @@ fn check_camera(c: &Camera) -> std::result::Result<(), (&'static str, &'static s
     Ok(())
 }
 
-/// Adds an MTL material to the scene under its own name, reusing an equal
+/// Adds a mesh file's material to the scene under its own name, reusing an equal
 /// material of that name; a clash with a different one gets a `#2`, `#3`... suffix.
-fn intern_material(scene: &mut Scene, names: &mut HashMap<String, u32>, m: &MtlMaterial) -> u32 {
+fn intern_material(
+    scene: &mut Scene,
+    names: &mut HashMap<String, u32>,
+    m: &crate::input::MeshMaterial,
+) -> u32 {
     let mut candidate = m.name.clone();
     let mut n = 1;
     loop {
@@ -920,313 +943,6 @@ fn intern_material(scene: &mut Scene, names: &mut HashMap<String, u32>, m: &MtlM
                 return k;
             }
         }
-    }
-}
-
-// ---------------------------------------------------------------------------
-// OBJ and MTL. tobj builds the faces; we check what it would trust (indices,
-// numbers) first, with line numbers, and parse MTL files ourselves because
-// tobj's MTL parser panics on short colour lines.
-
-/// A material read from an MTL file, already converted and checked.
-struct MtlMaterial {
-    name: String,
-    reflectance: [f32; 3],
-    emission: [f32; 3],
-}
-
-/// Triangles of one OBJ group that share a material.
-struct ObjGroup {
-    name: String,
-    /// Index into [`ObjData::materials`], if the faces have a known material.
-    material: Option<usize>,
-    triangles: Vec<[DVec3; 3]>,
-}
-
-struct ObjData {
-    groups: Vec<ObjGroup>,
-    materials: Vec<MtlMaterial>,
-}
-
-/// Loads an OBJ; errors read `obj-path[:line]: message`.
-fn load_obj(path: &Path, with_materials: bool) -> std::result::Result<ObjData, String> {
-    let shown = path.display();
-    let bytes = std::fs::read(path).map_err(|e| format!("{shown}: cannot read OBJ file: {e}"))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        let valid = e.utf8_error().valid_up_to();
-        let line = 1 + e.as_bytes()[..valid]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count();
-        format!("{shown}:{line}: not UTF-8 text")
-    })?;
-    prescan_obj(&text).map_err(|(line, msg)| format!("{shown}:{line}: {msg}"))?;
-
-    let line = Cell::new(0);
-    let mtl_error = RefCell::new(None);
-    let materials = RefCell::new(Vec::new());
-    let folder = path.parent().unwrap_or(Path::new(""));
-    let loader = |mtl: &Path| -> tobj::MTLLoadResult {
-        if !with_materials {
-            return Ok((Vec::new(), Default::default()));
-        }
-        match load_mtl(&folder.join(mtl)) {
-            Ok(list) => {
-                // tobj offsets these indices by the materials it already holds,
-                // which are exactly ours, so indices agree.
-                // Later duplicates win, as in tobj's own reader.
-                let map = list
-                    .iter()
-                    .enumerate()
-                    .map(|(k, m)| (m.name.clone(), k))
-                    .collect();
-                let stubs = list
-                    .iter()
-                    .map(|m| tobj::Material {
-                        name: m.name.clone(),
-                        ..Default::default()
-                    })
-                    .collect();
-                materials.borrow_mut().extend(list);
-                Ok((stubs, map))
-            }
-            Err(msg) => {
-                *mtl_error.borrow_mut() = Some(format!("{shown}:{}: mtllib: {msg}", line.get()));
-                Err(tobj::LoadError::GenericFailure)
-            }
-        }
-    };
-    // Other tobj features add fields, so keep the struct update.
-    #[allow(clippy::needless_update)]
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: true,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
-    };
-    let mut reader = LineReader {
-        rest: text.as_bytes(),
-        at_line_start: true,
-        line: &line,
-    };
-    // The prescan rules out the inputs known to make tobj panic; this is the backstop.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        tobj::load_obj_buf(&mut reader, &options, loader)
-    }));
-    if let Some(msg) = mtl_error.into_inner() {
-        return Err(msg);
-    }
-    let models = match result {
-        Err(_) => return Err(format!("{shown}: the OBJ reader failed on this file")),
-        // Index errors surface when a group ends, not on their own line.
-        Ok(Err(
-            e @ (tobj::LoadError::FaceVertexOutOfBounds
-            | tobj::LoadError::FaceTexCoordOutOfBounds
-            | tobj::LoadError::FaceNormalOutOfBounds
-            | tobj::LoadError::FaceColorOutOfBounds
-            | tobj::LoadError::InvalidPolygon),
-        )) => return Err(format!("{shown}: {e}")),
-        Ok(Err(e)) => return Err(format!("{shown}:{}: {e}", line.get())),
-        Ok(Ok((models, _))) => models,
-    };
-
-    let mut groups = Vec::new();
-    for model in models {
-        let mesh = &model.mesh;
-        let vertex = |k: u32| -> Option<DVec3> {
-            let start = usize::try_from(k).ok()?.checked_mul(3)?;
-            let s = mesh.positions.get(start..start.checked_add(3)?)?;
-            Some(DVec3::new(s[0].into(), s[1].into(), s[2].into()))
-        };
-        let mut triangles = Vec::with_capacity(mesh.indices.len() / 3);
-        for face in mesh.indices.chunks_exact(3) {
-            let (Some(a), Some(b), Some(c)) = (vertex(face[0]), vertex(face[1]), vertex(face[2]))
-            else {
-                return Err(format!(
-                    "{shown}: group {:?}: face vertex index out of range",
-                    model.name
-                ));
-            };
-            for p in [a, b, c] {
-                check_point(p).map_err(|e| format!("{shown}: vertex {e}"))?;
-            }
-            triangles.push([a, b, c]);
-        }
-        groups.push(ObjGroup {
-            name: model.name,
-            material: mesh.material_id,
-            triangles,
-        });
-    }
-    Ok(ObjData {
-        groups,
-        materials: materials.into_inner(),
-    })
-}
-
-/// Checks vertex numbers and face indices line by line, the way tobj reads them
-/// (relative indices count back from the vertices read so far).
-fn prescan_obj(text: &str) -> std::result::Result<(), (usize, String)> {
-    let mut counts = [0usize; 3]; // v, vt, vn
-    for (k, line) in text.lines().enumerate() {
-        let at = |msg: String| (k + 1, msg);
-        let mut words = line.split_whitespace();
-        match words.next() {
-            Some("v") => {
-                let nums: Vec<&str> = words.collect();
-                let xyz: Vec<f32> = nums.iter().take(3).filter_map(|w| w.parse().ok()).collect();
-                if xyz.len() < 3 {
-                    return Err(at("v: expected three numbers".into()));
-                }
-                // `v x y z w` divides by w.
-                let w = match nums.len() {
-                    4 => nums[3].parse::<f32>().ok().unwrap_or(1.0),
-                    _ => 1.0,
-                };
-                if !xyz.iter().all(|&x| (x / w).is_finite()) {
-                    return Err(at("v: coordinate is not a finite number".into()));
-                }
-                counts[0] += 1;
-            }
-            Some("vt") => counts[1] += 1,
-            Some("vn") => counts[2] += 1,
-            Some("f") => {
-                for vertex in words {
-                    check_face_vertex(vertex, counts).map_err(at)?;
-                }
-            }
-            _ => {}
-        }
-    }
-    Ok(())
-}
-
-fn check_face_vertex(vertex: &str, counts: [usize; 3]) -> std::result::Result<(), String> {
-    const WHAT: [&str; 3] = ["vertex", "texture coordinate", "normal"];
-    for (j, part) in vertex.split('/').enumerate() {
-        let (Some(what), Some(&count)) = (WHAT.get(j), counts.get(j)) else {
-            return Err(format!("f: malformed face vertex {vertex:?}"));
-        };
-        if part.is_empty() && j > 0 {
-            continue;
-        }
-        let x: i64 = part
-            .parse()
-            .map_err(|_| format!("f: malformed face vertex {vertex:?}"))?;
-        // tobj ignores texture and normal indices when the file has none.
-        if j > 0 && count == 0 {
-            continue;
-        }
-        let ok = match x {
-            0 => false,
-            x if x > 0 => usize::try_from(x).is_ok_and(|x| x <= count),
-            x => usize::try_from(x.unsigned_abs()).is_ok_and(|x| x <= count),
-        };
-        if !ok {
-            return Err(format!(
-                "f: {what} index {x} is out of range ({count} defined before this line)"
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// A `BufRead` that hands out one line at a time and counts the lines it has
-/// started, so that tobj's errors can be given a line number.
-struct LineReader<'a> {
-    rest: &'a [u8],
-    at_line_start: bool,
-    line: &'a Cell<usize>,
-}
-
-impl Read for LineReader<'_> {
-    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        let chunk = self.fill_buf()?;
-        let n = chunk.len().min(buf.len());
-        buf[..n].copy_from_slice(&chunk[..n]);
-        self.consume(n);
-        Ok(n)
-    }
-}
-
-impl BufRead for LineReader<'_> {
-    fn fill_buf(&mut self) -> io::Result<&[u8]> {
-        let end = self
-            .rest
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(self.rest.len(), |i| i + 1);
-        Ok(&self.rest[..end])
-    }
-
-    fn consume(&mut self, amt: usize) {
-        let (done, rest) = self.rest.split_at(amt.min(self.rest.len()));
-        if !done.is_empty() {
-            if self.at_line_start {
-                self.line.set(self.line.get() + 1);
-            }
-            self.at_line_start = done.ends_with(b"\n");
-        }
-        self.rest = rest;
-    }
-}
-
-/// Reads an MTL file: `newmtl`, `Kd` (reflectance) and `Ke` (radiance; emission
-/// is pi x Ke). Errors read `mtl-path[:line]: message`.
-fn load_mtl(path: &Path) -> std::result::Result<Vec<MtlMaterial>, String> {
-    let shown = path.display();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("{shown}: cannot read MTL file: {e}"))?;
-    let mut out: Vec<MtlMaterial> = Vec::new();
-    for (k, line) in text.lines().enumerate() {
-        let at = |msg: String| format!("{shown}:{}: {msg}", k + 1);
-        let line = line.trim();
-        let mut words = line.split_whitespace();
-        let Some(key) = words.next() else { continue };
-        match key {
-            "newmtl" => {
-                let name = line["newmtl".len()..].trim();
-                if name.is_empty() {
-                    return Err(at("newmtl: missing material name".into()));
-                }
-                // Missing Kd / Ke mean black / no emission.
-                out.push(MtlMaterial {
-                    name: name.to_string(),
-                    reflectance: [0.0; 3],
-                    emission: [0.0; 3],
-                });
-            }
-            "Kd" | "Ke" => {
-                let Some(m) = out.last_mut() else {
-                    return Err(at(format!("{key}: before any newmtl")));
-                };
-                let c = mtl_colour(words).map_err(|e| at(format!("{key}: {e}")))?;
-                if key == "Kd" {
-                    m.reflectance = to_rgb(c, false).map_err(|e| at(format!("Kd: {e}")))?;
-                } else {
-                    let e = c.map(|x| x * std::f64::consts::PI);
-                    m.emission = to_rgb(e, true).map_err(|e| at(format!("Ke: {e}")))?;
-                }
-            }
-            _ => {}
-        }
-    }
-    Ok(out)
-}
-
-/// `r g b`, or a single grey value, up to a trailing `#` comment.
-fn mtl_colour<'a>(words: impl Iterator<Item = &'a str>) -> std::result::Result<[f64; 3], String> {
-    let words: Vec<&str> = words.take_while(|w| !w.starts_with('#')).collect();
-    let nums: Vec<f64> = words
-        .iter()
-        .map(|w| w.parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| format!("expected numbers, got {:?}", words.join(" ")))?;
-    match nums[..] {
-        [g] => Ok([g; 3]),
-        [r, g, b] => Ok([r, g, b]),
-        _ => Err(format!("expected 1 or 3 numbers, got {}", nums.len())),
     }
 }
 

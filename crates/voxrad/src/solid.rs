@@ -36,7 +36,11 @@ impl Solid {
 
     /// World-space bounds `(min, max)` of the grid.
     pub fn bounds(&self) -> (DVec3, DVec3) {
-        let d = DVec3::new(self.dims[0] as f64, self.dims[1] as f64, self.dims[2] as f64);
+        let d = DVec3::new(
+            self.dims[0] as f64,
+            self.dims[1] as f64,
+            self.dims[2] as f64,
+        );
         (self.origin, self.origin + d * self.voxel_size)
     }
 }

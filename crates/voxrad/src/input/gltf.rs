@@ -1,0 +1,621 @@
+//! glTF 2.0 meshes, `.gltf` (JSON) or `.glb` (binary), read with the `gltf` crate
+//! for the document; buffers and images are fetched here, so that this module
+//! decides what may be read.
+//!
+//! Read: the default scene (else scene 0, else every root node) with node
+//! transforms (matrix or TRS, parent then child); primitives of mode triangles,
+//! triangle strip and triangle fan, indexed or not (other modes are skipped with a
+//! warning). A node mirrored by its transform keeps its faces' front side.
+//!
+//! Colours, per triangle: reflectance = `baseColorFactor` x the base-colour texture
+//! averaged over the triangle (nine samples on a barycentric grid, sRGB to linear,
+//! the sampler's wrap modes), capped at [`super::MAX_REFLECTANCE`]; emission = pi x
+//! `emissiveFactor` x `KHR_materials_emissive_strength` x the emissive texture's
+//! average (glTF emission is radiance). Both are rounded to 8 bits a channel (the
+//! texture averages) and each distinct pair is one material. `doubleSided` makes
+//! the faces two-sided. A primitive without a material has none: the scene must
+//! set `material`.
+//!
+//! Refused: external URIs that are absolute or resolve outside the glTF file's own
+//! folder (after `..` and symlinks), buffers shorter than their `byteLength`,
+//! accessors outside their views, sparse accessors, indices past the vertex count,
+//! non-finite positions, images over [`MAX_IMAGE_SIDE`] a side or
+//! [`MAX_IMAGE_BYTES`] decoded, node hierarchies deeper than [`MAX_DEPTH`] (cycles)
+//! or with more than [`MAX_INSTANCES`] node instances.
+
+use std::collections::HashMap;
+use std::io::Read;
+use std::path::{Component, Path};
+
+use glam::{DMat4, DVec3};
+use gltf::accessor::Accessor;
+use gltf::mesh::Mode;
+use gltf::texture::WrappingMode;
+
+use super::{MeshData, MeshMaterial, MeshTriangle, Palette, input_error};
+use crate::Result;
+
+/// Deepest node hierarchy accepted (deeper ones are taken for cycles).
+pub const MAX_DEPTH: usize = 64;
+/// Most node instances a scene may expand to (a node reused under many parents counts
+/// once per use).
+pub const MAX_INSTANCES: usize = 100_000;
+/// Most triangles one glTF file may expand to.
+pub const MAX_TRIANGLES: usize = 50_000_000;
+/// Largest texture side, in pixels.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+/// Largest decoded size of one texture and of all of them, in bytes.
+pub const MAX_IMAGE_BYTES: u64 = 512 << 20;
+/// Largest external buffer or image file read.
+pub const MAX_FILE_BYTES: u64 = 2 << 30;
+
+/// Reads a glTF or GLB file from memory. External URIs are resolved in `folder`
+/// (with `None`, only embedded data can be read); `name` names it in errors.
+pub fn parse(bytes: &[u8], folder: Option<&Path>, name: &str) -> Result<MeshData> {
+    super::guarded(name, "glTF", || Reader::new(bytes, folder, name)?.read())
+}
+
+/// Reads the glTF or GLB file at `path`; external files come from its folder.
+pub fn load(path: &Path) -> Result<MeshData> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path)
+        .map_err(|e| input_error(&name, format!("cannot read glTF file: {e}")))?;
+    let folder = path.parent().map(|p| {
+        if p.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            p
+        }
+    });
+    parse(&bytes, folder, &name)
+}
+
+/// One made-up material: the glTF material, quantised reflectance, emission bits,
+/// two-sidedness.
+type MaterialKey = (Option<usize>, [u8; 3], [u32; 3], bool);
+
+/// A decoded texture: RGB8 texels, sRGB.
+struct Texture {
+    width: usize,
+    height: usize,
+    rgb: Vec<u8>,
+}
+
+struct Reader<'a> {
+    name: &'a str,
+    folder: Option<&'a Path>,
+    doc: gltf::Document,
+    buffers: Vec<Vec<u8>>,
+    textures: HashMap<usize, Texture>,
+    texture_bytes: u64,
+    srgb: [f32; 256],
+    out: MeshData,
+    palette: Palette<MaterialKey>,
+}
+
+impl<'a> Reader<'a> {
+    fn new(bytes: &[u8], folder: Option<&'a Path>, name: &'a str) -> Result<Reader<'a>> {
+        let gltf = gltf::Gltf::from_slice(bytes)
+            .map_err(|e| input_error(name, format!("not a valid glTF file: {e}")))?;
+        let mut reader = Reader {
+            name,
+            folder,
+            doc: gltf.document,
+            buffers: Vec::new(),
+            textures: HashMap::new(),
+            texture_bytes: 0,
+            srgb: super::srgb_table(),
+            out: MeshData::default(),
+            palette: Palette::default(),
+        };
+        let mut blob = gltf.blob;
+        for buffer in reader.doc.buffers() {
+            let i = buffer.index();
+            let want = buffer.length();
+            let mut data = match buffer.source() {
+                gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                    input_error(
+                        name,
+                        format!("buffer {i} refers to a GLB binary chunk there is not"),
+                    )
+                })?,
+                gltf::buffer::Source::Uri(uri) => {
+                    reader.fetch(uri, want as u64, &format!("buffer {i}"))?
+                }
+            };
+            if data.len() < want {
+                return Err(input_error(
+                    name,
+                    format!(
+                        "buffer {i} holds {} bytes, fewer than its byteLength {want}",
+                        data.len()
+                    ),
+                ));
+            }
+            data.truncate(want);
+            reader.buffers.push(data);
+        }
+        Ok(reader)
+    }
+
+    fn err(&self, msg: impl std::fmt::Display) -> crate::Error {
+        input_error(self.name, msg)
+    }
+
+    fn warn(&mut self, msg: String) {
+        if !self.out.warnings.contains(&msg) {
+            self.out.warnings.push(msg);
+        }
+    }
+
+    /// The bytes of a URI: `data:` (base64) or a file inside the glTF's folder, at
+    /// most `limit` bytes of it.
+    fn fetch(&self, uri: &str, limit: u64, what: &str) -> Result<Vec<u8>> {
+        if let Some(rest) = uri.strip_prefix("data:") {
+            let (meta, payload) = rest
+                .split_once(',')
+                .ok_or_else(|| self.err(format!("{what}: malformed data URI")))?;
+            if !meta.ends_with(";base64") {
+                return Err(self.err(format!("{what}: only base64 data URIs are supported")));
+            }
+            return base64(payload)
+                .ok_or_else(|| self.err(format!("{what}: bad base64 in data URI")));
+        }
+        let shown: String = uri.chars().take(200).collect();
+        let refuse = |why: &str| self.err(format!("{what}: URI {shown:?} {why}"));
+        let Some(folder) = self.folder else {
+            return Err(refuse(
+                "is external, and this glTF is read without a folder",
+            ));
+        };
+        let decoded = percent_decode(uri).ok_or_else(|| refuse("is not a valid relative URI"))?;
+        if decoded.contains(':') || decoded.starts_with(['/', '\\']) {
+            return Err(refuse(
+                "is absolute (only files in the glTF's own folder are read)",
+            ));
+        }
+        let rel = Path::new(&decoded);
+        if rel
+            .components()
+            .any(|c| matches!(c, Component::RootDir | Component::Prefix(_)))
+        {
+            return Err(refuse(
+                "is absolute (only files in the glTF's own folder are read)",
+            ));
+        }
+        let base = folder
+            .canonicalize()
+            .map_err(|e| self.err(format!("{what}: cannot resolve the glTF's folder: {e}")))?;
+        let target = base
+            .join(rel)
+            .canonicalize()
+            .map_err(|e| refuse(&format!("cannot be read: {e}")))?;
+        if !target.starts_with(&base) {
+            return Err(refuse("points outside the glTF's own folder"));
+        }
+        let file =
+            std::fs::File::open(&target).map_err(|e| refuse(&format!("cannot be read: {e}")))?;
+        let mut data = Vec::new();
+        file.take(limit.min(MAX_FILE_BYTES))
+            .read_to_end(&mut data)
+            .map_err(|e| refuse(&format!("cannot be read: {e}")))?;
+        Ok(data)
+    }
+
+    fn read(mut self) -> Result<MeshData> {
+        let doc = self.doc.clone();
+        let roots: Vec<gltf::Node> = match doc.default_scene().or_else(|| doc.scenes().next()) {
+            Some(scene) => scene.nodes().collect(),
+            None => {
+                let mut child = vec![false; doc.nodes().len()];
+                for n in doc.nodes() {
+                    for c in n.children() {
+                        child[c.index()] = true;
+                    }
+                }
+                doc.nodes().filter(|n| !child[n.index()]).collect()
+            }
+        };
+        let mut stack: Vec<(gltf::Node, DMat4, usize)> = roots
+            .into_iter()
+            .rev()
+            .map(|n| (n, DMat4::IDENTITY, 0))
+            .collect();
+        let mut instances = 0usize;
+        while let Some((node, parent, depth)) = stack.pop() {
+            if depth >= MAX_DEPTH {
+                return Err(self.err(format!(
+                    "node {} is nested more than {MAX_DEPTH} deep (a cycle?)",
+                    node.index()
+                )));
+            }
+            instances += 1;
+            if instances > MAX_INSTANCES {
+                return Err(self.err(format!(
+                    "the scene expands to more than {MAX_INSTANCES} node instances"
+                )));
+            }
+            let local =
+                DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
+            let world = parent * local;
+            if !world.is_finite() {
+                return Err(self.err(format!("node {}: transform is not finite", node.index())));
+            }
+            if let Some(mesh) = node.mesh() {
+                for primitive in mesh.primitives() {
+                    self.primitive(&mesh, &primitive, &world)?;
+                }
+            }
+            for c in node.children() {
+                stack.push((c, world, depth + 1));
+            }
+        }
+        self.out.materials = std::mem::take(&mut self.palette.materials);
+        Ok(self.out)
+    }
+
+    /// Checks that an accessor's declared extent lies inside its view and buffer,
+    /// before the crate's reader (whose arithmetic is unchecked) sees it.
+    fn check_accessor(&self, a: &Accessor, what: &str) -> Result<()> {
+        let bad = |m: &str| self.err(format!("{what}: accessor {}: {m}", a.index()));
+        if a.sparse().is_some() {
+            return Err(bad("sparse accessors are not supported"));
+        }
+        let view = a.view().ok_or_else(|| bad("has no bufferView"))?;
+        let data_len = self.buffers.get(view.buffer().index()).map_or(0, Vec::len) as u64;
+        let view_end = (view.offset() as u64).checked_add(view.length() as u64);
+        if view_end.is_none_or(|e| e > data_len) {
+            return Err(bad("its bufferView lies outside its buffer"));
+        }
+        if a.count() == 0 {
+            return Err(bad("is empty"));
+        }
+        let size = a.size() as u64;
+        let stride = view.stride().map_or(size, |s| s as u64);
+        let end = (a.count() as u64 - 1)
+            .checked_mul(stride)
+            .and_then(|x| x.checked_add(size))
+            .and_then(|x| x.checked_add(a.offset() as u64));
+        if stride < size || end.is_none_or(|e| e > view.length() as u64) {
+            return Err(bad("lies outside its bufferView"));
+        }
+        Ok(())
+    }
+
+    fn primitive(&mut self, mesh: &gltf::Mesh, p: &gltf::Primitive, world: &DMat4) -> Result<()> {
+        let what = format!("mesh {} primitive {}", mesh.index(), p.index());
+        let mode = p.mode();
+        if !matches!(
+            mode,
+            Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan
+        ) {
+            self.warn(format!(
+                "{what}: mode {mode:?} skipped (only triangles are read)"
+            ));
+            return Ok(());
+        }
+        let positions_acc = p
+            .get(&gltf::Semantic::Positions)
+            .ok_or_else(|| self.err(format!("{what}: no POSITION attribute")))?;
+        self.check_accessor(&positions_acc, &what)?;
+        if let Some(a) = p.indices() {
+            self.check_accessor(&a, &what)?;
+        }
+        let material = p.material();
+        let base_tex = material.pbr_metallic_roughness().base_color_texture();
+        let emissive_tex = material.emissive_texture();
+        for info in [&base_tex, &emissive_tex].into_iter().flatten() {
+            if let Some(a) = p.get(&gltf::Semantic::TexCoords(info.tex_coord())) {
+                self.check_accessor(&a, &what)?;
+            }
+        }
+
+        let buffers = &self.buffers;
+        let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+        let positions: Vec<[f32; 3]> = reader
+            .read_positions()
+            .ok_or_else(|| self.err(format!("{what}: POSITION cannot be read")))?
+            .collect();
+        let n = positions.len();
+        let indices: Vec<u32> = match reader.read_indices() {
+            Some(i) => i.into_u32().collect(),
+            None => (0..u32::try_from(n).unwrap_or(u32::MAX)).collect(),
+        };
+        let uv = |info: &Option<gltf::texture::Info>| -> Option<Vec<[f32; 2]>> {
+            let set = info.as_ref()?.tex_coord();
+            Some(reader.read_tex_coords(set)?.into_f32().collect())
+        };
+        let (base_uv, emissive_uv) = (uv(&base_tex), uv(&emissive_tex));
+
+        let mut points = Vec::with_capacity(n);
+        for (k, q) in positions.iter().enumerate() {
+            let local = DVec3::from_array(q.map(f64::from));
+            if !local.is_finite() {
+                return Err(self.err(format!("{what}: vertex {k} is not finite: {local}")));
+            }
+            let p = world.transform_point3(local);
+            super::check_vertex(
+                self.name,
+                format_args!("{what}: vertex {k} (transformed)"),
+                p,
+            )?;
+            points.push(p);
+        }
+        for (k, &i) in indices.iter().enumerate() {
+            if i as usize >= n {
+                return Err(self.err(format!("{what}: index {k} is {i}, past the {n} vertices")));
+            }
+        }
+        let corners: Vec<[u32; 3]> = match mode {
+            Mode::Triangles => indices
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
+            Mode::TriangleStrip => (0..indices.len().saturating_sub(2))
+                .map(|i| {
+                    let (a, b, c) = (indices[i], indices[i + 1], indices[i + 2]);
+                    if i % 2 == 0 { [a, b, c] } else { [b, a, c] }
+                })
+                .collect(),
+            _ => (1..indices.len().saturating_sub(1))
+                .map(|i| [indices[0], indices[i], indices[i + 1]])
+                .collect(),
+        };
+        if self.out.triangles.len() + corners.len() > MAX_TRIANGLES {
+            return Err(self.err(format!("more than {MAX_TRIANGLES} triangles")));
+        }
+
+        // Material constants.
+        let has_material = material.index().is_some();
+        let factor = material.pbr_metallic_roughness().base_color_factor();
+        let strength = material.emissive_strength().unwrap_or(1.0);
+        let radiance = material
+            .emissive_factor()
+            .map(|x| f64::from(x) * f64::from(strength));
+        if radiance.iter().any(|x| !x.is_finite() || *x < 0.0) || !strength.is_finite() {
+            return Err(self.err(format!("{what}: emission is not a finite number >= 0")));
+        }
+        let base = match (&base_tex, &base_uv) {
+            (Some(info), Some(uv)) => {
+                Some((self.texture(info.texture(), &what)?, info.texture(), uv))
+            }
+            (Some(info), None) => {
+                self.warn(format!(
+                    "{what}: no TEXCOORD_{} for its base-colour texture; factor used alone",
+                    info.tex_coord()
+                ));
+                None
+            }
+            _ => None,
+        };
+        let emissive = match (&emissive_tex, &emissive_uv) {
+            (Some(info), Some(uv)) if radiance.iter().any(|&x| x > 0.0) => {
+                Some((self.texture(info.texture(), &what)?, info.texture(), uv))
+            }
+            (Some(info), None) => {
+                self.warn(format!(
+                    "{what}: no TEXCOORD_{} for its emissive texture; factor used alone",
+                    info.tex_coord()
+                ));
+                None
+            }
+            _ => None,
+        };
+        for (_, _, uv) in [&base, &emissive].into_iter().flatten() {
+            if uv.len() < n {
+                return Err(self.err(format!("{what}: fewer texture coordinates than vertices")));
+            }
+        }
+        let label = super::file_label(self.name);
+        let mat_name = match (material.index(), material.name()) {
+            (_, Some(s)) if !s.is_empty() => s.to_string(),
+            (Some(k), _) => format!("material{k}"),
+            (None, _) => String::new(),
+        };
+        let two_sided = material.double_sided();
+        let flip = world.determinant() < 0.0;
+
+        for c in corners {
+            let mut v = c.map(|i| points[i as usize]);
+            if flip {
+                v.swap(1, 2);
+            }
+            let m = if has_material {
+                let avg = |tex: &Option<(usize, gltf::Texture, &Vec<[f32; 2]>)>| -> [f32; 3] {
+                    match tex {
+                        Some((t, texture, uv)) => {
+                            let s = texture.sampler();
+                            let uvs = c.map(|i| uv[i as usize]);
+                            self.average(&self.textures[t], uvs, s.wrap_s(), s.wrap_t())
+                        }
+                        None => [1.0; 3],
+                    }
+                };
+                let b = avg(&base);
+                let refl = super::quantise(std::array::from_fn(|k| factor[k] * b[k]));
+                let e = super::quantise(avg(&emissive));
+                let emission: [f32; 3] = std::array::from_fn(|k| {
+                    (std::f64::consts::PI * radiance[k] * f64::from(e[k]) / 255.0) as f32
+                });
+                if emission.iter().any(|x| !x.is_finite()) {
+                    return Err(self.err(format!("{what}: emission overflows")));
+                }
+                let key = (
+                    material.index(),
+                    refl,
+                    emission.map(f32::to_bits),
+                    two_sided,
+                );
+                let textured = base.is_some() || emissive.is_some();
+                Some(self.palette.get(key, || MeshMaterial {
+                    name: if textured {
+                        format!(
+                            "{label}#{mat_name}#{:02x}{:02x}{:02x}",
+                            refl[0], refl[1], refl[2]
+                        )
+                    } else {
+                        format!("{label}#{mat_name}")
+                    },
+                    reflectance: super::reflectance_of(refl),
+                    emission,
+                }))
+            } else {
+                None
+            };
+            self.out.triangles.push(MeshTriangle {
+                vertices: v,
+                material: m,
+                two_sided,
+            });
+        }
+        if !has_material && self.out.no_material.is_none() {
+            self.out.no_material = Some(format!("{what} has no material"));
+        }
+        Ok(())
+    }
+
+    /// The texture of a glTF texture's image, decoded once; its key in `textures`.
+    fn texture(&mut self, texture: gltf::Texture, what: &str) -> Result<usize> {
+        let image = texture.source();
+        let i = image.index();
+        if self.textures.contains_key(&i) {
+            return Ok(i);
+        }
+        let what = format!("{what}: image {i}");
+        let bytes: Vec<u8> = match image.source() {
+            gltf::image::Source::View { view, .. } => {
+                let data = &self.buffers[view.buffer().index()];
+                let end = view.offset().checked_add(view.length());
+                end.and_then(|e| data.get(view.offset()..e))
+                    .ok_or_else(|| self.err(format!("{what}: bufferView outside its buffer")))?
+                    .to_vec()
+            }
+            gltf::image::Source::Uri { uri, .. } => self.fetch(uri, MAX_FILE_BYTES, &what)?,
+        };
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(MAX_IMAGE_SIDE);
+        limits.max_image_height = Some(MAX_IMAGE_SIDE);
+        limits.max_alloc = Some(MAX_IMAGE_BYTES.saturating_sub(self.texture_bytes));
+        let mut decoder = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| self.err(format!("{what}: {e}")))?;
+        decoder.limits(limits);
+        let decoded = decoder
+            .decode()
+            .map_err(|e| {
+                self.err(format!(
+                    "{what}: cannot decode (PNG and JPEG are read): {e}"
+                ))
+            })?
+            .into_rgb8();
+        let (width, height) = (decoded.width() as usize, decoded.height() as usize);
+        self.texture_bytes += decoded.as_raw().len() as u64;
+        if width == 0 || height == 0 {
+            return Err(self.err(format!("{what}: empty image")));
+        }
+        self.textures.insert(
+            i,
+            Texture {
+                width,
+                height,
+                rgb: decoded.into_raw(),
+            },
+        );
+        Ok(i)
+    }
+
+    /// The linear colour of `tex` averaged over a triangle with these texture
+    /// coordinates: nine samples, the centroids of its 3 x 3 subdivision.
+    fn average(
+        &self,
+        tex: &Texture,
+        uv: [[f32; 2]; 3],
+        ws: WrappingMode,
+        wt: WrappingMode,
+    ) -> [f32; 3] {
+        const N: usize = 3;
+        let mut sum = [0.0f32; 3];
+        let mut count = 0.0f32;
+        let mut sample = |a: f32, b: f32| {
+            let at = |k: usize| (1.0 - a - b) * uv[0][k] + a * uv[1][k] + b * uv[2][k];
+            let x = texel(wrap(at(0), ws), tex.width);
+            let y = texel(wrap(at(1), wt), tex.height);
+            let o = 3 * (y * tex.width + x);
+            for (k, s) in sum.iter_mut().enumerate() {
+                *s += self.srgb[tex.rgb[o + k] as usize];
+            }
+            count += 1.0;
+        };
+        let n = N as f32;
+        for i in 0..N {
+            for j in 0..N - i {
+                sample((i as f32 + 1.0 / 3.0) / n, (j as f32 + 1.0 / 3.0) / n);
+                if i + j + 1 < N {
+                    sample((i as f32 + 2.0 / 3.0) / n, (j as f32 + 2.0 / 3.0) / n);
+                }
+            }
+        }
+        sum.map(|s| s / count)
+    }
+}
+
+/// A texture coordinate brought into [0, 1] by a wrap mode (NaN counts as 0).
+fn wrap(u: f32, mode: WrappingMode) -> f32 {
+    let u = if u.is_finite() { u } else { 0.0 };
+    match mode {
+        WrappingMode::ClampToEdge => u.clamp(0.0, 1.0),
+        WrappingMode::Repeat => u - u.floor(),
+        WrappingMode::MirroredRepeat => {
+            let t = u - 2.0 * (u / 2.0).floor();
+            if t > 1.0 { 2.0 - t } else { t }
+        }
+    }
+}
+
+/// The texel holding coordinate `u` in [0, 1] of a row `size` texels long.
+fn texel(u: f32, size: usize) -> usize {
+    ((u * size as f32) as usize).min(size - 1)
+}
+
+/// `%xx` escapes decoded; `None` if malformed or not UTF-8.
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = std::str::from_utf8(b.get(i + 1..i + 3)?).ok()?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// Standard base64 (padding optional, no whitespace); `None` if malformed.
+fn base64(s: &str) -> Option<Vec<u8>> {
+    let s = s.trim_end_matches('=');
+    let mut out = Vec::with_capacity(s.len() / 4 * 3 + 3);
+    let (mut acc, mut bits) = (0u32, 0u32);
+    for c in s.bytes() {
+        let v = match c {
+            b'A'..=b'Z' => c - b'A',
+            b'a'..=b'z' => c - b'a' + 26,
+            b'0'..=b'9' => c - b'0' + 52,
+            b'+' => 62,
+            b'/' => 63,
+            _ => return None,
+        };
+        acc = (acc << 6) | u32::from(v);
+        bits += 6;
+        if bits >= 8 {
+            bits -= 8;
+            out.push((acc >> bits) as u8);
+            acc &= (1 << bits) - 1;
+        }
+    }
+    Some(out)
+}

@@ -1,0 +1,144 @@
+//! Mesh file readers for `[[objects]] type = "mesh"`: OBJ + MTL, PLY, glTF 2.0 / GLB.
+//!
+//! Every reader turns one file into a [`MeshData`]: triangles in the file's own
+//! coordinates, each with an index into the file's own materials (or none, when the
+//! file carries no colour for it), plus the things it fell back on as warnings. The
+//! scene compiler ([`crate::scene`]) then scales, translates, overrides and interns
+//! the materials. Each reader has a bytes-level `parse` entry point, so that fuzzers
+//! and tests can drive it without files; errors are [`crate::Error::Input`] and name
+//! the file on one line.
+//!
+//! The readers treat their input as hostile: declared sizes are checked against the
+//! bytes actually present before anything is allocated for them, coordinates must be
+//! finite, and indices must point inside their arrays.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use crate::Error;
+
+pub mod gltf;
+pub mod obj;
+pub mod ply;
+
+/// Largest reflectance a reader produces from a colour: a perfectly white texel
+/// would otherwise make a lossless surface, which the solver refuses.
+pub const MAX_REFLECTANCE: f32 = 0.99;
+
+/// A material a mesh file defines, already converted: linear RGB reflectance in
+/// [0, [`MAX_REFLECTANCE`]] and emitted radiosity (pi x radiance).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MeshMaterial {
+    pub name: String,
+    pub reflectance: [f32; 3],
+    pub emission: [f32; 3],
+}
+
+/// One triangle of a mesh file, in the file's coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeshTriangle {
+    pub vertices: [DVec3; 3],
+    /// Index into [`MeshData::materials`]; `None` when the file gives the face no
+    /// material (the scene's `material` must then be set).
+    pub material: Option<u32>,
+    /// Lit on both sides, as the file asks (glTF `doubleSided`); the scene's
+    /// `two_sided` can only add to it.
+    pub two_sided: bool,
+}
+
+/// What a reader got out of one mesh file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshData {
+    pub triangles: Vec<MeshTriangle>,
+    pub materials: Vec<MeshMaterial>,
+    /// Things the reader skipped or fell back on, one line each.
+    pub warnings: Vec<String>,
+    /// Why some triangles have no material, for the error when none is set on the
+    /// scene side (e.g. `the PLY has no vertex colours`).
+    pub no_material: Option<String>,
+}
+
+/// A one-line input error `name: msg`.
+pub(crate) fn input_error(name: &str, msg: impl std::fmt::Display) -> Error {
+    Error::input(format!("{name}: {msg}").replace(['\n', '\r'], " "))
+}
+
+/// The sRGB transfer function, undone: an 8-bit sRGB value to linear [0, 1].
+pub fn srgb_to_linear(v: u8) -> f32 {
+    let c = f32::from(v) / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// A table of [`srgb_to_linear`] for every byte value.
+pub(crate) fn srgb_table() -> [f32; 256] {
+    std::array::from_fn(|i| srgb_to_linear(i as u8))
+}
+
+/// Rounds a linear colour to 8 bits a channel (after clamping to [0, 1]).
+pub(crate) fn quantise(c: [f32; 3]) -> [u8; 3] {
+    c.map(|x| {
+        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
+        (x * 255.0).round() as u8
+    })
+}
+
+/// A reflectance from a quantised colour, capped at [`MAX_REFLECTANCE`].
+pub(crate) fn reflectance_of(q: [u8; 3]) -> [f32; 3] {
+    q.map(|v| (f32::from(v) / 255.0).min(MAX_REFLECTANCE))
+}
+
+/// Materials made up from per-face colours: one per distinct key, so that many
+/// faces share few materials.
+#[derive(Default)]
+pub(crate) struct Palette<K> {
+    index: HashMap<K, u32>,
+    pub materials: Vec<MeshMaterial>,
+}
+
+impl<K: std::hash::Hash + Eq> Palette<K> {
+    /// The index of the material for `key`, made by `make` the first time.
+    pub fn get(&mut self, key: K, make: impl FnOnce() -> MeshMaterial) -> u32 {
+        if let Some(&k) = self.index.get(&key) {
+            return k;
+        }
+        let k = u32::try_from(self.materials.len()).unwrap_or(u32::MAX);
+        self.materials.push(make());
+        self.index.insert(key, k);
+        k
+    }
+}
+
+/// Whether a vertex is finite and inside the coordinate range scenes accept.
+pub(crate) fn check_vertex(
+    name: &str,
+    what: impl std::fmt::Display,
+    p: DVec3,
+) -> crate::Result<()> {
+    crate::scene::check_point(p).map_err(|e| input_error(name, format!("{what} {e}")))
+}
+
+/// The last path component of `name`, for naming made-up materials.
+pub(crate) fn file_label(name: &str) -> &str {
+    name.rsplit(['/', '\\']).next().unwrap_or(name)
+}
+
+/// Runs a third-party parser with a panic backstop: a panic on hostile input
+/// becomes an input error naming the file.
+pub(crate) fn guarded<T>(
+    name: &str,
+    what: &str,
+    f: impl FnOnce() -> crate::Result<T>,
+) -> crate::Result<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(_) => Err(input_error(
+            name,
+            format!("the {what} reader failed on this file"),
+        )),
+    }
+}
