@@ -183,6 +183,18 @@ impl<'a> Reader<'a> {
                 "is absolute (only files in the glTF's own folder are read)",
             ));
         }
+        // `..` may not climb above the folder, whatever exists on disk.
+        let mut depth = 0usize;
+        for c in rel.components() {
+            match c {
+                Component::Normal(_) => depth += 1,
+                Component::ParentDir if depth == 0 => {
+                    return Err(refuse("points outside the glTF's own folder"));
+                }
+                Component::ParentDir => depth -= 1,
+                _ => {}
+            }
+        }
         let base = folder
             .canonicalize()
             .map_err(|e| self.err(format!("{what}: cannot resolve the glTF's folder: {e}")))?;
@@ -618,4 +630,321 @@ fn base64(s: &str) -> Option<Vec<u8>> {
         }
     }
     Some(out)
+}
+
+/// Small glTF files built in memory, for tests here and in the scene compiler.
+#[cfg(test)]
+pub(crate) mod testdata {
+    use serde_json::{Value, json};
+
+    /// A 2 x 2 PNG: left column white, right column black.
+    pub fn png() -> Vec<u8> {
+        let px = [255, 255, 255, 0, 0, 0, 255, 255, 255, 0, 0, 0];
+        let img = image::RgbImage::from_raw(2, 2, px.to_vec()).unwrap();
+        let mut out = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut out, image::ImageFormat::Png).unwrap();
+        out.into_inner()
+    }
+
+    /// The binary buffer: a unit quad's positions (0), texture coordinates (48),
+    /// u16 indices (80), then the PNG (92).
+    pub fn bin() -> Vec<u8> {
+        let mut b = Vec::new();
+        for p in [[0f32, 0., 0.], [1., 0., 0.], [1., 1., 0.], [0., 1., 0.]] {
+            p.iter().for_each(|x| b.extend(x.to_le_bytes()));
+        }
+        for t in [[0f32, 0.], [1., 0.], [1., 1.], [0., 1.]] {
+            t.iter().for_each(|x| b.extend(x.to_le_bytes()));
+        }
+        for i in [0u16, 1, 2, 0, 2, 3] {
+            b.extend(i.to_le_bytes());
+        }
+        b.extend(png());
+        b
+    }
+
+    /// The document: a parent node with a translation matrix (10, 0, 0) above a
+    /// child scaled by 2 holding the quad; a textured, emissive, double-sided
+    /// material. `buffer_uri` none means the GLB chunk; `image_uri` none means the
+    /// PNG in the buffer.
+    pub fn doc(buffer_uri: Option<&str>, image_uri: Option<&str>, buffer_len: usize) -> Value {
+        let png_len = png().len();
+        let mut buffer = json!({ "byteLength": buffer_len });
+        if let Some(u) = buffer_uri {
+            buffer["uri"] = json!(u);
+        }
+        let image = match image_uri {
+            Some(u) => json!({ "uri": u }),
+            None => json!({ "bufferView": 3, "mimeType": "image/png" }),
+        };
+        json!({
+            "asset": { "version": "2.0" },
+            "extensionsUsed": ["KHR_materials_emissive_strength"],
+            "scene": 0,
+            "scenes": [{ "nodes": [0] }],
+            "nodes": [
+                { "children": [1],
+                  "matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 10,0,0,1] },
+                { "mesh": 0, "scale": [2, 2, 2] }
+            ],
+            "meshes": [{ "primitives": [{
+                "attributes": { "POSITION": 0, "TEXCOORD_0": 1 },
+                "indices": 2, "material": 0 }] }],
+            "materials": [{
+                "name": "glow",
+                "pbrMetallicRoughness": {
+                    "baseColorFactor": [0.5, 1, 1, 1],
+                    "baseColorTexture": { "index": 0 } },
+                "emissiveFactor": [1, 0.5, 0],
+                "extensions": { "KHR_materials_emissive_strength": { "emissiveStrength": 4 } },
+                "doubleSided": true }],
+            "textures": [{ "source": 0, "sampler": 0 }],
+            "samplers": [{ "wrapS": 33071, "wrapT": 33071 }],
+            "images": [image],
+            "buffers": [buffer],
+            "bufferViews": [
+                { "buffer": 0, "byteOffset": 0, "byteLength": 48 },
+                { "buffer": 0, "byteOffset": 48, "byteLength": 32 },
+                { "buffer": 0, "byteOffset": 80, "byteLength": 12 },
+                { "buffer": 0, "byteOffset": 92, "byteLength": png_len }
+            ],
+            "accessors": [
+                { "bufferView": 0, "componentType": 5126, "count": 4, "type": "VEC3",
+                  "min": [0, 0, 0], "max": [1, 1, 0] },
+                { "bufferView": 1, "componentType": 5126, "count": 4, "type": "VEC2" },
+                { "bufferView": 2, "componentType": 5123, "count": 6, "type": "SCALAR" }
+            ]
+        })
+    }
+
+    /// A GLB of `doc` with `bin` as its binary chunk.
+    pub fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
+        let mut json = serde_json::to_vec(doc).unwrap();
+        while json.len() % 4 != 0 {
+            json.push(b' ');
+        }
+        let mut bin = bin.to_vec();
+        while bin.len() % 4 != 0 {
+            bin.push(0);
+        }
+        let total = 12 + 8 + json.len() + 8 + bin.len();
+        let mut out = b"glTF".to_vec();
+        for x in [2, total as u32, json.len() as u32, 0x4E4F_534A] {
+            out.extend(x.to_le_bytes());
+        }
+        out.extend(json);
+        for x in [bin.len() as u32, 0x004E_4942] {
+            out.extend(x.to_le_bytes());
+        }
+        out.extend(bin);
+        out
+    }
+
+    /// The whole thing as one GLB.
+    pub fn quad_glb() -> Vec<u8> {
+        let bin = bin();
+        glb(&doc(None, None, bin.len()), &bin)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testdata::*;
+    use super::*;
+
+    fn err(bytes: &[u8], folder: Option<&Path>) -> String {
+        let e = parse(bytes, folder, "t.glb").unwrap_err();
+        assert!(e.is_input(), "{e:?}");
+        let msg = e.to_string();
+        assert!(msg.starts_with("t.glb: "), "{msg}");
+        assert!(!msg.contains('\n'), "{msg}");
+        msg
+    }
+
+    fn check_quad(m: &MeshData) {
+        assert_eq!(m.triangles.len(), 2);
+        let v = m.triangles[0].vertices;
+        assert_eq!(
+            v,
+            [[10., 0., 0.], [12., 0., 0.], [12., 2., 0.]].map(DVec3::from_array)
+        );
+        assert!(m.triangles.iter().all(|t| t.two_sided));
+        // Emission is pi x factor x strength.
+        let pi = std::f64::consts::PI;
+        for t in &m.triangles {
+            let mat = &m.materials[t.material.unwrap() as usize];
+            assert_eq!(mat.emission, [4.0 * pi, 2.0 * pi, 0.0].map(|x| x as f32));
+            assert!(mat.name.starts_with("t.glb#glow#"), "{}", mat.name);
+        }
+        // The texture is white left, black right: each triangle averages the part
+        // it covers, and the two halves make up the whole.
+        let refl = |k: usize| m.materials[m.triangles[k].material.unwrap() as usize].reflectance;
+        let (a, b) = (refl(0), refl(1));
+        assert!(0.0 < a[1] && a[1] < b[1] && b[1] < 1.0, "{a:?} {b:?}");
+        assert!((a[1] + b[1] - 1.0).abs() <= 2.0 / 255.0, "{a:?} {b:?}");
+        assert!((a[0] - 0.5 * a[1]).abs() <= 1.0 / 255.0, "{a:?}");
+        assert_eq!(a[1], a[2]);
+    }
+
+    #[test]
+    fn glb_quad_with_texture_transforms_and_emission() {
+        let m = parse(&quad_glb(), None, "t.glb").unwrap();
+        check_quad(&m);
+        assert!(m.warnings.is_empty(), "{:?}", m.warnings);
+    }
+
+    #[test]
+    fn gltf_with_external_and_data_uris() {
+        let dir = tempfile::tempdir().unwrap();
+        let bin = bin();
+        std::fs::write(dir.path().join("quad data.bin"), &bin).unwrap();
+        std::fs::write(dir.path().join("tex.png"), png()).unwrap();
+        let doc = doc(Some("quad%20data.bin"), Some("./tex.png"), bin.len());
+        let m = parse(doc.to_string().as_bytes(), Some(dir.path()), "t.glb").unwrap();
+        check_quad(&m);
+        // Embedded as base64 data URIs, no folder needed.
+        let b64 = |b: &[u8]| {
+            const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+            let mut s = String::new();
+            for c in b.chunks(3) {
+                let n = c
+                    .iter()
+                    .enumerate()
+                    .fold(0u32, |n, (k, &x)| n | u32::from(x) << (16 - 8 * k));
+                for k in 0..=c.len() {
+                    s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
+                }
+            }
+            s
+        };
+        assert_eq!(base64(&b64(b"hello!?")).unwrap(), b"hello!?");
+        let uri = format!("data:application/octet-stream;base64,{}", b64(&bin));
+        let m = parse(doc_with(&uri, bin.len()).as_bytes(), None, "t.glb").unwrap();
+        check_quad(&m);
+    }
+
+    fn doc_with(buffer_uri: &str, len: usize) -> String {
+        doc(Some(buffer_uri), None, len).to_string()
+    }
+
+    #[test]
+    fn refuses_uris_outside_the_folder() {
+        let root = tempfile::tempdir().unwrap();
+        let dir = root.path().join("model");
+        std::fs::create_dir(&dir).unwrap();
+        let bin = bin();
+        std::fs::write(root.path().join("secret.bin"), &bin).unwrap();
+        let abs = root.path().join("secret.bin").display().to_string();
+        for uri in [
+            "../secret.bin",
+            "sub/../../secret.bin",
+            &abs,
+            "file:///etc/passwd",
+            "%2e%2e/secret.bin",
+        ] {
+            let msg = err(doc_with(uri, bin.len()).as_bytes(), Some(&dir));
+            assert!(msg.contains("buffer 0: URI"), "{msg}");
+            assert!(msg.contains("outside") || msg.contains("absolute"), "{msg}");
+        }
+        // A symlink inside the folder that leads outside it.
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink(root.path().join("secret.bin"), dir.join("link.bin"))
+                .unwrap();
+            let msg = err(doc_with("link.bin", bin.len()).as_bytes(), Some(&dir));
+            assert!(msg.contains("outside"), "{msg}");
+        }
+        // Parsed from memory, nothing external is read.
+        std::fs::write(dir.join("ok.bin"), &bin).unwrap();
+        assert!(
+            parse(
+                doc_with("ok.bin", bin.len()).as_bytes(),
+                Some(&dir),
+                "t.glb"
+            )
+            .is_ok()
+        );
+        err(doc_with("ok.bin", bin.len()).as_bytes(), None);
+    }
+
+    #[test]
+    fn refuses_hostile_files() {
+        let good = quad_glb();
+        for cut in (0..good.len()).step_by(5) {
+            err(&good[..cut], None);
+        }
+        err(b"glTF\x02\x00\x00\x00garbage", None);
+        err(b"{\"asset\": 12}", None);
+        err(b"\xff\xfe\x00", None);
+        // A buffer shorter than its byteLength, in the GLB and in a file; a lying
+        // size must not be allocated.
+        let bin = bin();
+        for len in [bin.len() + 4096, 1 << 40] {
+            let msg = err(&glb(&doc(None, None, len), &bin), None);
+            assert!(
+                msg.contains("byteLength") || msg.contains("buffer"),
+                "{msg}"
+            );
+        }
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("short.bin"), &bin[..40]).unwrap();
+        let msg = err(
+            doc_with("short.bin", bin.len()).as_bytes(),
+            Some(dir.path()),
+        );
+        assert!(msg.contains("fewer than its byteLength"), "{msg}");
+        // Non-finite positions.
+        for bad in [f32::NAN, f32::INFINITY] {
+            let mut b = bin.clone();
+            b[16..20].copy_from_slice(&bad.to_le_bytes());
+            let msg = err(&glb(&doc(None, None, b.len()), &b), None);
+            assert!(msg.contains("vertex 1 is not finite"), "{msg}");
+        }
+        // An index past the vertices.
+        let mut b = bin.clone();
+        b[84..86].copy_from_slice(&9u16.to_le_bytes());
+        let msg = err(&glb(&doc(None, None, b.len()), &b), None);
+        assert!(msg.contains("index 2 is 9"), "{msg}");
+        // An accessor running past its view.
+        let mut d = doc(None, None, bin.len());
+        d["accessors"][2]["count"] = serde_json::json!(600);
+        err(&glb(&d, &bin), None);
+        // A node cycle.
+        let mut d = doc(None, None, bin.len());
+        d["nodes"][1]["children"] = serde_json::json!([0]);
+        err(&glb(&d, &bin), None);
+        // A texture that is not an image.
+        let mut b = bin.clone();
+        b[92..100].copy_from_slice(b"notapng!");
+        let msg = err(&glb(&doc(None, None, b.len()), &b), None);
+        assert!(msg.contains("image 0"), "{msg}");
+    }
+
+    #[test]
+    fn strips_fans_and_skipped_modes() {
+        let bin = bin();
+        for (mode, n, warned) in [(5, 2, false), (6, 2, false), (1, 0, true)] {
+            let mut d = doc(None, None, bin.len());
+            d["meshes"][0]["primitives"][0]["mode"] = serde_json::json!(mode);
+            d["meshes"][0]["primitives"][0]["indices"] = serde_json::Value::Null;
+            let m = parse(&glb(&d, &bin), None, "t.glb").unwrap();
+            assert_eq!(m.triangles.len(), n, "mode {mode}");
+            assert_eq!(!m.warnings.is_empty(), warned);
+            if mode == 6 {
+                // The fan around vertex 0 is the quad, facing +z.
+                assert_eq!(m.triangles[1].vertices[2], DVec3::new(10.0, 2.0, 0.0));
+            }
+        }
+        // A mirroring transform keeps the front side where the file had it.
+        let mut d = doc(None, None, bin.len());
+        d["nodes"][1]["scale"] = serde_json::json!([-2, 2, 2]);
+        let m = parse(&glb(&d, &bin), None, "t.glb").unwrap();
+        let t = m.triangles[0].vertices;
+        assert!((t[1] - t[0]).cross(t[2] - t[0]).z > 0.0);
+        // No material: the scene has to give one.
+        let mut d = doc(None, None, bin.len());
+        d["meshes"][0]["primitives"][0]["material"] = serde_json::Value::Null;
+        let m = parse(&glb(&d, &bin), None, "t.glb").unwrap();
+        assert!(m.triangles.iter().all(|t| t.material.is_none()) && m.no_material.is_some());
+    }
 }
