@@ -1712,6 +1712,17 @@ mod tests {
         ] {
             assert!(names.contains(&n), "{n} missing from {names:?}");
         }
+        let kd = |n: &str| {
+            s.materials
+                .iter()
+                .find(|m| m.name == n)
+                .unwrap()
+                .reflectance
+        };
+        assert_eq!(kd("leftWall"), [0.63, 0.065, 0.05]);
+        assert_eq!(kd("rightWall"), [0.14, 0.45, 0.091]);
+        assert_eq!(kd("floor"), [0.725, 0.71, 0.68]);
+        assert!(s.warnings.is_empty(), "{:?}", s.warnings);
         let light = s.materials.iter().find(|m| m.name == "light").unwrap();
         let pi = std::f64::consts::PI;
         assert_eq!(
@@ -1729,6 +1740,79 @@ mod tests {
         assert!(emitters.iter().all(|t| t.cross().y < 0.0));
         let (lo, hi) = s.bounds();
         assert!(lo.y == 0.0 && hi.y > 1.9 && s.triangles.len() >= 30);
+    }
+
+    #[test]
+    fn unreadable_mtl_falls_back_to_the_material_with_a_warning() {
+        let dir = temp_dir("fallback");
+        let obj = "mtllib gone.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
+        write_mesh(dir.path(), obj, None);
+        let text = format!(
+            "{MAT}[[objects]]\ntype = \"mesh\"\npath = \"mesh.obj\"\nmaterial = \"white\"\n"
+        );
+        let file = dir.path().join("s.toml");
+        let s = Scene::from_toml_str(&text, &file).unwrap();
+        assert_eq!(s.triangles.len(), 1);
+        assert_eq!(s.triangles[0].material, 0);
+        assert_eq!(s.warnings.len(), 1, "{:?}", s.warnings);
+        let w = &s.warnings[0];
+        assert!(
+            w.starts_with(&format!("{}:6: objects[0].path: ", file.display())),
+            "{w}"
+        );
+        assert!(w.contains("gone.mtl") && w.contains("mesh.obj:1:"), "{w}");
+        // Without a material to fall back on, it stays an error.
+        bad_mesh(obj, None, "gone.mtl: cannot read MTL");
+    }
+
+    #[test]
+    fn mesh_formats_by_extension() {
+        let dir = temp_dir("formats");
+        let ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n\
+                   property float y\nproperty float z\nelement face 1\n\
+                   property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+        std::fs::write(dir.path().join("tri.PLY"), ply).unwrap();
+        std::fs::write(
+            dir.path().join("quad.glb"),
+            crate::input::gltf::testdata::quad_glb(),
+        )
+        .unwrap();
+        std::fs::write(dir.path().join("x.stl"), "solid").unwrap();
+        let file = dir.path().join("s.toml");
+        let scene = |obj: &str| {
+            let text = format!("{MAT}[[objects]]\ntype = \"mesh\"\n{obj}\n");
+            Scene::from_toml_str(&text, &file)
+        };
+        // A PLY without colours needs the scene's material.
+        let s = scene("path = \"tri.PLY\"\nmaterial = \"white\"\nscale = 3.0").unwrap();
+        assert_eq!(s.triangles.len(), 1);
+        assert_eq!(s.triangles[0].vertices[1], DVec3::new(3.0, 0.0, 0.0));
+        let e = scene("path = \"tri.PLY\"").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("no vertex colours; set objects[0].material"),
+            "{e}"
+        );
+        // A GLB brings its own materials; its double-sidedness can be overridden.
+        let s = scene("path = \"quad.glb\"\ntranslate = [0, 0, 1]").unwrap();
+        assert_eq!(s.triangles.len(), 2);
+        assert!(s.triangles.iter().all(|t| t.two_sided));
+        assert_eq!(s.triangles[0].vertices[0], DVec3::new(10.0, 0.0, 1.0));
+        let glow = &s.materials[s.triangles[0].material as usize];
+        assert!(glow.name.starts_with("quad.glb#glow#"), "{}", glow.name);
+        assert!(glow.emission[0] > 12.0);
+        let s = scene("path = \"quad.glb\"\ntwo_sided = false").unwrap();
+        assert!(s.triangles.iter().all(|t| !t.two_sided));
+        // Unknown extensions name the field.
+        for p in ["x.stl", "noext"] {
+            let e = scene(&format!("path = \"{p}\"")).unwrap_err();
+            assert!(e.is_input());
+            let msg = e.to_string();
+            assert!(
+                msg.contains("objects[0].path") && msg.contains("unknown mesh format"),
+                "{msg}"
+            );
+        }
     }
 
     #[test]

@@ -389,3 +389,30 @@ fn mtl_colour<'a>(words: impl Iterator<Item = &'a str>) -> std::result::Result<[
         _ => Err(format!("expected 1 or 3 numbers, got {}", nums.len())),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_from_memory_without_mtl() {
+        let m = parse(
+            b"mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 2 0\nusemtl a\nf 1 2 3 4 5\n",
+            "t.obj",
+        )
+        .unwrap();
+        // The pentagon is triangulated; no MTL was read, so there is no material.
+        assert_eq!(m.triangles.len(), 3);
+        assert!(m.triangles.iter().all(|t| t.material.is_none()));
+        assert!(m.no_material.is_some() && m.warnings.is_empty());
+        for bad in [
+            &b"v 0 0 0\nf 1 2 3\n"[..],
+            b"v 0 0 nan\n",
+            b"\xff",
+            b"f 0 0 0\n",
+        ] {
+            let e = parse(bad, "t.obj").unwrap_err();
+            assert!(e.is_input() && e.to_string().starts_with("t.obj:"), "{e}");
+        }
+    }
+}
