@@ -376,6 +376,11 @@ fn solve_scene(
     extra_bytes: &dyn Fn(&Scene) -> u64,
 ) -> anyhow::Result<Solved> {
     let mut scene = Scene::load(&common.scene)?;
+    if !common.quiet {
+        for w in &scene.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
     let settings = &mut scene.settings;
     settings.resolution = common.resolution.unwrap_or(settings.resolution);
     settings.directions = common.directions.unwrap_or(settings.directions);

@@ -443,3 +443,44 @@ fn bare_voxrad_shows_its_commands() {
         "{stderr}"
     );
 }
+
+#[test]
+fn loader_warnings_are_printed_unless_quiet() {
+    let dir = TempDir::new().unwrap();
+    let obj = "mtllib gone.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
+    std::fs::write(dir.path().join("tri.obj"), obj).unwrap();
+    let scene = "[[materials]]\nname = \"white\"\nreflectance = [0.5, 0.5, 0.5]\n\
+                 emission = [1, 1, 1]\n[[objects]]\ntype = \"mesh\"\npath = \"tri.obj\"\n\
+                 material = \"white\"\ntwo_sided = true\n";
+    std::fs::write(dir.path().join("s.toml"), scene).unwrap();
+    let args = [
+        "solve",
+        "s.toml",
+        "--resolution",
+        "8",
+        "--directions",
+        "100",
+        "--bounces",
+        "1",
+        "--threads",
+        "2",
+        "-o",
+        "a.ply",
+    ];
+    let out = voxrad(dir.path(), &args);
+    assert_ok(&out);
+    let err = stderr(&out);
+    let warning = err
+        .lines()
+        .find(|l| l.starts_with("warning: "))
+        .unwrap_or("");
+    assert!(
+        warning.contains("s.toml:7: objects[0].path:") && warning.contains("gone.mtl"),
+        "{err}"
+    );
+    let mut quiet = args.to_vec();
+    quiet.push("-q");
+    let out = voxrad(dir.path(), &quiet);
+    assert_ok(&out);
+    assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
+}
