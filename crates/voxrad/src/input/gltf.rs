@@ -74,6 +74,14 @@ pub fn load(path: &Path) -> Result<MeshData> {
 /// two-sidedness.
 type MaterialKey = (Option<usize>, [u8; 3], [u32; 3], bool);
 
+/// What an accessor is read as.
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    Positions,
+    Indices,
+    TexCoords,
+}
+
 /// A decoded texture: RGB8 texels, sRGB.
 struct Texture {
     width: usize,
@@ -95,12 +103,29 @@ struct Reader<'a> {
 
 impl<'a> Reader<'a> {
     fn new(bytes: &[u8], folder: Option<&'a Path>, name: &'a str) -> Result<Reader<'a>> {
-        let gltf = gltf::Gltf::from_slice(bytes)
-            .map_err(|e| input_error(name, format!("not a valid glTF file: {e}")))?;
+        let invalid = |e: gltf::Error| input_error(name, format!("not a valid glTF file: {e}"));
+        let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
+        let json = gltf.document.into_json();
+        // The crate's validation indexes POSITION accessors before checking them.
+        for (m, mesh) in json.meshes.iter().enumerate() {
+            for (p, primitive) in mesh.primitives.iter().enumerate() {
+                if primitive
+                    .attributes
+                    .values()
+                    .any(|a| a.value() >= json.accessors.len())
+                {
+                    return Err(input_error(
+                        name,
+                        format!("mesh {m} primitive {p}: attribute accessor out of range"),
+                    ));
+                }
+            }
+        }
+        let doc = gltf::Document::from_json(json).map_err(invalid)?;
         let mut reader = Reader {
             name,
             folder,
-            doc: gltf.document,
+            doc,
             buffers: Vec::new(),
             textures: HashMap::new(),
             texture_bytes: 0,
@@ -268,8 +293,27 @@ impl<'a> Reader<'a> {
 
     /// Checks that an accessor's declared extent lies inside its view and buffer,
     /// before the crate's reader (whose arithmetic is unchecked) sees it.
-    fn check_accessor(&self, a: &Accessor, what: &str) -> Result<()> {
+    fn check_accessor(&self, a: &Accessor, what: &str, kind: Kind) -> Result<()> {
         let bad = |m: &str| self.err(format!("{what}: accessor {}: {m}", a.index()));
+        use gltf::accessor::{DataType as D, Dimensions};
+        let ok = match kind {
+            Kind::Positions => a.data_type() == D::F32 && a.dimensions() == Dimensions::Vec3,
+            Kind::Indices => {
+                matches!(a.data_type(), D::U8 | D::U16 | D::U32)
+                    && a.dimensions() == Dimensions::Scalar
+            }
+            Kind::TexCoords => {
+                matches!(a.data_type(), D::U8 | D::U16 | D::F32)
+                    && a.dimensions() == Dimensions::Vec2
+            }
+        };
+        if !ok {
+            return Err(bad(&format!(
+                "has the wrong type for {kind:?} ({:?} {:?})",
+                a.data_type(),
+                a.dimensions()
+            )));
+        }
         if a.sparse().is_some() {
             return Err(bad("sparse accessors are not supported"));
         }
@@ -309,16 +353,16 @@ impl<'a> Reader<'a> {
         let positions_acc = p
             .get(&gltf::Semantic::Positions)
             .ok_or_else(|| self.err(format!("{what}: no POSITION attribute")))?;
-        self.check_accessor(&positions_acc, &what)?;
+        self.check_accessor(&positions_acc, &what, Kind::Positions)?;
         if let Some(a) = p.indices() {
-            self.check_accessor(&a, &what)?;
+            self.check_accessor(&a, &what, Kind::Indices)?;
         }
         let material = p.material();
         let base_tex = material.pbr_metallic_roughness().base_color_texture();
         let emissive_tex = material.emissive_texture();
         for info in [&base_tex, &emissive_tex].into_iter().flatten() {
             if let Some(a) = p.get(&gltf::Semantic::TexCoords(info.tex_coord())) {
-                self.check_accessor(&a, &what)?;
+                self.check_accessor(&a, &what, Kind::TexCoords)?;
             }
         }
 
@@ -494,11 +538,27 @@ impl<'a> Reader<'a> {
             return Ok(i);
         }
         let what = format!("{what}: image {i}");
+        // The crate's `Image::source` unwraps these; validation does not check them.
+        let json = self.doc.as_json().images.get(i);
+        match json.map(|j| {
+            (
+                j.buffer_view.is_some(),
+                j.uri.is_some(),
+                j.mime_type.is_some(),
+            )
+        }) {
+            Some((true, _, true)) | Some((false, true, _)) => {}
+            _ => {
+                return Err(self.err(format!(
+                    "{what}: needs a uri, or a bufferView with a mimeType"
+                )));
+            }
+        }
         let bytes: Vec<u8> = match image.source() {
             gltf::image::Source::View { view, .. } => {
-                let data = &self.buffers[view.buffer().index()];
+                let data = self.buffers.get(view.buffer().index());
                 let end = view.offset().checked_add(view.length());
-                end.and_then(|e| data.get(view.offset()..e))
+                end.and_then(|e| data?.get(view.offset()..e))
                     .ok_or_else(|| self.err(format!("{what}: bufferView outside its buffer")))?
                     .to_vec()
             }
@@ -757,6 +817,7 @@ mod tests {
         assert!(e.is_input(), "{e:?}");
         let msg = e.to_string();
         assert!(msg.starts_with("t.glb: "), "{msg}");
+        assert!(!msg.contains("reader failed"), "the reader panicked: {msg}");
         assert!(!msg.contains('\n'), "{msg}");
         msg
     }
@@ -918,6 +979,33 @@ mod tests {
         b[92..100].copy_from_slice(b"notapng!");
         let msg = err(&glb(&doc(None, None, b.len()), &b), None);
         assert!(msg.contains("image 0"), "{msg}");
+    }
+
+    #[test]
+    fn corrupted_bytes_never_panic() {
+        // Deterministic byte flips of a good GLB: any outcome but a panic.
+        let good = quad_glb();
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        for _ in 0..20_000 {
+            let mut b = good.clone();
+            for _ in 0..1 + (x % 4) {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                let at = (x % b.len() as u64) as usize;
+                if b[at].is_ascii_digit() && x % 8 != 0 {
+                    // Mostly keep the JSON valid, to reach the checks behind it.
+                    b[at] = b'0' + ((x >> 32) % 10) as u8;
+                } else if x % 3 == 0 {
+                    b[at] = (x >> 32) as u8;
+                }
+            }
+            if let Err(e) = parse(&b, None, "t.glb") {
+                let msg = e.to_string();
+                assert!(e.is_input() && msg.starts_with("t.glb: "), "{msg}");
+                assert!(!msg.contains("reader failed"), "the reader panicked: {msg}");
+            }
+        }
     }
 
     #[test]

@@ -399,6 +399,7 @@ mod tests {
         assert!(e.is_input(), "{e:?}");
         let msg = e.to_string();
         assert!(msg.starts_with("t.ply: "), "{msg}");
+        assert!(!msg.contains("reader failed"), "the reader panicked: {msg}");
         assert!(!msg.contains('\n'), "{msg}");
         msg
     }
@@ -430,6 +431,38 @@ mod tests {
     }
 
     #[test]
+    fn corrupted_bytes_never_panic() {
+        // Deterministic byte flips, mostly digit for digit so the header stays
+        // readable: any outcome but a panic.
+        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
+        for good in [
+            ASCII.as_bytes().to_vec(),
+            binary(false, 3, true),
+            binary(true, 3, false),
+        ] {
+            for _ in 0..10_000 {
+                let mut b = good.clone();
+                for _ in 0..1 + (x % 3) {
+                    x ^= x << 13;
+                    x ^= x >> 7;
+                    x ^= x << 17;
+                    let at = (x % b.len() as u64) as usize;
+                    if b[at].is_ascii_digit() && x % 8 != 0 {
+                        b[at] = b'0' + ((x >> 32) % 10) as u8;
+                    } else if x % 3 == 0 {
+                        b[at] = (x >> 32) as u8;
+                    }
+                }
+                if let Err(e) = parse(&b, "t.ply") {
+                    let msg = e.to_string();
+                    assert!(e.is_input() && msg.starts_with("t.ply: "), "{msg}");
+                    assert!(!msg.contains("reader failed"), "the reader panicked: {msg}");
+                }
+            }
+        }
+    }
+
+    #[test]
     fn rejects_hostile_files() {
         // Header counts larger than the file, binary and ASCII.
         let msg = err(&binary(false, 1 << 31, false));
@@ -443,7 +476,9 @@ mod tests {
                     continue;
                 }
                 if let Err(e) = parse(&bytes[..cut], "t.ply") {
-                    assert!(e.is_input() && e.to_string().starts_with("t.ply: "), "{e}");
+                    let msg = e.to_string();
+                    assert!(e.is_input() && msg.starts_with("t.ply: "), "{msg}");
+                    assert!(!msg.contains("reader failed"), "the reader panicked: {msg}");
                 } else {
                     panic!("a PLY cut at {cut} parsed");
                 }
