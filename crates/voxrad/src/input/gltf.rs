@@ -780,11 +780,11 @@ pub(crate) mod testdata {
     /// A GLB of `doc` with `bin` as its binary chunk.
     pub fn glb(doc: &Value, bin: &[u8]) -> Vec<u8> {
         let mut json = serde_json::to_vec(doc).unwrap();
-        while json.len() % 4 != 0 {
+        while !json.len().is_multiple_of(4) {
             json.push(b' ');
         }
         let mut bin = bin.to_vec();
-        while bin.len() % 4 != 0 {
+        while !bin.len().is_multiple_of(4) {
             bin.push(0);
         }
         let total = 12 + 8 + json.len() + 8 + bin.len();
@@ -993,10 +993,10 @@ mod tests {
                 x ^= x >> 7;
                 x ^= x << 17;
                 let at = (x % b.len() as u64) as usize;
-                if b[at].is_ascii_digit() && x % 8 != 0 {
+                if b[at].is_ascii_digit() && !x.is_multiple_of(8) {
                     // Mostly keep the JSON valid, to reach the checks behind it.
                     b[at] = b'0' + ((x >> 32) % 10) as u8;
-                } else if x % 3 == 0 {
+                } else if x.is_multiple_of(3) {
                     b[at] = (x >> 32) as u8;
                 }
             }

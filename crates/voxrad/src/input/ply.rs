@@ -447,9 +447,9 @@ mod tests {
                     x ^= x >> 7;
                     x ^= x << 17;
                     let at = (x % b.len() as u64) as usize;
-                    if b[at].is_ascii_digit() && x % 8 != 0 {
+                    if b[at].is_ascii_digit() && !x.is_multiple_of(8) {
                         b[at] = b'0' + ((x >> 32) % 10) as u8;
-                    } else if x % 3 == 0 {
+                    } else if x.is_multiple_of(3) {
                         b[at] = (x >> 32) as u8;
                     }
                 }
