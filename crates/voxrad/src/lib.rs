@@ -4,7 +4,7 @@
 //!
 //! ```text
 //! scene (TOML, meshes)  ->  voxelize  ->  VoxelScene  ->  solver (directions, lines, order)  ->  Solution
-//!                                                                                     ->  render, io
+//!                                                                                        ->  render, io
 //! ```
 //!
 //! * [`scene`]: the scene description, parsed and validated, compiled to triangles.

@@ -46,7 +46,7 @@ pub const MAX_TRIANGLES: usize = 50_000_000;
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 /// Largest decoded size of one texture and of all of them, in bytes.
 pub const MAX_IMAGE_BYTES: u64 = 512 << 20;
-/// Largest external buffer or image file read.
+/// Largest external buffer file read (image files: [`MAX_IMAGE_BYTES`]).
 pub const MAX_FILE_BYTES: u64 = 2 << 30;
 
 /// Reads a glTF or GLB file from memory. External URIs are resolved in `folder`
@@ -168,8 +168,12 @@ impl<'a> Reader<'a> {
     }
 
     fn warn(&mut self, msg: String) {
-        if !self.out.warnings.contains(&msg) {
-            self.out.warnings.push(msg);
+        const MAX_WARNINGS: usize = 20;
+        let w = &mut self.out.warnings;
+        if w.len() == MAX_WARNINGS {
+            w.push("(further warnings about this file are not shown)".to_string());
+        } else if w.len() < MAX_WARNINGS && !w.contains(&msg) {
+            w.push(msg);
         }
     }
 
@@ -562,7 +566,7 @@ impl<'a> Reader<'a> {
                     .ok_or_else(|| self.err(format!("{what}: bufferView outside its buffer")))?
                     .to_vec()
             }
-            gltf::image::Source::Uri { uri, .. } => self.fetch(uri, MAX_FILE_BYTES, &what)?,
+            gltf::image::Source::Uri { uri, .. } => self.fetch(uri, MAX_IMAGE_BYTES, &what)?,
         };
         let mut limits = image::Limits::default();
         limits.max_image_width = Some(MAX_IMAGE_SIDE);
