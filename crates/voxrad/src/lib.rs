@@ -3,11 +3,12 @@
 //! The method (Chatelier & Malgouyres, DGCI 2005) and the data flow, one module a concept:
 //!
 //! ```text
-//! scene (TOML, OBJ)  ->  voxelize  ->  VoxelScene  ->  solver (directions, lines, order)  ->  Solution
-//!                                                                                     ->  render, io
+//! scene (TOML, meshes)  ->  voxelize  ->  VoxelScene  ->  solver (directions, lines, order)  ->  Solution
+//!                                                                                        ->  render, io
 //! ```
 //!
 //! * [`scene`]: the scene description, parsed and validated, compiled to triangles.
+//! * [`input`]: mesh file readers (OBJ + MTL, PLY, glTF / GLB) behind `type = "mesh"`.
 //! * [`voxelize`]: conservative, leak-free voxelisation of the triangles into surface voxels.
 //! * [`input`]: voxel inputs (MagicaVoxel `.vox`, labelled volumes) read into [`solid`]s,
 //!   whose surfaces [`surface`] extracts on the voxel grid.
