@@ -17,11 +17,25 @@ fn data_present() -> bool {
     root().join("../shared/data").is_dir()
 }
 
-/// Examples that read a file another example writes (voxrad's own exports, read back):
-/// `(example, command that makes its input)`.
-fn prerequisite(name: &str) -> Option<Vec<&'static str>> {
-    let _ = name;
-    None
+/// Makes, once, what the examples that read `derived/` need (`make-derived.sh`: Spot
+/// baked by the binary itself as PLY and GLB, and a phantom volume), in `dir/derived`.
+fn make_derived(dir: &Path) {
+    let out = std::process::Command::new("bash")
+        .arg(root().join("examples/make-derived.sh"))
+        .arg(dir.join("derived"))
+        .env("VOXRAD", env!("CARGO_BIN_EXE_voxrad"))
+        .env("RESOLUTION", "40")
+        .env("DIRECTIONS", "200")
+        .output()
+        .expect("cannot run make-derived.sh");
+    assert_ok(&out);
+}
+
+fn python_present() -> bool {
+    std::process::Command::new("python3")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
 }
 
 /// Mean of the 8-bit channels of a PNG: a rendered picture must not be black.
@@ -45,11 +59,28 @@ fn every_example_solves_and_renders() {
     names.sort();
     assert!(names.len() >= 2, "examples/ holds scene files");
     let dir = TempDir::new().unwrap();
+    if !python_present() {
+        eprintln!("skipped: the examples that read derived/ (make-derived.sh needs python3)");
+    }
+    let mut derived = false;
     for scene in &names {
         let name = scene.file_stem().unwrap().to_string_lossy().into_owned();
-        if let Some(cmd) = prerequisite(&name) {
-            assert_ok(&voxrad(&root(), &cmd));
-        }
+        let text = std::fs::read_to_string(scene).unwrap();
+        // Those reading derived/ run from a copy beside the derived files.
+        let scene = if text.contains("\"derived/") {
+            if !python_present() {
+                continue;
+            }
+            if !derived {
+                make_derived(dir.path());
+                derived = true;
+            }
+            let copy = dir.path().join(scene.file_name().unwrap());
+            std::fs::write(&copy, &text).unwrap();
+            copy
+        } else {
+            scene.clone()
+        };
         let scene = scene.to_str().unwrap();
         let png = dir.path().join(format!("{name}.png"));
         let quick = [
