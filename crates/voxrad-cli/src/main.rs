@@ -339,13 +339,15 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
             &solved.scene.camera,
             &options,
         );
-        voxrad::io::write_png(&output, &image, common.exposure)?;
-        let mut wrote = vec![&output];
-        if let Some(exr) = &args.exr {
-            voxrad::io::write_exr(exr, &image)?;
-            wrote.push(exr);
-        }
-        finish(common, &solved, start, &wrote)
+        voxrad::io::write_group(|| {
+            voxrad::io::write_png(&output, &image, common.exposure)?;
+            let mut wrote = vec![&output];
+            if let Some(exr) = &args.exr {
+                voxrad::io::write_exr(exr, &image)?;
+                wrote.push(exr);
+            }
+            finish(common, &solved, start, &wrote)
+        })
     })
 }
 
@@ -368,16 +370,21 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     if let Some(mesh) = &args.baked_mesh {
         MeshFormat::from_path(mesh)?;
     }
-    if let Some(dir) = &args.npy {
-        export::check_npy_dir(dir)?;
-    }
+    // The arrays' files, checked like any other output.
+    let npy_files: Vec<PathBuf> = match &args.npy {
+        Some(dir) => {
+            export::check_npy_dir(dir)?;
+            export::NPY_FILES.iter().map(|f| dir.join(f)).collect()
+        }
+        None => Vec::new(),
+    };
     let outputs = [
         Some(&output),
         args.baked_mesh.as_ref(),
         common.stats.as_ref(),
         common.checkpoint.as_ref(),
     ];
-    check_outputs(outputs.into_iter().flatten())?;
+    check_outputs(outputs.into_iter().flatten().chain(&npy_files))?;
     // Beyond the solve: the PLY and the arrays are streamed from the solution; a glTF
     // mesh holds about two faces of four 48-byte vertices a voxel, a baked mesh about
     // one welded vertex (and its share of the weld table) per voxel of its surface.
@@ -403,37 +410,40 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         let start = Instant::now();
         let solved = solve_scene(common, start, &extra_bytes)?;
         let (voxels, solution) = (&solved.voxels, &solved.solution);
-        match format {
-            VoxelFormat::Ply => {
-                voxrad::io::write_ply(&output, voxels, solution, args.ascii, common.exposure)?
+        // All outputs or none: a failing third file must not leave the first two.
+        voxrad::io::write_group(|| {
+            match format {
+                VoxelFormat::Ply => {
+                    voxrad::io::write_ply(&output, voxels, solution, args.ascii, common.exposure)?
+                }
+                VoxelFormat::Vox => export::write_vox(&output, voxels, solution, common.exposure)?,
+                VoxelFormat::Glb => {
+                    export::write_gltf(&output, voxels, solution, GltfKind::Glb, common.exposure)?
+                }
+                VoxelFormat::Gltf => {
+                    export::write_gltf(&output, voxels, solution, GltfKind::Json, common.exposure)?
+                }
             }
-            VoxelFormat::Vox => export::write_vox(&output, voxels, solution, common.exposure)?,
-            VoxelFormat::Glb => {
-                export::write_gltf(&output, voxels, solution, GltfKind::Glb, common.exposure)?
+            let mut wrote = vec![&output];
+            if let Some(path) = &args.baked_mesh {
+                let mesh = export::bake_mesh(&solved.scene, voxels, solution, 1.0);
+                if mesh.unmatched > 0 && !common.quiet {
+                    eprintln!(
+                        "warning: {path}: {} of {} vertices found no voxel of their surface and are black",
+                        mesh.unmatched,
+                        mesh.positions.len(),
+                        path = path.display()
+                    );
+                }
+                export::write_baked_mesh(path, &mesh, common.exposure)?;
+                wrote.push(path);
             }
-            VoxelFormat::Gltf => {
-                export::write_gltf(&output, voxels, solution, GltfKind::Json, common.exposure)?
+            if let Some(dir) = &args.npy {
+                export::write_npy(dir, voxels, solution)?;
+                wrote.push(dir);
             }
-        }
-        let mut wrote = vec![&output];
-        if let Some(path) = &args.baked_mesh {
-            let mesh = export::bake_mesh(&solved.scene, voxels, solution, 1.0);
-            if mesh.unmatched > 0 && !common.quiet {
-                eprintln!(
-                    "warning: {path}: {} of {} vertices found no voxel of their surface and are black",
-                    mesh.unmatched,
-                    mesh.positions.len(),
-                    path = path.display()
-                );
-            }
-            export::write_baked_mesh(path, &mesh, common.exposure)?;
-            wrote.push(path);
-        }
-        if let Some(dir) = &args.npy {
-            export::write_npy(dir, voxels, solution)?;
-            wrote.push(dir);
-        }
-        finish(common, &solved, start, &wrote)
+            finish(common, &solved, start, &wrote)
+        })
     })
 }
 
@@ -789,9 +799,36 @@ fn parse_tolerance(s: &str) -> Result<f64, String> {
 
 /// Fail before any work when an output cannot be created (missing directory): a long
 /// solve should not end in an error the user could have been told about at once.
+/// Fail before any work when an output cannot be written, or when two outputs name one
+/// file (one would silently replace the other).
 fn check_outputs<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> anyhow::Result<()> {
+    let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
     for path in paths {
-        voxrad::io::check_output_path(path)?;
+        // A folder the run will create (--npy) is probed at its parent.
+        let probe = if path
+            .parent()
+            .is_some_and(|d| !d.as_os_str().is_empty() && !d.exists())
+        {
+            path.parent().unwrap()
+        } else {
+            path.as_path()
+        };
+        voxrad::io::check_writable(probe)?;
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        let same = std::fs::canonicalize(dir)
+            .unwrap_or_else(|_| dir.to_path_buf())
+            .join(path.file_name().unwrap_or_default());
+        if let Some((_, first)) = seen.iter().find(|(p, _)| *p == same) {
+            return Err(input(format!(
+                "{} and {}: two outputs name the same file",
+                first.display(),
+                path.display()
+            )));
+        }
+        seen.push((same, path));
     }
     Ok(())
 }

@@ -456,6 +456,43 @@ fn tolerance_stops_early_and_stats_show_the_residuals() {
     }
 }
 
+/// Regression: an unwritable --npy or --baked-mesh failed after the solve (exit 1, the
+/// cause printed twice) and left the PLY; two outputs on one file replaced each other.
+#[test]
+fn unwritable_or_clashing_outputs_are_refused_before_the_work() {
+    let dir = TempDir::new().unwrap();
+    let quick = [
+        "solve",
+        "furnace",
+        "--resolution",
+        "8",
+        "--directions",
+        "50",
+        "-q",
+    ];
+    for extra in [
+        &["-o", "x.ply", "--npy", "/proc/npy"][..],
+        &["-o", "x.ply", "--baked-mesh", "/proc/b.ply"],
+        &["-o", "x.ply", "--baked-mesh", "./x.ply"],
+        &["-o", "x.ply", "--stats", "x.ply"],
+    ] {
+        let args: Vec<&str> = quick.iter().chain(extra).copied().collect();
+        let out = voxrad(dir.path(), &args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(
+            files(dir.path()).is_empty(),
+            "{extra:?} wrote {:?}",
+            files(dir.path())
+        );
+        // The cause appears once.
+        if let Some(cause) = err.split(": ").last() {
+            assert_eq!(err.matches(cause).count(), 1, "{err}");
+        }
+    }
+}
+
 #[test]
 fn command_line_limits_match_the_scene_file_limits() {
     let dir = TempDir::new().unwrap();

@@ -8,13 +8,10 @@ pub enum Error {
     /// Bad input: a file, line and field are named in the message. The CLI exits with 2.
     #[error("{0}")]
     Input(String),
-    /// An I/O failure on a named file.
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// An I/O failure on a named file. The cause is part of the message and not chained
+    /// as a source, so that printing the whole chain does not repeat it.
+    #[error("{}: {cause}", path.display())]
+    Io { path: PathBuf, cause: IoCause },
     /// Anything else (a bug or an environment problem).
     #[error("{0}")]
     Other(String),
@@ -35,8 +32,18 @@ impl Error {
     pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io {
             path: path.into(),
-            source,
+            cause: IoCause(source),
         }
+    }
+}
+
+/// The `std::io::Error` behind [`Error::Io`], shown but not chained.
+#[derive(Debug)]
+pub struct IoCause(pub std::io::Error);
+
+impl std::fmt::Display for IoCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
     }
 }
 

@@ -34,6 +34,51 @@ pub fn abandon_writes() -> usize {
     IN_FLIGHT.abandon()
 }
 
+/// Write every output of `work` all or nothing: each [`write_atomic`] inside it leaves its
+/// finished temporary file in place, and only when `work` succeeds are they all renamed
+/// into place; if it fails, none is. So a run whose third output fails leaves neither of
+/// the first two (nor a stale mix of old and new results). Nested calls join the outer
+/// group. The group is the calling thread's: writes must be made on it.
+pub fn write_group<T, E: From<Error>>(
+    work: impl FnOnce() -> std::result::Result<T, E>,
+) -> std::result::Result<T, E> {
+    let outer = GROUP.with_borrow_mut(|group| {
+        let outer = group.is_some();
+        if !outer {
+            *group = Some(Vec::new());
+        }
+        outer
+    });
+    let result = work();
+    if outer {
+        return result;
+    }
+    let pending = GROUP.with_borrow_mut(Option::take).unwrap_or_default();
+    match result {
+        Ok(value) => {
+            for (temp, path) in pending {
+                IN_FLIGHT.commit(temp, &path)?;
+            }
+            Ok(value)
+        }
+        // Dropping the temporary paths deletes them.
+        Err(e) => {
+            for (temp, _) in &pending {
+                IN_FLIGHT.lock().1.retain(|p| p != &**temp);
+            }
+            drop(pending);
+            Err(e)
+        }
+    }
+}
+
+/// The finished temporary files of the open [`write_group`], and their targets. Per
+/// thread: a group holds the writes its own code makes, not those of other threads.
+type Pending = Vec<(tempfile::TempPath, PathBuf)>;
+thread_local! {
+    static GROUP: std::cell::RefCell<Option<Pending>> = const { std::cell::RefCell::new(None) };
+}
+
 /// The temporary files being written, and whether writing has been stopped.
 struct InFlight(Mutex<(bool, Vec<PathBuf>)>);
 
@@ -53,6 +98,18 @@ impl InFlight {
             .drain(..)
             .filter(|p| std::fs::remove_file(p).is_ok())
             .count()
+    }
+
+    /// Rename a finished temporary file into place, unless the run was stopped.
+    fn commit(&self, temp: tempfile::TempPath, path: &Path) -> Result<()> {
+        let mut guard = self.lock();
+        if guard.0 {
+            return Err(InFlight::stopped(path));
+        }
+        let listed = temp.to_path_buf();
+        let result = temp.persist(path).map_err(|e| Error::io(path, e.error));
+        guard.1.retain(|p| *p != listed);
+        result
     }
 
     fn stopped(path: &Path) -> Error {
@@ -104,15 +161,43 @@ fn write_atomic_in(
     // Dropping `temp` on any error below deletes the temporary file.
     let temp = out.into_inner().map_err(|e| io_err(e.into_error()))?;
     temp.as_file().sync_all().map_err(io_err)?;
+    let temp = temp.into_temp_path();
+    let temp = if std::ptr::eq(in_flight, &IN_FLIGHT) {
+        GROUP.with_borrow_mut(|group| match group.as_mut() {
+            Some(pending) => {
+                // Renamed with the rest of its group; listed for a signal until then.
+                std::mem::forget(_listed);
+                pending.push((temp, path.to_path_buf()));
+                None
+            }
+            None => Some(temp),
+        })
+    } else {
+        Some(temp)
+    };
+    let Some(temp) = temp else {
+        return Ok(());
+    };
     // Renamed under the lock, so a handler never removes a file that is no longer ours.
-    let mut guard = in_flight.lock();
-    if guard.0 {
-        return Err(InFlight::stopped(path));
-    }
-    let listed_path = temp.path().to_path_buf();
-    temp.persist(path).map_err(|e| io_err(e.error))?;
-    guard.1.retain(|p| *p != listed_path);
-    Ok(())
+    in_flight.commit(temp, path)
+}
+
+/// Check that a file can be written in `path`'s directory by creating (and removing) a
+/// temporary file there: a directory that exists but refuses files (read-only, `/proc`)
+/// fails before the work rather than after it.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let dir = check_output_path(path)?;
+    tempfile::Builder::new()
+        .prefix(".voxrad-probe-")
+        .tempfile_in(dir)
+        .map(drop)
+        .map_err(|e| {
+            Error::input(format!(
+                "{}: cannot write in {}: {e}",
+                path.display(),
+                dir.display()
+            ))
+        })
 }
 
 /// Check that a file can be created at `path`: its directory exists and `path` is not
@@ -469,6 +554,34 @@ mod tests {
         let (scene, _) = scene();
         assert!(write_ply(&path, &scene, &Solution::default(), false, 0.0).is_err());
         assert!(!path.exists());
+    }
+
+    /// Regression: a run whose last output failed left the earlier ones in place.
+    #[test]
+    fn a_group_writes_all_or_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.txt"), dir.path().join("b.txt"));
+        let missing = dir.path().join("no/such/dir/c.txt");
+        let failed: Result<()> = write_group(|| {
+            write_atomic(&a, |w| w.write_all(b"a"))?;
+            write_atomic(&b, |w| w.write_all(b"b"))?;
+            // Until the group succeeds, nothing is in place.
+            assert!(!a.exists() && !b.exists());
+            write_atomic(&missing, |w| w.write_all(b"c"))
+        });
+        assert!(failed.is_err());
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(names.is_empty(), "left behind: {names:?}");
+        let ours = |list: &[PathBuf]| list.iter().any(|p| p.starts_with(dir.path()));
+        assert!(!ours(&IN_FLIGHT.lock().1), "temporaries still listed");
+        let done: Result<()> = write_group(|| {
+            write_atomic(&a, |w| w.write_all(b"a"))?;
+            write_atomic(&b, |w| w.write_all(b"b"))
+        });
+        done.unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"a");
+        assert_eq!(std::fs::read(&b).unwrap(), b"b");
+        assert!(!ours(&IN_FLIGHT.lock().1));
     }
 
     #[test]
