@@ -2045,12 +2045,26 @@ mod tests {
         let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
         bad_mesh(obj, None, "m.mtl: cannot read MTL");
         bad_mesh(obj, Some("newmtl a\nKd 0.5 0.5\n"), "m.mtl:2: Kd");
-        bad_mesh(obj, Some("newmtl a\nKd 1 1 1\n"), "m.mtl:2: Kd");
-        bad_mesh(obj, Some("newmtl a\nKe 1 -1 1\n"), "m.mtl:2: Ke");
+        bad_mesh(obj, Some("newmtl a\nKd 1 -0.5 1\n"), "m.mtl:2: Kd");
+        // Reported as written, not after the pi of the emission (regression).
+        let msg = bad_mesh(obj, Some("newmtl a\nKe 1 -1 1\n"), "m.mtl:2: Ke");
+        assert!(msg.contains("-1") && !msg.contains("3.14"), "{msg}");
         bad_mesh(obj, Some("newmtl a\nKe 1 nan 1\n"), "m.mtl:2: Ke");
         bad_mesh(obj, Some("newmtl a\nKe 1 x 1\n"), "m.mtl:2: Ke");
         bad_mesh(obj, Some("Kd 0.5\nnewmtl a\n"), "m.mtl:1: Kd");
         bad_mesh(obj, Some("newmtl\n"), "m.mtl:1: newmtl");
+    }
+
+    /// Regression: `Kd 1 1 1`, common in real MTL files, was an error; it is capped like
+    /// the other readers' colours.
+    #[test]
+    fn mtl_white_is_capped_not_refused() {
+        let dir = temp_dir("white");
+        let obj = "mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\n";
+        let scene = write_mesh(dir.path(), obj, Some("newmtl a\nKd 1 1 1\n"));
+        let s = load_path(&scene).unwrap();
+        let m = &s.materials[s.triangles[0].material as usize];
+        assert_eq!(m.reflectance, [crate::input::MAX_REFLECTANCE; 3]);
     }
 
     #[test]

@@ -362,8 +362,13 @@ fn load_mtl(path: &Path) -> std::result::Result<Vec<MeshMaterial>, String> {
                     return Err(at(format!("{key}: before any newmtl")));
                 };
                 let c = mtl_colour(words).map_err(|e| at(format!("{key}: {e}")))?;
+                // Checked as written (not after scaling), so the message shows the file's
+                // numbers.
+                let checked = to_rgb(c, true).map_err(|e| at(format!("{key}: {e}")))?;
                 if key == "Kd" {
-                    m.reflectance = to_rgb(c, false).map_err(|e| at(format!("Kd: {e}")))?;
+                    // `Kd 1 1 1` is common in real files; a lossless surface is not
+                    // physical, so it is capped like every other reader's colours.
+                    m.reflectance = checked.map(|x| x.min(super::MAX_REFLECTANCE));
                 } else {
                     let e = c.map(|x| x * std::f64::consts::PI);
                     m.emission = to_rgb(e, true).map_err(|e| at(format!("Ke: {e}")))?;
