@@ -7,6 +7,7 @@
 use std::borrow::Cow;
 
 use glam::DVec3;
+use rayon::prelude::*;
 
 use crate::voxelize::Grid;
 use crate::{Error, Result};
@@ -54,8 +55,18 @@ impl Solid {
     }
 
     /// This solid on `grid`: itself when it lies on the grid's lattice (same voxel size,
-    /// origin on a grid corner), else resampled by nearest cell at the grid's cell
-    /// centres; with the grid position of its cell `(0, 0, 0)`.
+    /// origin on a grid corner), else resampled; with the grid position of its cell
+    /// `(0, 0, 0)`.
+    ///
+    /// Resampling keeps every solid cell: a thin wall must not open, or light leaks
+    /// through it. Downsampling (grid cells larger than the solid's) is conservative: an
+    /// output cell is solid when it overlaps any solid input cell (with positive volume),
+    /// of the label most of those cells carry (ties: the lowest label). Any 26-path of
+    /// empty output cells then runs through empty input cells, so a solid that is closed
+    /// at its own resolution stays closed. Upsampling takes the label at each output
+    /// cell's centre (every input cell holds one), and each solid input cell marks the
+    /// output cell holding its centre should rounding have missed it. Both cost
+    /// O(input cells + output cells).
     pub fn placed_on(&self, grid: &Grid) -> Result<(Cow<'_, Solid>, [i64; 3])> {
         let h = grid.voxel_size;
         let steps = (self.origin - grid.origin) / h;
@@ -72,28 +83,122 @@ impl Solid {
         let cells = dims.iter().product::<u64>();
         if cells > MAX_CELLS {
             return Err(Error::input(format!(
-                "solid: resampled to {dims:?} voxels ({cells} cells), more than {MAX_CELLS}; \
+                "resampled to {dims:?} voxels ({cells} cells), more than {MAX_CELLS}; \
                  use a lower resolution"
             )));
         }
         let [dx, dy, dz] = dims.map(|d| d as u32);
-        let mut labels = Vec::with_capacity(cells as usize);
-        for k in 0..dz {
-            for j in 0..dy {
-                for i in 0..dx {
-                    let c = grid.center([lo.x as u32 + i, lo.y as u32 + j, lo.z as u32 + k]);
-                    let q = ((c - self.origin) / self.voxel_size).floor();
-                    labels.push(self.label([q.x as i64, q.y as i64, q.z as i64]));
-                }
-            }
-        }
+        let origin = grid.origin + lo * h;
+        let labels = if self.voxel_size < h {
+            self.gather_overlaps(origin, h, [dx, dy, dz])
+        } else {
+            self.sample_centres(origin, h, [dx, dy, dz])
+        };
         let solid = Solid {
-            origin: grid.origin + lo * h,
+            origin,
             voxel_size: h,
             dims: [dx, dy, dz],
             labels,
             materials: self.materials.clone(),
         };
         Ok((Cow::Owned(solid), [lo.x as i64, lo.y as i64, lo.z as i64]))
+    }
+
+    /// Downsampling: each output cell (of size `h`, from `origin`) takes the majority label
+    /// of the solid input cells it overlaps, 0 if none.
+    fn gather_overlaps(&self, origin: DVec3, h: f64, dims: [u32; 3]) -> Vec<u16> {
+        // Per axis, the input cells each output cell overlaps by more than a rounding
+        // sliver (cells that only touch it do not count: an aligned 2:1 downsampling must
+        // not thicken walls).
+        let ranges = |a: usize| -> Vec<(usize, usize)> {
+            let n = self.dims[a] as f64;
+            (0..dims[a])
+                .map(|i| {
+                    let t = |x: f64| (origin[a] + x * h - self.origin[a]) / self.voxel_size;
+                    let q0 = (t(i as f64) + 1e-7).floor().clamp(0.0, n);
+                    let q1 = (t(i as f64 + 1.0) - 1e-7).ceil().clamp(0.0, n);
+                    (q0 as usize, (q1 as usize).max(q0 as usize))
+                })
+                .collect()
+        };
+        let (rx, ry, rz) = (ranges(0), ranges(1), ranges(2));
+        let (nx, ny) = (self.dims[0] as usize, self.dims[1] as usize);
+        let nlabels = self.materials.len().max(1);
+        let slab = dims[0] as usize * dims[1] as usize;
+        let mut labels = vec![0u16; slab * dims[2] as usize];
+        labels
+            .par_chunks_mut(slab.max(1))
+            .zip(rz.par_iter())
+            .for_each_init(
+                || (vec![0u32; nlabels], Vec::new()),
+                |(counts, touched), (out, &(z0, z1))| {
+                    for (j, &(y0, y1)) in ry.iter().enumerate() {
+                        for (i, &(x0, x1)) in rx.iter().enumerate() {
+                            for z in z0..z1 {
+                                for y in y0..y1 {
+                                    let row = (z * ny + y) * nx;
+                                    for &l in &self.labels[row + x0..row + x1] {
+                                        if l != 0 {
+                                            let l = usize::from(l).min(nlabels - 1);
+                                            if counts[l] == 0 {
+                                                touched.push(l);
+                                            }
+                                            counts[l] += 1;
+                                        }
+                                    }
+                                }
+                            }
+                            let mut best = (0u32, 0usize);
+                            for &l in touched.iter() {
+                                let c = counts[l];
+                                if c > best.0 || (c == best.0 && l < best.1) {
+                                    best = (c, l);
+                                }
+                                counts[l] = 0;
+                            }
+                            touched.clear();
+                            out[j * dims[0] as usize + i] = best.1 as u16;
+                        }
+                    }
+                },
+            );
+        labels
+    }
+
+    /// Upsampling: each output cell takes the label at its centre; then every solid input
+    /// cell makes sure the output cell holding its own centre is solid.
+    fn sample_centres(&self, origin: DVec3, h: f64, dims: [u32; 3]) -> Vec<u16> {
+        let [dx, dy, dz] = dims;
+        let mut labels = Vec::with_capacity(dx as usize * dy as usize * dz as usize);
+        for k in 0..dz {
+            for j in 0..dy {
+                for i in 0..dx {
+                    let c = origin + (DVec3::new(i as f64, j as f64, k as f64) + 0.5) * h;
+                    let q = ((c - self.origin) / self.voxel_size).floor();
+                    labels.push(self.label([q.x as i64, q.y as i64, q.z as i64]));
+                }
+            }
+        }
+        for z in 0..self.dims[2] {
+            for y in 0..self.dims[1] {
+                for x in 0..self.dims[0] {
+                    let l = self.labels[self.index([x, y, z])];
+                    if l == 0 {
+                        continue;
+                    }
+                    let c = self.origin
+                        + (DVec3::new(x as f64, y as f64, z as f64) + 0.5) * self.voxel_size;
+                    let q = ((c - origin) / h).floor();
+                    if (0..3).all(|a| q[a] >= 0.0 && q[a] < dims[a] as f64) {
+                        let at = (q.z as usize * dy as usize + q.y as usize) * dx as usize
+                            + q.x as usize;
+                        if labels[at] == 0 {
+                            labels[at] = l;
+                        }
+                    }
+                }
+            }
+        }
+        labels
     }
 }
