@@ -220,21 +220,22 @@ fn estimate(
             solid += 1;
         }
     }
-    let mut empty26 = DVec3::ZERO;
+    let mut empty_dirs = Vec::new();
     for dx in -1..=1 {
         for dy in -1..=1 {
             for dz in -1..=1 {
                 if !at([dx, dy, dz]) {
-                    empty26 += vec([dx, dy, dz]);
+                    empty_dirs.push(vec([dx, dy, dz]));
                 }
             }
         }
     }
+    let empty26: DVec3 = empty_dirs.iter().sum();
     let faces: DVec3 = exposed.iter().sum();
     let integral = -moment;
     let n = if let Some(f) = flat_face(&at, &exposed) {
         f
-    } else if integral.length() > 1e-6 * wsum && integral.dot(empty26) > 0.0 {
+    } else if integral.length() > 1e-6 * wsum && agrees(integral, &exposed, empty26) {
         integral
     } else if faces.length() > 0.0 {
         faces
@@ -260,7 +261,15 @@ fn estimate(
             / front
     } else {
         let fraction = solid as f64 / ball.cells.len() as f64;
-        -((fraction - 0.5) / ball.slope).clamp(0.1, 1.8)
+        let depth = ((fraction - 0.5) / ball.slope).clamp(0.1, 1.8);
+        // At least out to the edge or corner the empty neighbours touch: at a concave
+        // crease (a voxel seen only across its edge) the surface point is then on both
+        // faces' planes, and what it sees along them is their front, not their back.
+        let corner = empty_dirs
+            .iter()
+            .map(|e| 0.5 * n.dot(*e))
+            .fold(0.0f64, f64::max);
+        -depth.max(corner)
     };
     let area = exposed.iter().map(|f| n.dot(*f).abs()).sum::<f64>() as f32 * h2;
     let offset = n.dot(centre) - height;
@@ -280,6 +289,20 @@ fn estimate(
     }
 }
 
+/// Whether the integral normal `n` may stand for a voxel with exposed faces `exposed`
+/// (and the sum `empty26` of the directions to its empty 26-neighbours): it must face
+/// out of every exposed face (`n . f > 0`). The ball sees both sides of a
+/// thin wall and round a concave edge; there the moment can point along the surface or
+/// into the solid (a voxel open only on +x came out (-0.19, 0.98, 0)), and the voxel's
+/// hemisphere would then look into its own solid.
+fn agrees(n: DVec3, exposed: &[DVec3], empty26: DVec3) -> bool {
+    let n = n.normalize();
+    if exposed.is_empty() {
+        return n.dot(empty26) > 0.0;
+    }
+    exposed.iter().all(|f| n.dot(*f) > 0.0)
+}
+
 /// The face normal of a voxel in the middle of a flat axis-aligned patch: its only
 /// exposed face is `f`, and so is that of each of its 8 neighbours in the face's plane.
 /// Such a voxel is on a flat face, whatever the ball sees beyond it: voxel models are
@@ -297,7 +320,11 @@ fn flat_face(at: &impl Fn([i64; 3]) -> bool, exposed: &[DVec3]) -> Option<DVec3>
             d[v] = dv;
             let mut above = d;
             above[a] += up;
-            if !at(d) || at(above) {
+            let mut higher = above;
+            higher[a] += up;
+            // A neighbour with solid above it continues the face only where a wall
+            // rises there (a concave crease: both faces stay flat up to it).
+            if !at(d) || at(above) && !at(higher) {
                 return None;
             }
         }
