@@ -36,6 +36,12 @@ pub const MAX_MODEL_SIDE: u32 = 256;
 /// Bounds on the scene graph walk: nesting depth and model placements.
 const MAX_DEPTH: usize = 64;
 const MAX_PLACEMENTS: usize = 1 << 16;
+/// A placed scene graph's bounding box may hold at most [`SPARSE_CELLS`] cells, or else at
+/// most [`SPARSE_RATIO`] cells per visible voxel (a 16^3 box per voxel): the dense grid is
+/// then bounded by the file's voxel data, not by the translations it claims.
+pub const SPARSE_CELLS: u64 = 1 << 24;
+/// See [`SPARSE_CELLS`].
+pub const SPARSE_RATIO: u64 = 4096;
 
 /// A `.vox` file's visible voxels as a dense label grid.
 #[derive(Clone, Debug, PartialEq)]
@@ -355,6 +361,17 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<VoxVolume> {
             name,
             format!(
                 "the placed models span {dims:?} voxels, beyond {MAX_CELLS} cells or 65535 a side"
+            ),
+        ));
+    }
+    // Translations are the file's word: two one-voxel models 1000 voxels apart would claim
+    // a 10^9-cell grid from a few hundred bytes. A sparse placement is refused instead.
+    if let Some(c) = cells.filter(|&c| c > SPARSE_CELLS && c / count > SPARSE_RATIO) {
+        return Err(bad(
+            name,
+            format!(
+                "the placed models span {dims:?} voxels ({c} cells) for {count} voxels, more \
+                 than {SPARSE_RATIO} cells per voxel: models placed too far apart"
             ),
         ));
     }
