@@ -92,6 +92,9 @@ pub struct Scene {
     /// Voxel inputs (MagicaVoxel models, labelled volumes): solids whose surface is
     /// extracted on the voxel grid rather than voxelised from triangles.
     pub solids: Vec<Solid>,
+    /// Where each solid came from, for messages (`scene.toml: objects[2]`), index for
+    /// index with `solids`; solids added without one are named `solids[i]`.
+    pub solid_names: Vec<String>,
     /// Light arriving from outside the scene along every direction that leaves it.
     pub sky: Option<Sky>,
     /// A directional light with exact hard shadows.
@@ -139,6 +142,10 @@ pub const MAX_BOUNCES: u32 = 100_000;
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 /// Largest accepted magnitude of a coordinate; keeps products and squares finite.
 pub const MAX_COORDINATE: f64 = 1e12;
+/// Smallest voxel size of a `vox` or `volume` object, relative to the larger of 1 and its
+/// translation's largest component: finer voxels would vanish into the coordinates'
+/// rounding.
+pub const MIN_VOXEL_SIZE: f64 = 1e-9;
 
 impl Settings {
     /// Checks every value against its range, e.g. after command-line overrides.
@@ -312,6 +319,7 @@ impl Scene {
             materials: Vec::new(),
             triangles: Vec::new(),
             solids: Vec::new(),
+            solid_names: Vec::new(),
             sky: None,
             sun: None,
             warnings: Vec::new(),
@@ -832,7 +840,9 @@ impl Src<'_> {
                     return Err(self.err(
                         v.span(),
                         &field("voxel_size"),
-                        format!("must be a finite number > 0, got {x}"),
+                        format!(
+                            "must be a finite number > 0 and at most {MAX_COORDINATE:e}, got {x:e}"
+                        ),
                     ));
                 }
                 x
@@ -843,6 +853,20 @@ impl Src<'_> {
             Some(t) => self.vec3(t, &field("translate"))?,
             None => DVec3::ZERO,
         };
+        // A voxel the coordinates cannot resolve gives a solid with no usable extent
+        // (and, downstream, a camera that cannot look at it).
+        let least = MIN_VOXEL_SIZE * translate.abs().max_element().max(1.0);
+        if voxel_size < least {
+            let span = o.voxel_size.as_ref().map_or(o.kind.span(), Spanned::span);
+            return Err(self.err(
+                span,
+                &field("voxel_size"),
+                format!(
+                    "too small: {voxel_size:e}, the placed solid would have no usable extent \
+                     (at least {least:e}: {MIN_VOXEL_SIZE:e} times the largest of 1 and |translate|)"
+                ),
+            ));
+        }
         let here = |msg: String| self.err(path_field.span(), &field("path"), msg);
         let folder = self.file.parent().unwrap_or(Path::new(""));
         let path = folder.join(path_field.get_ref());
@@ -922,6 +946,7 @@ impl Src<'_> {
             // Label -> compact solid label; unlisted labels are empty unless `default`.
             let mut to_material: HashMap<u16, u32> = HashMap::new();
             let mut default = None;
+            let mut seen: HashMap<u16, String> = HashMap::new();
             let mut keys: Vec<_> = table.get_ref().iter().collect();
             keys.sort_by(|a, b| a.0.cmp(b.0));
             for (key, name) in keys {
@@ -938,6 +963,13 @@ impl Src<'_> {
                 }
                 match key.parse::<u16>() {
                     Ok(l) if l > 0 => {
+                        if let Some(other) = seen.insert(l, key.clone()) {
+                            return Err(self.err(
+                                name.span(),
+                                &field(&format!("labels.{key}")),
+                                format!("label {l} is listed twice (keys {other:?} and {key:?})"),
+                            ));
+                        }
                         to_material.insert(l, m);
                     }
                     _ => {
@@ -979,6 +1011,9 @@ impl Src<'_> {
             check_point(p).map_err(|e| here(format!("{shown}: placed corner {e}")))?;
         }
         scene.solids.push(solid);
+        scene
+            .solid_names
+            .push(format!("{}: objects[{i}] ({shown})", self.file.display()));
         Ok(())
     }
 

@@ -482,8 +482,16 @@ fn voxelize_surfaces(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
         return voxelize_triangles(scene, grid);
     }
     let mut placed = Vec::with_capacity(scene.solids.len());
-    for s in &scene.solids {
-        placed.push(s.placed_on(&grid)?);
+    for (i, s) in scene.solids.iter().enumerate() {
+        // The solid's own words, prefixed with the scene file and object it came from.
+        let named = |e: Error| match e {
+            Error::Input(m) => Error::input(match scene.solid_names.get(i) {
+                Some(who) => format!("{who}: {m}"),
+                None => format!("{}: solids[{i}]: {m}", scene.name),
+            }),
+            e => e,
+        };
+        placed.push(s.placed_on(&grid).map_err(named)?);
     }
     let mut estimated = Vec::new();
     for (s, offset) in &placed {
