@@ -504,6 +504,36 @@ fn volume_objects_load_and_refuse_bad_fields() {
         ok.replace("[1, 2, 3]", "[1, -inf, 3]"),
         "objects[0].translate",
     );
+    // Voxels too small to place, or too large: the field is named, the limit shown short.
+    bad(
+        ok.replace("voxel_size = 0.5", "voxel_size = 1e-300"),
+        "objects[0].voxel_size: too small",
+    );
+    let huge = write_scene(
+        dir.path(),
+        &ok.replace("voxel_size = 0.5", "voxel_size = 1e300"),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        huge.contains("objects[0].voxel_size: must be a finite number > 0 and at most 1e12")
+            && huge.len() < 200,
+        "{huge}"
+    );
+    // Two keys for one label.
+    for twin in ["01 = \"tissue\"", "\"+1\" = \"tissue\""] {
+        bad(
+            ok.replace("2 = \"tissue\"", twin),
+            "label 1 is listed twice",
+        );
+    }
+    // Resampled past the cell cap: the error names the scene file and the object.
+    let s = write_scene(dir.path(), &ok).unwrap();
+    let e = voxelize(&s, 4096).unwrap_err().to_string();
+    assert!(
+        e.contains("scene.toml: objects[0]") && e.contains("resampled to"),
+        "{e}"
+    );
     bad(ok.replace("\"u8\"", "\"f32\""), "unknown dtype");
     bad(
         ok.replace("\"tissue\" }", "\"skin\" }"),
@@ -711,4 +741,204 @@ fn models_spread_beyond_256_load_and_hidden_layers_are_skipped() {
     assert_eq!(v.min, [-1, -1, -1]);
     assert_eq!(v.dims, [402, 2, 302]);
     assert_eq!(v.labels.iter().filter(|&&l| l != 0).count(), 16);
+}
+
+#[test]
+fn far_apart_models_cannot_claim_a_huge_grid() {
+    // Two one-voxel models 1000 voxels apart: a 300-byte file claiming a 1001^3 grid.
+    let one = || Model {
+        size: Size { x: 1, y: 1, z: 1 },
+        voxels: vec![Voxel {
+            x: 0,
+            y: 0,
+            z: 0,
+            i: 0,
+        }],
+    };
+    let data = |far: &str| DotVoxData {
+        version: 150,
+        index_map: dot_vox::DEFAULT_INDEX_MAP.to_vec(),
+        models: vec![one(), one()],
+        palette: dot_vox::DEFAULT_PALETTE.to_vec(),
+        materials: Vec::new(),
+        scenes: vec![
+            transform(1, &[], &[]),
+            SceneNode::Group {
+                attributes: Dict::new(),
+                children: vec![2, 4],
+            },
+            transform(3, &[("_t", "0 0 0")], &[]),
+            shape(0),
+            transform(5, &[("_t", far)], &[]),
+            shape(1),
+        ],
+        layers: Vec::new(),
+    };
+    let mut bytes = Vec::new();
+    data("1000 1000 1000").write_vox(&mut bytes).unwrap();
+    // 1.4 kB, most of it the palette dot_vox writes (the reviewer's file was 325 bytes).
+    assert!(bytes.len() < 2000, "{} bytes", bytes.len());
+    let e = voxrad::input::vox::parse(&bytes, "far.vox").unwrap_err();
+    let msg = e.to_string();
+    assert!(e.is_input() && !msg.contains('\n'), "{msg}");
+    assert!(
+        msg.starts_with("far.vox: ") && msg.contains("too far apart"),
+        "{msg}"
+    );
+    // A sparse file within 2^24 cells still loads (256^3 cells for 2 voxels).
+    let mut bytes = Vec::new();
+    data("255 255 255").write_vox(&mut bytes).unwrap();
+    let v = voxrad::input::vox::parse(&bytes, "near.vox").unwrap();
+    assert_eq!(v.dims, [256; 3]);
+}
+
+/// A `n^3` volume of voxel size 1: a one-voxel plate at x = `n/2` (label 1) and two corner
+/// voxels (label 2) that fix the bounds.
+fn plate(n: u32) -> Solid {
+    let mut labels = vec![0u16; (n * n * n) as usize];
+    let at = |x: u32, y: u32, z: u32| ((z * n + y) * n + x) as usize;
+    for z in 0..n {
+        for y in 0..n {
+            labels[at(n / 2, y, z)] = 1;
+        }
+    }
+    labels[at(0, 0, 0)] = 2;
+    labels[at(n - 1, n - 1, n - 1)] = 2;
+    Solid {
+        origin: DVec3::ZERO,
+        voxel_size: 1.0,
+        dims: [n; 3],
+        labels,
+        materials: vec![u32::MAX, 0, 1],
+    }
+}
+
+#[test]
+fn downsampling_keeps_a_plate_thinner_than_a_voxel() {
+    let mut s = Scene::new("plate");
+    s.add_material("plate", [0.5; 3], [0.0; 3]);
+    s.add_material("corner", [0.5; 3], [0.0; 3]);
+    s.solids.push(plate(100));
+    // Resolutions at which no output centre fell in the plate (1 surface voxel was left).
+    for r in [31, 33, 37, 45, 47, 16, 64, 99] {
+        let vs = voxelize(&s, r).unwrap();
+        let on_plate = vs.voxels.iter().filter(|v| v.material[0] == 0).count();
+        let side = (100.0 / vs.grid.voxel_size).floor() as usize;
+        println!("plate at resolution {r}: {on_plate} surface voxels ({side}^2 expected)");
+        assert!(on_plate >= side * side, "resolution {r}: {on_plate} voxels");
+    }
+}
+
+#[test]
+fn upsampling_keeps_a_plate_too() {
+    let mut s = Scene::new("plate");
+    s.add_material("plate", [0.5; 3], [0.0; 3]);
+    s.add_material("corner", [0.5; 3], [0.0; 3]);
+    s.solids.push(plate(20));
+    for r in [21, 29, 41, 57] {
+        let vs = voxelize(&s, r).unwrap();
+        let on_plate = vs.voxels.iter().filter(|v| v.material[0] == 0).count();
+        // Centres on the plate's rim may fall just outside it: a row less each way.
+        let side = (20.0 / vs.grid.voxel_size).floor() as usize - 1;
+        assert!(on_plate >= side * side, "resolution {r}: {on_plate} voxels");
+    }
+}
+
+#[test]
+fn resampled_closed_room_leaks_nothing() {
+    // A 34^3 room, walls 2 voxels thick, a 6^3 lamp inside; a receiver above, outside.
+    let n = 34u32;
+    let mut labels = Vec::new();
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let p = [x, y, z];
+                labels.push(if p.iter().any(|&c| !(2..n - 2).contains(&c)) {
+                    1
+                } else if p.iter().all(|&c| (14..20).contains(&c)) {
+                    2
+                } else {
+                    0
+                });
+            }
+        }
+    }
+    let mut s = Scene::new("room with a lamp");
+    let wall = s.add_material("wall", [0.5; 3], [0.0; 3]);
+    let lamp = s.add_material("lamp", [0.5; 3], [100.0; 3]);
+    let receiver = s.add_material("receiver", [0.5; 3], [0.0; 3]);
+    s.solids.push(Solid {
+        origin: DVec3::ZERO,
+        voxel_size: 1.0,
+        dims: [n; 3],
+        labels,
+        materials: vec![u32::MAX, wall, lamp],
+    });
+    s.add_quad(
+        [
+            DVec3::new(-10.0, -10.0, 40.0),
+            DVec3::new(44.0, -10.0, 40.0),
+            DVec3::new(44.0, 44.0, 40.0),
+            DVec3::new(-10.0, 44.0, 40.0),
+        ],
+        receiver,
+        true,
+    );
+    for r in 16..=28 {
+        let (vs, sol) = run(&s, r, 120, 2);
+        let leaked = common::max_irradiance(&vs, &sol, receiver);
+        assert_eq!(leaked, 0.0, "resolution {r}: the receiver gets {leaked}");
+        assert!(common::max_irradiance(&vs, &sol, wall) > 0.0);
+    }
+}
+
+/// Area-weighted mean, minimum and 5th percentile of the radiosity over the front sides
+/// of `material` that carry area.
+fn radiosity_stats(
+    vs: &voxrad::voxelize::VoxelScene,
+    sol: &voxrad::solver::Solution,
+    material: u32,
+) -> (f64, f64, f64) {
+    let (mut sum, mut area, mut all) = (0.0, 0.0, Vec::new());
+    for (i, v) in vs.voxels.iter().enumerate() {
+        if v.material[0] == material && v.area[0] > 0.0 {
+            let b = sol.radiosity[2 * i][0] as f64;
+            sum += v.area[0] as f64 * b;
+            area += v.area[0] as f64;
+            all.push(b);
+        }
+    }
+    all.sort_by(f64::total_cmp);
+    (sum / area, all[0], all[all.len() / 20])
+}
+
+#[test]
+fn solid_furnace_matches_the_geometric_series() {
+    // A closed room built from a volume (walls 2 voxels, interior 30^3): every cavity
+    // voxel emits 1 with reflectance 0.5, so after k bounces B = (1 - 0.5^(k+1)) / 0.5.
+    let mut s = Scene::new("solid furnace");
+    let outer = s.add_material("outer", [0.0; 3], [0.0; 3]);
+    let inner = s.add_material("inner", [0.5; 3], [1.0; 3]);
+    s.solids
+        .push(hollow_box(34, 2, DVec3::ZERO, vec![u32::MAX, outer, inner]));
+    let native = native_resolution(&s).unwrap();
+    let k = 12;
+    let expect = (1.0 - 0.5f64.powi(k as i32 + 1)) / 0.5;
+    for conserve in [false, true] {
+        let (vs, sol) = if conserve {
+            common::run_conserving(&s, native, 800, k)
+        } else {
+            run(&s, native, 800, k)
+        };
+        let (mean, min, p5) = radiosity_stats(&vs, &sol, inner);
+        println!(
+            "solid furnace (conserve {conserve}): mean {mean:.4}, min {min:.4}, p5 {p5:.4}, \
+             expected {expect:.4}"
+        );
+        // Measured: mean 1.9904, min 1.9638, p5 1.9789 (conserving: 1.9998, 1.9981,
+        // 1.9995), against 1.8519, 1.0522 and 1.1709 before concave creases were fixed.
+        let tol = if conserve { 0.005 } else { 0.03 };
+        assert!((mean / expect - 1.0).abs() <= 0.01, "mean {mean}");
+        assert!(min >= (1.0 - tol) * expect, "min {min}");
+    }
 }
