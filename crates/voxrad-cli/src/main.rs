@@ -13,8 +13,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Context as _;
+use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand};
 use voxrad::io::{Seconds, Stats};
+use voxrad::display::{Display, ToneCurve};
+use voxrad::falsecolour::FalseColourOptions;
 use voxrad::render::RenderOptions;
 use voxrad::scene::Scene;
 use voxrad::solver::{NoProgress, Progress, Solution, SolveHooks, SolveOptions, SolverState};
@@ -78,6 +81,17 @@ struct Common {
         allow_negative_numbers = true
     )]
     exposure: f32,
+    /// Tone curve from the exposed radiance to the display colours: clamp (proportional,
+    /// clipped at white), reinhard (x / (1 + x) per channel, never clips) or aces (the
+    /// Narkowicz filmic fit).
+    #[arg(
+        long,
+        value_name = "CURVE",
+        default_value = "clamp",
+        value_parser = clap::builder::PossibleValuesParser::new(["clamp", "reinhard", "aces"])
+            .map(|s| s.parse::<ToneCurve>().expect("a listed curve"))
+    )]
+    tone_map: ToneCurve,
     /// Also write run statistics (sizes, timings, memory, flux per bounce) as JSON.
     #[arg(long, value_name = "FILE")]
     stats: Option<PathBuf>,
@@ -117,9 +131,20 @@ struct RenderArgs {
     /// Output PNG [default: <scene name>.png in the current directory].
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Also write the linear radiance as OpenEXR.
+    /// Also write the linear radiance as OpenEXR (with --false-color: the irradiance).
     #[arg(long, value_name = "FILE")]
     exr: Option<PathBuf>,
+    /// Draw each visible voxel's irradiance (W/m², mean of the RGB bands) through the
+    /// viridis colour map, with a colour bar at the right edge, instead of the lit scene.
+    #[arg(long, alias = "false-colour")]
+    false_color: bool,
+    /// Irradiance at the top of the false-colour scale, W/m² [default: the 99th
+    /// percentile of the visible irradiance].
+    #[arg(long, value_name = "W", requires = "false_color")]
+    scale_max: Option<f32>,
+    /// False-colour scale in log10 over three decades below the maximum, not linear from 0.
+    #[arg(long, requires = "false_color")]
+    log_scale: bool,
     /// Image width in pixels [default: the camera's; keeps its aspect if only one is given].
     #[arg(long, value_name = "PX")]
     width: Option<u32>,
@@ -299,6 +324,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 fn render(args: &RenderArgs) -> anyhow::Result<()> {
     let common = &args.common;
     validate_common(common)?;
+    if args.scale_max.is_some_and(|m| !(m.is_finite() && m > 0.0)) {
+        return Err(input("--scale-max: must be a positive number of W/m²"));
+    }
     positive("--width", args.width)?;
     positive("--height", args.height)?;
     for (flag, value) in [("--width", args.width), ("--height", args.height)] {
@@ -333,19 +361,34 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     with_threads(common.threads, || {
         let start = Instant::now();
         let solved = solve_scene(common, start, &|scene| Ok(image_bytes(scene)))?;
-        let image = voxrad::render::render(
-            &solved.voxels,
-            &solved.solution,
-            &solved.scene.camera,
-            &options,
-        );
-        voxrad::io::write_png(&output, &image, common.exposure)?;
+        let (voxels, solution, camera) = (&solved.voxels, &solved.solution, &solved.scene.camera);
+        let mut scale = None;
+        let image = if args.false_color {
+            let (irradiance, hit) =
+                voxrad::render::render_irradiance(voxels, solution, camera, &options);
+            let fc_options = FalseColourOptions {
+                scale_max: args.scale_max,
+                log: args.log_scale,
+            };
+            let fc = voxrad::falsecolour::false_colour(&irradiance, &hit, &fc_options);
+            voxrad::io::write_png_rgb8(&output, fc.width, fc.height, &fc.rgb)?;
+            scale = Some(voxrad::io::FalseColourScale {
+                min: fc.scale_min,
+                max: fc.scale_max,
+                scale: if fc.log { "log" } else { "linear" },
+            });
+            irradiance
+        } else {
+            let image = voxrad::render::render(voxels, solution, camera, &options);
+            voxrad::io::write_png(&output, &image, &display(common))?;
+            image
+        };
         let mut wrote = vec![&output];
         if let Some(exr) = &args.exr {
             voxrad::io::write_exr(exr, &image)?;
             wrote.push(exr);
         }
-        finish(common, &solved, start, &wrote)
+        finish(common, &solved, start, &wrote, scale)
     })
 }
 
@@ -403,16 +446,17 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         let start = Instant::now();
         let solved = solve_scene(common, start, &extra_bytes)?;
         let (voxels, solution) = (&solved.voxels, &solved.solution);
+        let display = display(common);
         match format {
             VoxelFormat::Ply => {
-                voxrad::io::write_ply(&output, voxels, solution, args.ascii, common.exposure)?
+                voxrad::io::write_ply(&output, voxels, solution, args.ascii, &display)?
             }
-            VoxelFormat::Vox => export::write_vox(&output, voxels, solution, common.exposure)?,
+            VoxelFormat::Vox => export::write_vox(&output, voxels, solution, &display)?,
             VoxelFormat::Glb => {
-                export::write_gltf(&output, voxels, solution, GltfKind::Glb, common.exposure)?
+                export::write_gltf(&output, voxels, solution, GltfKind::Glb, &display)?
             }
             VoxelFormat::Gltf => {
-                export::write_gltf(&output, voxels, solution, GltfKind::Json, common.exposure)?
+                export::write_gltf(&output, voxels, solution, GltfKind::Json, &display)?
             }
         }
         let mut wrote = vec![&output];
@@ -426,15 +470,20 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
                     path = path.display()
                 );
             }
-            export::write_baked_mesh(path, &mesh, common.exposure)?;
+            export::write_baked_mesh(path, &mesh, &display)?;
             wrote.push(path);
         }
         if let Some(dir) = &args.npy {
             export::write_npy(dir, voxels, solution)?;
             wrote.push(dir);
         }
-        finish(common, &solved, start, &wrote)
+        finish(common, &solved, start, &wrote, None)
     })
+}
+
+/// How display colours are made from `--exposure` and `--tone-map`.
+fn display(common: &Common) -> Display {
+    Display::new(common.exposure, common.tone_map)
 }
 
 /// A loaded, voxelised and solved scene, with what it took.
@@ -691,6 +740,7 @@ fn finish(
     solved: &Solved,
     start: Instant,
     wrote: &[&PathBuf],
+    false_colour: Option<voxrad::io::FalseColourScale>,
 ) -> anyhow::Result<()> {
     let seconds = Seconds {
         total: start.elapsed().as_secs_f64(),
@@ -710,6 +760,7 @@ fn finish(
             bounce_residual: solved.solution.bounce_residuals(),
             remainder: solved.solution.remainder,
             power: Some(solved.solution.power_balance(&solved.voxels)),
+            false_colour,
         };
         voxrad::io::write_stats(path, &stats)?;
     }
@@ -723,8 +774,12 @@ fn finish(
             .resumed_at
             .map(|k| format!(" (resumed at bounce {k})"))
             .unwrap_or_default();
+        // The scale a false-colour image used, so its colours can be read as values.
+        let scale = false_colour
+            .map(|s| format!("; false colour {} {} to {} W/m²", s.scale, s.min, s.max))
+            .unwrap_or_default();
         eprintln!(
-            "{}: {} voxels, {} directions, {} bounces{resumed}; voxelize {:.2} s, solve {:.2} s, total {:.2} s; wrote {files}",
+            "{}: {} voxels, {} directions, {} bounces{resumed}; voxelize {:.2} s, solve {:.2} s, total {:.2} s{scale}; wrote {files}",
             solved.scene.name,
             solved.voxels.voxels.len(),
             solved.solution.directions,

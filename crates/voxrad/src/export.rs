@@ -10,9 +10,10 @@
 //! * [`write_npy`]: per voxel side arrays (positions, normals, radiosity, irradiance) as
 //!   NumPy `.npy` files.
 //!
-//! Colours follow the PNG path: the radiance `B / pi`, scaled by `2^exposure`, clamped,
-//! and (for 8-bit colours) sRGB-encoded. glTF vertex colours are linear by definition, so
-//! they get the clamped linear value instead. Every file goes through
+//! Colours follow the PNG path ([`Display`]): the radiance `B / pi`, scaled by
+//! `2^exposure`, through the tone curve into `[0, 1]`, and (for 8-bit colours)
+//! sRGB-encoded. glTF vertex colours are linear by definition, so they get the
+//! tone-mapped linear value instead. Every file goes through
 //! [`write_atomic`](crate::io::write_atomic).
 
 use std::collections::{BTreeMap, HashMap};
@@ -21,7 +22,7 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 
 use crate::io::write_atomic;
-use crate::render::tone_map;
+use crate::display::Display;
 use crate::scene::Scene;
 use crate::solver::Solution;
 use crate::voxelize::VoxelScene;
@@ -107,19 +108,14 @@ fn check_solution(path: &Path, scene: &VoxelScene, solution: &Solution) -> Resul
 }
 
 /// The 8-bit sRGB display colour of radiosity `b`, as in the PNG and the PLY.
-pub fn display_colour(b: [f32; 3], exposure_ev: f32) -> [u8; 3] {
-    tone_map(b.map(|c| c * std::f32::consts::FRAC_1_PI), exposure_ev)
+pub fn display_colour(b: [f32; 3], display: &Display) -> [u8; 3] {
+    display.srgb8(b.map(|c| c * std::f32::consts::FRAC_1_PI))
 }
 
-/// The linear display colour of radiosity `b` in `[0, 1]`: the value a glTF viewer
-/// sRGB-encodes itself.
-pub fn linear_colour(b: [f32; 3], exposure_ev: f32) -> [f32; 3] {
-    let scale = exposure_ev.exp2() * std::f32::consts::FRAC_1_PI;
-    b.map(|c| {
-        let v = c * scale;
-        // Not `clamp`: NaN becomes 0.
-        if v > 0.0 { v.min(1.0) } else { 0.0 }
-    })
+/// The linear display colour of radiosity `b` in `[0, 1]`, tone-mapped as the PNG is: the
+/// value a glTF viewer sRGB-encodes itself.
+pub fn linear_colour(b: [f32; 3], display: &Display) -> [f32; 3] {
+    display.linear(b.map(|c| c * std::f32::consts::FRAC_1_PI))
 }
 
 const AXES: [Vec3; 6] = [
@@ -270,7 +266,7 @@ pub fn vox_position(dims: [u32; 3], p: [u32; 3]) -> [u32; 3] {
 /// size `s` translated by `t` holds world voxel `t + v - floor(s / 2)` at `v`, the way
 /// MagicaVoxel centres models; the whole scene is centred on the origin in x and y and
 /// stands on z = 0.
-pub fn vox_data(scene: &VoxelScene, solution: &Solution, exposure_ev: f32) -> dot_vox::DotVoxData {
+pub fn vox_data(scene: &VoxelScene, solution: &Solution, display: &Display) -> dot_vox::DotVoxData {
     use dot_vox::{Color, Dict, Frame, Layer, Model, SceneNode, ShapeModel, Size, Voxel};
 
     let dims = scene.grid.dims;
@@ -280,7 +276,7 @@ pub fn vox_data(scene: &VoxelScene, solution: &Solution, exposure_ev: f32) -> do
         .collect();
     let colours: Vec<[u8; 3]> = kept
         .iter()
-        .map(|&i| display_colour(voxel_radiosity(scene, solution, i), exposure_ev))
+        .map(|&i| display_colour(voxel_radiosity(scene, solution, i), display))
         .collect();
     let (palette, index) = quantize(&colours, 255);
 
@@ -390,10 +386,10 @@ pub fn write_vox(
     path: &Path,
     scene: &VoxelScene,
     solution: &Solution,
-    exposure_ev: f32,
+    display: &Display,
 ) -> Result<()> {
     check_solution(path, scene, solution)?;
-    let data = vox_data(scene, solution, exposure_ev);
+    let data = vox_data(scene, solution, display);
     let mut bytes = Vec::new();
     data.write_vox(&mut bytes)
         .map_err(|e| Error::Other(format!("{}: VOX encoding failed: {e}", path.display())))?;
@@ -479,11 +475,11 @@ pub fn write_gltf(
     scene: &VoxelScene,
     solution: &Solution,
     kind: GltfKind,
-    exposure_ev: f32,
+    display: &Display,
 ) -> Result<()> {
     check_solution(path, scene, solution)?;
     let mesh = voxel_surface(scene, solution);
-    write_mesh_gltf(path, &mesh, kind, exposure_ev, false)
+    write_mesh_gltf(path, &mesh, kind, display, false)
 }
 
 /// Write `mesh` as glTF 2.0: one mesh, one primitive, with POSITION, NORMAL, COLOR_0
@@ -494,13 +490,13 @@ pub fn write_mesh_gltf(
     path: &Path,
     mesh: &Mesh,
     kind: GltfKind,
-    exposure_ev: f32,
+    display: &Display,
     double_sided: bool,
 ) -> Result<()> {
     let colours: Vec<[f32; 3]> = mesh
         .radiosity
         .iter()
-        .map(|b| linear_colour(*b, exposure_ev))
+        .map(|b| linear_colour(*b, display))
         .collect();
     let (root, bin) = gltf_root(mesh, &colours, double_sided, kind)
         .map_err(|e| Error::Other(format!("{}: glTF encoding failed: {e}", path.display())))?;
@@ -934,10 +930,10 @@ fn facing_side(scene: &VoxelScene, i: usize, normal: Vec3, min_cos: f32) -> Opti
 /// The PLY is binary little-endian: per vertex `x y z nx ny nz radiosity_{r,g,b}`
 /// (float) and `red green blue` (uchar, [`display_colour`]), then faces as
 /// `list uchar uint vertex_indices`.
-pub fn write_baked_mesh(path: &Path, mesh: &Mesh, exposure_ev: f32) -> Result<()> {
+pub fn write_baked_mesh(path: &Path, mesh: &Mesh, display: &Display) -> Result<()> {
     match MeshFormat::from_path(path)? {
-        MeshFormat::Glb => write_mesh_gltf(path, mesh, GltfKind::Glb, exposure_ev, true),
-        MeshFormat::Gltf => write_mesh_gltf(path, mesh, GltfKind::Json, exposure_ev, true),
+        MeshFormat::Glb => write_mesh_gltf(path, mesh, GltfKind::Glb, display, true),
+        MeshFormat::Gltf => write_mesh_gltf(path, mesh, GltfKind::Json, display, true),
         MeshFormat::Ply => write_atomic(path, |w| {
             write!(
                 w,
@@ -965,7 +961,7 @@ pub fn write_baked_mesh(path: &Path, mesh: &Mesh, exposure_ev: f32) -> Result<()
                 for f in mesh.positions[k].iter().chain(&mesh.normals[k]).chain(&b) {
                     w.write_all(&f.to_le_bytes())?;
                 }
-                w.write_all(&display_colour(b, exposure_ev))?;
+                w.write_all(&display_colour(b, display))?;
             }
             for tri in mesh.indices.chunks_exact(3) {
                 w.write_all(&[3])?;
@@ -1234,7 +1230,7 @@ mod tests {
         let (scene, solution) = scene_of([600, 4, 4], &positions);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("s.vox");
-        write_vox(&path, &scene, &solution, 0.0).unwrap();
+        write_vox(&path, &scene, &solution, &Display::default()).unwrap();
         let data = dot_vox::load_bytes(&std::fs::read(&path).unwrap()).unwrap();
         assert_eq!(data.models.len(), 3);
         assert!(data.models.iter().all(|m| m.size.x <= 256));
@@ -1275,7 +1271,7 @@ mod tests {
         for (k, b) in solution.radiosity.iter_mut().enumerate() {
             *b = [k as f32 * 0.01, 1.0, 0.5];
         }
-        let data = vox_data(&scene, &solution, 0.0);
+        let data = vox_data(&scene, &solution, &Display::default());
         let mut bytes = Vec::new();
         data.write_vox(&mut bytes).unwrap();
         let back = dot_vox::load_bytes(&bytes).unwrap();
@@ -1293,7 +1289,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         for (name, kind) in [("s.glb", GltfKind::Glb), ("s.gltf", GltfKind::Json)] {
             let path = dir.path().join(name);
-            write_gltf(&path, &scene, &solution, kind, 0.0).unwrap();
+            write_gltf(&path, &scene, &solution, kind, &Display::default()).unwrap();
             let bytes = std::fs::read(&path).unwrap();
             if kind == GltfKind::Glb {
                 assert_eq!(&bytes[..4], b"glTF");
@@ -1418,7 +1414,7 @@ mod tests {
 
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("m.ply");
-        write_baked_mesh(&path, &mesh, 0.0).unwrap();
+        write_baked_mesh(&path, &mesh, &Display::default()).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         let text = String::from_utf8_lossy(&bytes);
         assert!(text.contains(&format!("element vertex {}\n", mesh.positions.len())));

@@ -7,7 +7,8 @@ use std::io::{BufWriter, Cursor, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
-use crate::render::{Image, to_srgb8, tone_map};
+use crate::display::Display;
+use crate::render::{Image, to_srgb8};
 use crate::solver::Solution;
 use crate::voxelize::VoxelScene;
 use crate::{Error, Result};
@@ -138,18 +139,17 @@ pub fn check_output_path(path: &Path) -> Result<&Path> {
     Ok(dir)
 }
 
-/// Write `image` as an 8-bit sRGB PNG, exposed by `exposure_ev` stops.
-pub fn write_png(path: &Path, image: &Image, exposure_ev: f32) -> Result<()> {
+/// Write `image` as an 8-bit sRGB PNG, shown through `display` (exposure, tone curve).
+pub fn write_png(path: &Path, image: &Image, display: &Display) -> Result<()> {
+    write_png_rgb8(path, image.width, image.height, &to_srgb8(image, display))
+}
+
+/// Write `rgb` (`RGBRGB...` 8-bit sRGB, row-major from the top) as a PNG.
+pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
     use image::ImageEncoder;
-    let rgb = to_srgb8(image, exposure_ev);
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
-        .write_image(
-            &rgb,
-            image.width,
-            image.height,
-            image::ExtendedColorType::Rgb8,
-        )
+        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
         .map_err(|e| Error::Other(format!("{}: PNG encoding failed: {e}", path.display())))?;
     write_atomic(path, |w| w.write_all(&png))
 }
@@ -186,14 +186,14 @@ pub const PLY_VERTEX_BYTES: usize = 12 * 4 + 3;
 /// Each voxel gives a vertex for its front side and, when two-sided, one for its back side,
 /// with properties (in order) `x y z` (voxel centre), `nx ny nz` (that side's normal),
 /// `radiosity_{r,g,b}`, `irradiance_{r,g,b}` (floats) and `red green blue` (uchar: the
-/// radiance `B / pi` tone-mapped with `exposure_ev`, so viewers show the lighting).
+/// radiance `B / pi` through `display`, as in the PNG, so viewers show the lighting).
 /// Binary little-endian unless `ascii`.
 pub fn write_ply(
     path: &Path,
     scene: &VoxelScene,
     solution: &Solution,
     ascii: bool,
-    exposure_ev: f32,
+    display: &Display,
 ) -> Result<()> {
     let sides = 2 * scene.voxels.len();
     if solution.radiosity.len() < sides || solution.irradiance.len() < sides {
@@ -249,7 +249,7 @@ pub fn write_ply(
                 let normal = voxel.side_normal(s).to_array();
                 let b = solution.radiosity[2 * i + s];
                 let h = solution.irradiance[2 * i + s];
-                let colour = tone_map(b.map(|c| c * std::f32::consts::FRAC_1_PI), exposure_ev);
+                let colour = display.srgb8(b.map(|c| c * std::f32::consts::FRAC_1_PI));
                 let floats = centre.iter().chain(&normal).chain(&b).chain(&h);
                 if ascii {
                     // `+ 0.0` turns -0 into 0, which reads better.
@@ -311,6 +311,18 @@ pub struct Stats {
     pub remainder: Option<crate::solver::Remainder>,
     /// Power from emitters, from outside (sky, sun), absorbed, and escaping.
     pub power: Option<crate::solver::PowerBalance>,
+    /// The scale of a false-colour render (`render --false-color`), absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub false_colour: Option<FalseColourScale>,
+}
+
+/// The irradiance range a false-colour image's colour map spans, W/m².
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FalseColourScale {
+    pub min: f32,
+    pub max: f32,
+    /// `"linear"` or `"log"`.
+    pub scale: &'static str,
 }
 
 /// Write `stats` as pretty-printed JSON.
@@ -406,7 +418,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.ply");
         let (scene, solution) = scene();
-        write_ply(&path, &scene, &solution, false, 0.0).unwrap();
+        write_ply(&path, &scene, &solution, false, &Display::default()).unwrap();
         let bytes = std::fs::read(&path).unwrap();
         let (header, body) = split_ply(&bytes);
         assert!(
@@ -441,7 +453,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.ply");
         let (scene, solution) = scene();
-        write_ply(&path, &scene, &solution, true, -2.0).unwrap();
+        write_ply(&path, &scene, &solution, true, &Display::clamp(-2.0)).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         let (header, body) = split_ply(text.as_bytes());
         assert!(header.starts_with("ply\nformat ascii 1.0\n"), "{header}");
@@ -467,7 +479,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.ply");
         let (scene, _) = scene();
-        assert!(write_ply(&path, &scene, &Solution::default(), false, 0.0).is_err());
+        assert!(write_ply(&path, &scene, &Solution::default(), false, &Display::default()).is_err());
         assert!(!path.exists());
     }
 
@@ -574,10 +586,10 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("img.png");
         let img = gradient();
-        write_png(&path, &img, 0.0).unwrap();
+        write_png(&path, &img, &Display::default()).unwrap();
         let back = image::open(&path).unwrap().into_rgb8();
         assert_eq!(back.dimensions(), (5, 3));
-        assert_eq!(back.into_raw(), to_srgb8(&img, 0.0));
+        assert_eq!(back.into_raw(), to_srgb8(&img, &Display::default()));
     }
 
     #[test]

@@ -18,14 +18,18 @@
 //! * [`solver`]: Jacobi iterations (bounces); each pass walks the lines (module `sweep`:
 //!   one walk per direction pair, parallel over blocks of lines). [`reference`] is the
 //!   brute-force oracle.
-//! * [`render`]: ray-cast images of a solution; [`io`]: PLY, stats and atomic file output;
+//! * [`render`]: ray-cast images of a solution; [`display`]: exposure, tone curve and sRGB
+//!   for every display colour; [`falsecolour`]: the irradiance view with its colour bar;
+//!   [`io`]: PLY, stats and atomic file output;
 //!   [`export`]: baked outputs for other tools (MagicaVoxel, glTF, baked meshes, NumPy).
 //! * [`checkpoint`]: the solver state saved between bounces, to stop and resume long solves.
 
 pub mod checkpoint;
 pub mod directions;
+pub mod display;
 pub mod error;
 pub mod export;
+pub mod falsecolour;
 pub mod input;
 pub mod io;
 pub mod lines;

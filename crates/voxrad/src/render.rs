@@ -7,6 +7,7 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
+pub use crate::display::{Display, ToneCurve, srgb_encode};
 use crate::scene::Camera;
 use crate::solver::Solution;
 use crate::voxelize::VoxelScene;
@@ -56,46 +57,70 @@ pub fn render(
     camera: &Camera,
     options: &RenderOptions,
 ) -> Image {
+    let (image, _) = trace(scene, camera, options, |side| {
+        // A solution that does not match the scene draws black instead of panicking.
+        solution
+            .radiosity
+            .get(side)
+            .map(|b| b.map(|c| c * std::f32::consts::FRAC_1_PI))
+    });
+    image
+}
+
+/// The irradiance `H` (W/m², RGB) of the voxel side each pixel sees, as [`render`] finds
+/// it, and which pixels see a lit side at all (`false`: a miss, or the unlit back of a
+/// one-sided surface; those pixels are 0). For the false-colour view and its EXR.
+pub fn render_irradiance(
+    scene: &VoxelScene,
+    solution: &Solution,
+    camera: &Camera,
+    options: &RenderOptions,
+) -> (Image, Vec<bool>) {
+    trace(scene, camera, options, |side| {
+        solution.irradiance.get(side).copied()
+    })
+}
+
+/// One primary ray per pixel; `value` gets the index `2 * voxel + side` of the side seen
+/// and gives the pixel's value, `None` (and a black pixel) where it has none.
+fn trace(
+    scene: &VoxelScene,
+    camera: &Camera,
+    options: &RenderOptions,
+    value: impl Fn(usize) -> Option<[f32; 3]> + Sync,
+) -> (Image, Vec<bool>) {
     let (width, height) = options.size(camera);
-    let mut pixels = vec![[0.0f32; 3]; width as usize * height as usize];
-    let Some(basis) = CameraBasis::new(camera, width, height) else {
-        return Image {
-            width,
-            height,
-            pixels,
-        };
-    };
-    if width > 0 {
+    let n = width as usize * height as usize;
+    let mut pixels = vec![[0.0f32; 3]; n];
+    let mut hit = vec![false; n];
+    if let Some(basis) = CameraBasis::new(camera, width, height) {
         pixels
             .par_chunks_mut(width as usize)
+            .zip(hit.par_chunks_mut(width as usize))
             .enumerate()
-            .for_each(|(y, row)| {
-                for (x, pixel) in row.iter_mut().enumerate() {
+            .for_each(|(y, (row, hits))| {
+                for (x, (pixel, h)) in row.iter_mut().zip(hits).enumerate() {
                     let dir = basis.ray(x as u32, y as u32);
-                    *pixel = shade(scene, solution, camera.position, dir);
+                    if let Some(v) = seen_side(scene, camera.position, dir).and_then(&value) {
+                        *pixel = v;
+                        *h = true;
+                    }
                 }
             });
     }
-    Image {
+    let image = Image {
         width,
         height,
         pixels,
-    }
+    };
+    (image, hit)
 }
 
-/// Radiance seen along the ray `origin + t dir`, `t >= 0`.
-fn shade(scene: &VoxelScene, solution: &Solution, origin: DVec3, dir: DVec3) -> [f32; 3] {
-    let Some(i) = first_hit(scene, origin, dir) else {
-        return [0.0; 3];
-    };
-    let Some((shown, side)) = scene.shown_side(i, -dir.as_vec3()) else {
-        return [0.0; 3];
-    };
-    // A solution that does not match the scene draws black instead of panicking.
-    solution
-        .radiosity
-        .get(2 * shown + side)
-        .map_or([0.0; 3], |b| b.map(|c| c * std::f32::consts::FRAC_1_PI))
+/// The side (`2 * voxel + side`) seen along the ray `origin + t dir`, `t >= 0`.
+fn seen_side(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option<usize> {
+    let i = first_hit(scene, origin, dir)?;
+    let (shown, side) = scene.shown_side(i, -dir.as_vec3())?;
+    Some(2 * shown + side)
 }
 
 /// The camera's orthonormal frame, scaled so that pixel centres map to ray directions.
@@ -208,34 +233,13 @@ fn first_hit(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option<usize> {
     }
 }
 
-/// The sRGB transfer function (IEC 61966-2-1) of a linear value, clamped to `[0, 1]`.
-///
-/// Radiance is linear; displays and PNG viewers expect sRGB-encoded values.
-pub fn srgb_encode(linear: f32) -> f32 {
-    let l = if linear > 0.0 { linear.min(1.0) } else { 0.0 }; // NaN -> 0
-    if l <= 0.003_130_8 {
-        12.92 * l
-    } else {
-        1.055 * l.powf(1.0 / 2.4) - 0.055
-    }
-}
-
-/// Tone-map one linear radiance: scale by `2^exposure_ev`, clamp, sRGB-encode, quantise.
-///
-/// Shared by [`to_srgb8`] and the PLY display colours so both look the same.
-pub fn tone_map(radiance: [f32; 3], exposure_ev: f32) -> [u8; 3] {
-    let scale = exposure_ev.exp2();
-    radiance.map(|c| (srgb_encode(c * scale) * 255.0).round() as u8)
-}
-
-/// The image as 8-bit sRGB, `RGBRGB...` row-major from the top, for PNG output.
-///
-/// `exposure_ev` scales the radiance by `2^exposure_ev` before clamping to `[0, 1]`.
-pub fn to_srgb8(image: &Image, exposure_ev: f32) -> Vec<u8> {
+/// The image as 8-bit sRGB, `RGBRGB...` row-major from the top, for PNG output: each
+/// pixel through [`Display::srgb8`].
+pub fn to_srgb8(image: &Image, display: &Display) -> Vec<u8> {
     image
         .pixels
         .iter()
-        .flat_map(|&p| tone_map(p, exposure_ev))
+        .flat_map(|&p| display.srgb8(p))
         .collect()
 }
 
@@ -457,27 +461,18 @@ mod tests {
     }
 
     #[test]
-    fn srgb_curve() {
-        assert_eq!(srgb_encode(0.0), 0.0);
-        assert!((srgb_encode(1.0) - 1.0).abs() < 1e-6);
-        assert_eq!(srgb_encode(2.0), srgb_encode(1.0));
-        assert_eq!(srgb_encode(-1.0), 0.0);
-        assert_eq!(srgb_encode(f32::NAN), 0.0);
-        assert!((srgb_encode(0.18) - 0.4614).abs() < 1e-3);
-        // Continuous at the linear/power junction.
-        assert!((srgb_encode(0.003_130_8) - srgb_encode(0.003_130_9)).abs() < 1e-5);
-    }
-
-    #[test]
     fn tone_mapping_scales_and_clamps() {
         let img = Image {
             width: 2,
             height: 1,
             pixels: vec![[0.0, 0.5, 1.0], [0.25, 4.0, f32::INFINITY]],
         };
-        assert_eq!(to_srgb8(&img, 0.0), vec![0, 188, 255, 137, 255, 255]);
+        let clamp = |ev| to_srgb8(&img, &Display::clamp(ev));
+        assert_eq!(clamp(0.0), vec![0, 188, 255, 137, 255, 255]);
         // +1 EV doubles: 0.25 -> 0.5.
-        assert_eq!(to_srgb8(&img, 1.0)[3], 188);
-        assert_eq!(tone_map([0.5; 3], -1.0), [137; 3]);
+        assert_eq!(clamp(1.0)[3], 188);
+        let aces = to_srgb8(&img, &Display::new(0.0, ToneCurve::Aces));
+        assert_eq!(aces[0], 0);
+        assert_ne!(aces, clamp(0.0));
     }
 }

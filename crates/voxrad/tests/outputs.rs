@@ -15,7 +15,7 @@ fn ply_exports_surface_voxels_not_backings() {
     assert!(backings > 0, "a closed box has backings at its edges");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("f.ply");
-    voxrad::io::write_ply(&path, &vs, &sol, true, 0.0).unwrap();
+    voxrad::io::write_ply(&path, &vs, &sol, true, &voxrad::display::Display::default()).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let count: usize = text
         .lines()
