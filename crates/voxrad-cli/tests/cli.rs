@@ -525,3 +525,137 @@ fn loader_warnings_are_printed_unless_quiet() {
     assert_ok(&out);
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
 }
+
+/// Decode the PNG at `path` to 8-bit RGB.
+fn read_png(path: &std::path::Path) -> image::RgbImage {
+    image::load_from_memory(&std::fs::read(path).unwrap())
+        .unwrap()
+        .to_rgb8()
+}
+
+const RENDER_FAST: [&str; 8] = [
+    "--resolution",
+    "12",
+    "--directions",
+    "100",
+    "--bounces",
+    "2",
+    "--width",
+    "48",
+];
+
+#[test]
+fn tone_map_changes_the_png_and_rejects_unknown_curves() {
+    let dir = TempDir::new().unwrap();
+    let mut pictures = Vec::new();
+    for curve in ["clamp", "aces", "reinhard"] {
+        let name = format!("{curve}.png");
+        let mut args = vec!["render", "cornell", "-q", "--tone-map", curve, "-o", &name];
+        args.extend(RENDER_FAST);
+        assert_ok(&voxrad(dir.path(), &args));
+        pictures.push(read_png(&dir.path().join(&name)));
+    }
+    assert_ne!(pictures[0], pictures[1], "aces looks like clamp");
+    assert_ne!(pictures[0], pictures[2], "reinhard looks like clamp");
+    assert_ne!(pictures[1], pictures[2]);
+    // The default is clamp.
+    let mut args = vec!["render", "cornell", "-q", "-o", "default.png"];
+    args.extend(RENDER_FAST);
+    assert_ok(&voxrad(dir.path(), &args));
+    assert_eq!(read_png(&dir.path().join("default.png")), pictures[0]);
+
+    let mut args = vec!["render", "plates", "--tone-map", "filmic"];
+    args.extend(FAST);
+    assert_bad_input(&[], &args, "filmic");
+    assert_bad_input(&[], &["solve", "plates", "--tone-map", ""], "--tone-map");
+}
+
+#[test]
+fn false_colour_draws_irradiance_with_a_bar_and_reports_its_scale() {
+    let dir = TempDir::new().unwrap();
+    let mut args = vec![
+        "render",
+        "cornell",
+        "--false-color",
+        "-o",
+        "fc.png",
+        "--exr",
+        "fc.exr",
+        "--stats",
+        "s.json",
+    ];
+    args.extend(RENDER_FAST);
+    // Wide enough for the labels.
+    *args.last_mut().unwrap() = "240";
+    let out = voxrad(dir.path(), &args);
+    assert_ok(&out);
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
+    let max = stats["false_colour"]["max"].as_f64().unwrap();
+    assert!(max > 0.0, "{stats}");
+    assert_eq!(stats["false_colour"]["min"].as_f64(), Some(0.0));
+    let err = stderr(&out);
+    assert!(
+        err.contains(&format!("false colour linear 0 to {}", max as f32)),
+        "{err}"
+    );
+    assert!(std::fs::read(dir.path().join("fc.exr")).unwrap()[..4] == [0x76, 0x2f, 0x31, 0x01]);
+
+    // The bar: the rightmost column runs from the top of viridis down to its bottom, its
+    // green (the map's lightness) falling monotonically; panel and label pixels aside.
+    let png = read_png(&dir.path().join("fc.png"));
+    let (w, h) = png.dimensions();
+    let panel = [24, 24, 24];
+    let ink = [235, 235, 235];
+    let bar: Vec<[u8; 3]> = (0..h)
+        .map(|y| png.get_pixel(w - 1, y).0)
+        .filter(|p| *p != panel && *p != ink)
+        .collect();
+    assert!(bar.len() > h as usize / 2, "{}", bar.len());
+    assert_eq!(bar[0], [0xfd, 0xe7, 0x25]);
+    assert_eq!(*bar.last().unwrap(), [0x44, 0x01, 0x54]);
+    assert!(bar.windows(2).all(|p| p[0][1] >= p[1][1]));
+
+    // A tiny --scale-max puts every lit pixel at the top of the map (alias spelling too).
+    let mut args = vec![
+        "render",
+        "cornell",
+        "--false-colour",
+        "--scale-max",
+        "1e-9",
+        "-q",
+        "-o",
+        "top.png",
+    ];
+    args.extend(RENDER_FAST);
+    assert_ok(&voxrad(dir.path(), &args));
+    let png = read_png(&dir.path().join("top.png"));
+    assert_eq!(
+        png.get_pixel(png.width() / 2, png.height() / 2).0,
+        [0xfd, 0xe7, 0x25]
+    );
+
+    // --log-scale reports its range; the scale flags need --false-color.
+    let mut args = vec![
+        "render",
+        "cornell",
+        "--false-color",
+        "--log-scale",
+        "-o",
+        "log.png",
+    ];
+    args.extend(RENDER_FAST);
+    let out = voxrad(dir.path(), &args);
+    assert_ok(&out);
+    assert!(
+        stderr(&out).contains("false colour log "),
+        "{}",
+        stderr(&out)
+    );
+    let mut args = vec!["render", "plates", "--scale-max", "10"];
+    args.extend(FAST);
+    assert_bad_input(&[], &args, "--false-color");
+    let mut args = vec!["render", "plates", "--false-color", "--scale-max", "0"];
+    args.extend(FAST);
+    assert_bad_input(&[], &args, "--scale-max");
+}

@@ -21,8 +21,8 @@ use std::path::Path;
 
 use glam::{DVec3, Vec3};
 
-use crate::io::write_atomic;
 use crate::display::Display;
+use crate::io::write_atomic;
 use crate::scene::Scene;
 use crate::solver::Solution;
 use crate::voxelize::VoxelScene;

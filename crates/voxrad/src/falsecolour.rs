@@ -187,7 +187,7 @@ fn draw_bar(image: &mut FalseColourImage, scale: &Scale) {
         return;
     }
     // Glyph scale: 3x5 pixels per glyph on small images, larger on big ones.
-    let s = (h / 300).clamp(1, 4);
+    let s = (h / 200).clamp(1, 4);
     let bar_w = (w / 32).clamp(3, 12 * s);
     let margin = 2 * s;
     let ticks = scale.ticks();
@@ -197,10 +197,10 @@ fn draw_bar(image: &mut FalseColourImage, scale: &Scale) {
     let label_w = labels.iter().map(|l| text_w(l)).max().unwrap_or(0);
     let tick_len = 2 * s;
     let panel_w = margin + label_w.max(text_w(unit) - bar_w - tick_len) + s + tick_len + bar_w;
-    let with_labels = panel_w <= w / 2 && h >= 2 * margin + 7 * s + 6 * s * ticks.len() as i64;
+    let with_labels = panel_w <= w / 2 && h >= 2 * margin + 9 * s + 6 * s * ticks.len() as i64;
     let (top, bottom) = if with_labels {
         // Room for the unit above and half a label below the lowest tick.
-        (margin + 7 * s, h - 1 - margin - 3 * s)
+        (margin + 9 * s, h - 1 - margin - 3 * s)
     } else {
         (margin, h - 1 - margin)
     };
@@ -361,11 +361,7 @@ mod tests {
         values.push(1e6);
         let (img, hit) = image(&values, values.len() as u32);
         let fc = false_colour(&img, &hit, &FalseColourOptions::default());
-        assert!(
-            (989.0..=992.0).contains(&fc.scale_max),
-            "{}",
-            fc.scale_max
-        );
+        assert!((989.0..=992.0).contains(&fc.scale_max), "{}", fc.scale_max);
         // Everything dark: still a usable scale.
         let (img, hit) = image(&[0.0; 4], 4);
         assert_eq!(

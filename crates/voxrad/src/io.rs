@@ -479,7 +479,16 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("out.ply");
         let (scene, _) = scene();
-        assert!(write_ply(&path, &scene, &Solution::default(), false, &Display::default()).is_err());
+        assert!(
+            write_ply(
+                &path,
+                &scene,
+                &Solution::default(),
+                false,
+                &Display::default()
+            )
+            .is_err()
+        );
         assert!(!path.exists());
     }
 
