@@ -46,7 +46,7 @@ pub fn irradiance_value(h: [f32; 3]) -> f32 {
 }
 
 /// viridis, entries 0, 16, ..., 240 and 255 of matplotlib's 256-entry table (sRGB in
-/// `[0, 1]`); between them the map is linear to within about 1/255.
+/// `[0, 1]`); linear interpolation between them stays within 5/255 of the full table.
 const VIRIDIS: [(u8, [f32; 3]); 17] = [
     (0, [0.267004, 0.004874, 0.329415]),
     (16, [0.282327, 0.094955, 0.417331]),
