@@ -618,6 +618,13 @@ fn solve_scene(
     }
     let solution = solution?;
     let solve = t.elapsed().as_secs_f64();
+    if common.remainder && solution.remainder.is_none() && !common.quiet {
+        eprintln!(
+            "warning: --remainder: the decay is measured from the last two bounces of this \
+             run, which computed {}; nothing was added",
+            solution.bounces - resumed_at.unwrap_or(0)
+        );
+    }
 
     Ok(Solved {
         scene,

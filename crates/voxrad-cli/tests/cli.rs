@@ -456,6 +456,35 @@ fn tolerance_stops_early_and_stats_show_the_residuals() {
     }
 }
 
+/// Regression: --remainder with fewer than two bounces silently did nothing.
+#[test]
+fn remainder_without_two_bounces_warns() {
+    let dir = TempDir::new().unwrap();
+    let args = [
+        "solve",
+        "furnace",
+        "--resolution",
+        "8",
+        "--directions",
+        "50",
+    ];
+    let out = voxrad(
+        dir.path(),
+        &[&args[..], &["--bounces", "1", "--remainder", "-o", "a.ply"]].concat(),
+    );
+    assert_ok(&out);
+    assert!(
+        stderr(&out).contains("warning: --remainder"),
+        "{}",
+        stderr(&out)
+    );
+    let out = voxrad(
+        dir.path(),
+        &[&args[..], &["--bounces", "3", "--remainder", "-o", "b.ply"]].concat(),
+    );
+    assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
+}
+
 /// Regression: an unwritable --npy or --baked-mesh failed after the solve (exit 1, the
 /// cause printed twice) and left the PLY; two outputs on one file replaced each other.
 #[test]

@@ -641,10 +641,15 @@ impl Src<'_> {
     fn sun(&self, r: &RawSun) -> Result<Sun> {
         let direction = self.direction(&r.direction, "sun.direction")?;
         let e = *r.irradiance.get_ref();
-        let irradiance = to_rgb([e; 3], true).map_err(|m| {
-            let m = m.replace("each channel", "it");
-            self.err(r.irradiance.span(), "sun.irradiance", m)
-        })?;
+        // One number: checked as one, against the range f32 holds (the solver's type).
+        if !(e.is_finite() && e >= 0.0 && e <= f32::MAX as f64) {
+            return Err(self.err(
+                r.irradiance.span(),
+                "sun.irradiance",
+                format!("must be a number from 0 to {:e} W/m^2, got {e:e}", f32::MAX),
+            ));
+        }
+        let irradiance = [e as f32; 3];
         let colour = match &r.colour {
             Some(c) => {
                 to_rgb(*c.get_ref(), true).map_err(|m| self.err(c.span(), "sun.colour", m))?
