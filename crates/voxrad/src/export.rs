@@ -859,15 +859,34 @@ pub fn bake_mesh(scene: &Scene, voxels: &VoxelScene, solution: &Solution, spacin
 }
 
 /// The radiosity of the surface through world point `p` facing `normal`, from the
-/// voxels around it (see [`bake_mesh`]).
+/// voxels around it, with the baking kernel (see [`bake_mesh`]).
 fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Option<[f32; 3]> {
+    surface_radiosity(scene, solution, p, normal, BAKE_RADIUS, BAKE_RADIUS + 0.5)
+}
+
+/// The radiosity of the surface through world point `p` facing `normal`, interpolated
+/// from the exported voxel sides of that surface: those within `radius` voxels whose
+/// normal agrees with `normal` (cosine above 0.5) and whose centre lies on the tangent
+/// plane (within 0.9 voxels), weighted by the tent `1 - d / support` of their distance
+/// `d`; failing that, the nearest side within 8 voxels that faces the same way (cosine
+/// above 0). `None` when there is none. Shared by the baked mesh and the smooth render
+/// ([`crate::smooth`]), which takes `support == radius` so weights fade to zero at the
+/// edge and colours vary continuously along a surface.
+pub(crate) fn surface_radiosity(
+    scene: &VoxelScene,
+    solution: &Solution,
+    p: DVec3,
+    normal: Vec3,
+    radius: f64,
+    support: f64,
+) -> Option<[f32; 3]> {
     let g = scene.grid.to_grid(p);
     let n = normal.as_dvec3();
-    // (distance, radiosity) of each matching side within `radius` voxels.
-    let around = |radius: f64, min_cos: f32| {
+    // Calls `found(distance, radiosity)` for each matching side within `radius` voxels.
+    // No list is collected: the render calls this for every sample of every pixel.
+    let around = |radius: f64, min_cos: f32, found: &mut dyn FnMut(f64, [f32; 3])| {
         let lo = (g - radius).floor();
         let hi = (g + radius).floor();
-        let mut found = Vec::new();
         for x in lo.x as i64..=hi.x as i64 {
             for y in lo.y as i64..=hi.y as i64 {
                 for z in lo.z as i64..=hi.z as i64 {
@@ -880,31 +899,32 @@ fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Op
                         continue;
                     };
                     if let Some(k) = facing_side(scene, i, normal, min_cos) {
-                        found.push((d, solution.radiosity[k]));
+                        found(d, solution.radiosity[k]);
                     }
                 }
             }
         }
-        found
     };
-    let near = around(BAKE_RADIUS, BAKE_MIN_COS);
-    if !near.is_empty() {
-        let mut sum = [0.0f64; 3];
-        let mut total = 0.0;
-        for (d, b) in near {
-            // A tent: the nearest voxels count most, the farthest still a little.
-            let w = 1.0 - d / (BAKE_RADIUS + 0.5);
-            for c in 0..3 {
-                sum[c] += w * f64::from(b[c]);
-            }
-            total += w;
+    let mut sum = [0.0f64; 3];
+    let mut total = 0.0;
+    around(radius, BAKE_MIN_COS, &mut |d, b| {
+        // A tent: the nearest voxels count most.
+        let w = (1.0 - d / support).max(0.0);
+        for c in 0..3 {
+            sum[c] += w * f64::from(b[c]);
         }
+        total += w;
+    });
+    if total > 0.0 {
         return Some(sum.map(|s| (s / total) as f32));
     }
-    around(8.0, 0.0)
-        .into_iter()
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, b)| b)
+    let mut nearest: Option<(f64, [f32; 3])> = None;
+    around(8.0, 0.0, &mut |d, b| {
+        if nearest.is_none_or(|(best, _)| d < best) {
+            nearest = Some((d, b));
+        }
+    });
+    nearest.map(|(_, b)| b)
 }
 
 /// The solution index (`2 * voxel + side`) of the side of voxel `i` that faces along
