@@ -18,7 +18,8 @@
 //! * [`solver`]: Jacobi iterations (bounces); each pass walks the lines (module `sweep`:
 //!   one walk per direction pair, parallel over blocks of lines). [`reference`] is the
 //!   brute-force oracle.
-//! * [`render`]: ray-cast images of a solution; [`io`]: PLY, stats and atomic file output;
+//! * [`render`]: ray-cast images of a solution, voxel by voxel; [`smooth`]: images drawn
+//!   on the scene's triangles with radiosity interpolated from the voxels; [`io`]: PLY, stats and atomic file output;
 //!   [`export`]: baked outputs for other tools (MagicaVoxel, glTF, baked meshes, NumPy).
 //! * [`checkpoint`]: the solver state saved between bounces, to stop and resume long solves.
 
@@ -33,6 +34,7 @@ pub mod order;
 pub mod reference;
 pub mod render;
 pub mod scene;
+pub mod smooth;
 pub mod solid;
 pub mod solver;
 pub mod surface;

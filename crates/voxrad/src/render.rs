@@ -84,7 +84,12 @@ pub fn render(
 }
 
 /// Radiance seen along the ray `origin + t dir`, `t >= 0`.
-fn shade(scene: &VoxelScene, solution: &Solution, origin: DVec3, dir: DVec3) -> [f32; 3] {
+pub(crate) fn shade(
+    scene: &VoxelScene,
+    solution: &Solution,
+    origin: DVec3,
+    dir: DVec3,
+) -> [f32; 3] {
     let Some(i) = first_hit(scene, origin, dir) else {
         return [0.0; 3];
     };
@@ -99,7 +104,7 @@ fn shade(scene: &VoxelScene, solution: &Solution, origin: DVec3, dir: DVec3) -> 
 }
 
 /// The camera's orthonormal frame, scaled so that pixel centres map to ray directions.
-struct CameraBasis {
+pub(crate) struct CameraBasis {
     forward: DVec3,
     right: DVec3,
     up: DVec3,
@@ -108,7 +113,7 @@ struct CameraBasis {
 }
 
 impl CameraBasis {
-    fn new(camera: &Camera, width: u32, height: u32) -> Option<Self> {
+    pub(crate) fn new(camera: &Camera, width: u32, height: u32) -> Option<Self> {
         let forward = (camera.look_at - camera.position).try_normalize()?;
         let right = forward.cross(camera.up).try_normalize()?;
         let up = right.cross(forward);
@@ -128,8 +133,14 @@ impl CameraBasis {
 
     /// Unit direction of the ray through the centre of pixel `(x, y)` (y down from the top).
     fn ray(&self, x: u32, y: u32) -> DVec3 {
-        let sx = 2.0 * (f64::from(x) + 0.5) / self.width - 1.0;
-        let sy = 1.0 - 2.0 * (f64::from(y) + 0.5) / self.height;
+        self.ray_through(f64::from(x) + 0.5, f64::from(y) + 0.5)
+    }
+
+    /// Unit direction of the ray through image point `(px, py)`, in pixels from the
+    /// top-left corner: sub-pixel positions for anti-aliasing.
+    pub(crate) fn ray_through(&self, px: f64, py: f64) -> DVec3 {
+        let sx = 2.0 * px / self.width - 1.0;
+        let sy = 1.0 - 2.0 * py / self.height;
         (self.forward + sx * self.right + sy * self.up).normalize()
     }
 }
