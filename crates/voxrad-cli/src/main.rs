@@ -13,10 +13,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Context as _;
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 use voxrad::io::{Seconds, Stats};
 use voxrad::render::RenderOptions;
 use voxrad::scene::Scene;
+use voxrad::smooth::{ImageOptions, Look};
 use voxrad::solver::{NoProgress, Progress, Solution, SolveHooks, SolveOptions, SolverState};
 use voxrad::voxelize::{Grid, VoxelScene};
 
@@ -126,6 +127,36 @@ struct RenderArgs {
     /// Image height in pixels [default: the camera's].
     #[arg(long, value_name = "PX")]
     height: Option<u32>,
+    /// How the image is drawn: `smooth` traces the scene's triangles and interpolates the
+    /// radiosity from the voxels of each surface; `voxels` shows every voxel side as a
+    /// flat square [default: smooth, or voxels for scenes with voxel solids].
+    #[arg(long, value_enum, value_name = "LOOK")]
+    look: Option<LookArg>,
+    /// Samples per pixel, 1 to 256, averaged (anti-aliasing; 1 = one ray through each
+    /// pixel centre).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = voxrad::smooth::DEFAULT_SAMPLES,
+        value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::smooth::MAX_SAMPLES))
+    )]
+    samples: u32,
+}
+
+/// `--look`: the library's [`Look`], spelled for the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum LookArg {
+    Smooth,
+    Voxels,
+}
+
+impl From<LookArg> for Look {
+    fn from(look: LookArg) -> Look {
+        match look {
+            LookArg::Smooth => Look::Smooth,
+            LookArg::Voxels => Look::Voxels,
+        }
+    }
 }
 
 #[derive(Debug, Args)]
@@ -324,20 +355,42 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         width: args.width,
         height: args.height,
     };
-    // The image in floats, its 8-bit copy and the encoded PNG (or EXR) buffer.
-    let image_bytes = |scene: &Scene| {
+    let look_of = |scene: &Scene| {
+        args.look
+            .map_or_else(|| Look::default_for(scene), Look::from)
+    };
+    // The image in floats, its 8-bit copy and the encoded PNG (or EXR) buffer; the smooth
+    // look adds its BVH (two nodes of 56 bytes a leaf, 80-byte traced triangles).
+    let image_bytes = |scene: &Scene| -> anyhow::Result<u64> {
+        if args.look == Some(LookArg::Smooth) && Look::default_for(scene) != Look::Smooth {
+            return Err(input(format!(
+                "--look smooth: {} has voxel solids, which have no triangles to trace; \
+                 use --look voxels",
+                scene.name
+            )));
+        }
         let (w, h) = options.size(&scene.camera);
-        w as u64 * h as u64 * (12 + 3 + if args.exr.is_some() { 12 } else { 3 })
+        let image = w as u64 * h as u64 * (12 + 3 + if args.exr.is_some() { 12 } else { 3 });
+        let bvh = match look_of(scene) {
+            Look::Smooth => scene.triangles.len() as u64 * (80 + 4 + 56),
+            Look::Voxels => 0,
+        };
+        Ok(image + bvh)
     };
 
     with_threads(common.threads, || {
         let start = Instant::now();
-        let solved = solve_scene(common, start, &|scene| Ok(image_bytes(scene)))?;
-        let image = voxrad::render::render(
+        let solved = solve_scene(common, start, &image_bytes)?;
+        let image = voxrad::smooth::render_image(
+            &solved.scene,
             &solved.voxels,
             &solved.solution,
             &solved.scene.camera,
-            &options,
+            &ImageOptions {
+                size: options,
+                look: look_of(&solved.scene),
+                samples: args.samples,
+            },
         );
         voxrad::io::write_png(&output, &image, common.exposure)?;
         let mut wrote = vec![&output];

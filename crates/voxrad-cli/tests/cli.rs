@@ -525,3 +525,64 @@ fn loader_warnings_are_printed_unless_quiet() {
     assert_ok(&out);
     assert!(!stderr(&out).contains("warning"), "{}", stderr(&out));
 }
+
+#[test]
+fn render_looks_and_samples() {
+    let dir = TempDir::new().unwrap();
+    let render = |extra: &[&str], output: &str| {
+        let mut args = vec![
+            "render",
+            "cornell",
+            "--resolution",
+            "16",
+            "--directions",
+            "100",
+            "--bounces",
+            "1",
+            "--width",
+            "24",
+            "-q",
+            "-o",
+            output,
+        ];
+        args.extend(extra);
+        assert_ok(&voxrad(dir.path(), &args));
+        std::fs::read(dir.path().join(output)).unwrap()
+    };
+    let default = render(&[], "default.png");
+    let smooth = render(&["--look", "smooth", "--samples", "4"], "smooth.png");
+    let voxels = render(&["--look", "voxels", "--samples", "1"], "voxels.png");
+    let voxels_aa = render(&["--look", "voxels", "--samples", "9"], "voxels9.png");
+    // Triangles: smooth at 4 samples is the default; the looks and sample counts differ.
+    assert_eq!(default, smooth);
+    assert_ne!(smooth, voxels);
+    assert_ne!(voxels, voxels_aa);
+}
+
+#[test]
+fn bad_looks_and_sample_counts() {
+    let mut args = vec!["render", "plates", "-o", "out.png"];
+    args.extend(FAST);
+    for (flag, value) in [
+        ("--samples", "0"),
+        ("--samples", "257"),
+        ("--samples", "four"),
+        ("--look", "blurry"),
+    ] {
+        let mut bad = args.clone();
+        bad.extend([flag, value]);
+        assert_bad_input(&[], &bad, value);
+    }
+    // A scene of voxel solids has no triangles to draw smoothly.
+    let volume = "[[materials]]\nname = \"bone\"\nreflectance = [0.8, 0.8, 0.7]\n\
+                  [[objects]]\ntype = \"volume\"\npath = \"v.raw\"\ndims = [2, 2, 2]\n\
+                  dtype = \"u8\"\nvoxel_size = 0.5\nlabels = { 1 = \"bone\" }\n";
+    let raw = "\u{1}".repeat(8);
+    let mut smooth = vec!["render", "v.toml", "--look", "smooth", "-o", "out.png"];
+    smooth.extend(FAST);
+    assert_bad_input(
+        &[("v.toml", volume), ("v.raw", &raw)],
+        &smooth,
+        "--look smooth",
+    );
+}
