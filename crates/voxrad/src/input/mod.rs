@@ -62,8 +62,38 @@ pub struct MeshData {
 }
 
 /// A one-line input error `name: msg`.
+/// A one-line input error `name: msg`. Messages may quote the file's own bytes (a bad
+/// header line): control characters are escaped, so a hostile file cannot put terminal
+/// escapes or line breaks on the user's screen.
 pub(crate) fn input_error(name: &str, msg: impl std::fmt::Display) -> Error {
-    Error::input(format!("{name}: {msg}").replace(['\n', '\r'], " "))
+    let text = format!("{name}: {msg}");
+    let mut line = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '\n' | '\r' => line.push(' '),
+            c if c.is_control() => line.extend(c.escape_default()),
+            c => line.push(c),
+        }
+    }
+    Error::input(line)
+}
+
+#[cfg(test)]
+mod tests {
+    /// Regression: a garbage PLY header put raw NUL and escape bytes into the error line.
+    #[test]
+    fn errors_escape_control_characters() {
+        let e = super::input_error("f.ply", "bad line \u{0}\u{1b}[31mred\nnext");
+        let msg = e.to_string();
+        assert!(!msg.chars().any(char::is_control), "{msg:?}");
+        assert!(msg.contains("\\u{1b}[31mred next"), "{msg}");
+        let e = super::ply::parse(
+            b"ply\nformat ascii 1.0\n\x00\x1b[2Jjunk\nend_header\n",
+            "g.ply",
+        )
+        .unwrap_err();
+        assert!(!e.to_string().chars().any(char::is_control), "{e:?}");
+    }
 }
 
 /// The sRGB transfer function, undone: an 8-bit sRGB value to linear [0, 1].
