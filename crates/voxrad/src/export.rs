@@ -93,7 +93,8 @@ pub fn exported(scene: &VoxelScene, i: usize) -> bool {
     scene.proxy(i).is_none() || scene.edge_surfaces(i).is_some()
 }
 
-fn check_solution(path: &Path, scene: &VoxelScene, solution: &Solution) -> Result<()> {
+/// That `solution` has a value for every side of `scene` (a mismatch is a bug, not input).
+pub(crate) fn check_solution(path: &Path, scene: &VoxelScene, solution: &Solution) -> Result<()> {
     let sides = 2 * scene.voxels.len();
     if solution.radiosity.len() < sides || solution.irradiance.len() < sides {
         return Err(Error::Other(format!(
@@ -1089,18 +1090,8 @@ pub fn check_npy_dir(dir: &Path) -> Result<()> {
             dir.display()
         )));
     }
-    let parent = match dir.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !parent.is_dir() {
-        return Err(Error::input(format!(
-            "{}: directory {} does not exist",
-            dir.display(),
-            parent.display()
-        )));
-    }
-    Ok(())
+    // Created by the run: its parent must exist, as for any output file.
+    crate::io::check_output_path(dir).map(drop)
 }
 
 /// An NPY v1.0 header for a C-order array of `shape` and dtype `descr`, padded so the

@@ -280,18 +280,9 @@ pub fn write_ply(
     ascii: bool,
     display: &Display,
 ) -> Result<()> {
-    let sides = 2 * scene.voxels.len();
-    if solution.radiosity.len() < sides || solution.irradiance.len() < sides {
-        return Err(Error::Other(format!(
-            "{}: solution has {} radiosity and {} irradiance values for {} voxels",
-            path.display(),
-            solution.radiosity.len(),
-            solution.irradiance.len(),
-            scene.voxels.len()
-        )));
-    }
+    crate::export::check_solution(path, scene, solution)?;
     // Backing voxels are blockers behind a surface, not part of it: not exported.
-    let exported = |i: usize| scene.proxy(i).is_none() || scene.edge_surfaces(i).is_some();
+    let exported = |i: usize| crate::export::exported(scene, i);
     let count: usize = scene
         .voxels
         .iter()
