@@ -21,7 +21,9 @@ use voxrad::io::{Seconds, Stats};
 use voxrad::render::RenderOptions;
 use voxrad::scene::Scene;
 use voxrad::smooth::{ImageOptions, Look};
-use voxrad::solver::{NoProgress, Progress, Solution, SolveHooks, SolveOptions, SolverState};
+use voxrad::solver::{
+    NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState,
+};
 use voxrad::voxelize::{Grid, VoxelScene};
 
 use crate::progress::Bar;
@@ -65,6 +67,11 @@ struct Common {
     /// Light bounces (Jacobi iterations) [default: the scene's].
     #[arg(long, value_name = "K")]
     bounces: Option<u32>,
+    /// How light travels: `direct` gathers small emitters' light exactly by shadow rays
+    /// and sends only reflected light along the directions (no streaks from small lights);
+    /// `plain` is the seed's method, every light along the directions.
+    #[arg(long, value_enum, value_name = "SCHEME", default_value = "direct")]
+    directions_scheme: DirectionsScheme,
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "T")]
     threads: Option<usize>,
@@ -166,6 +173,22 @@ struct RenderArgs {
         value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::smooth::MAX_SAMPLES))
     )]
     samples: u32,
+}
+
+/// `--directions-scheme`: the library's [`Scheme`], spelled for the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum DirectionsScheme {
+    Direct,
+    Plain,
+}
+
+impl From<DirectionsScheme> for Scheme {
+    fn from(scheme: DirectionsScheme) -> Scheme {
+        match scheme {
+            DirectionsScheme::Direct => Scheme::Direct,
+            DirectionsScheme::Plain => Scheme::Plain,
+        }
+    }
 }
 
 /// `--look`: the library's [`Look`], spelled for the command line.
@@ -649,6 +672,7 @@ fn solve_scene(
         conserve: settings.conserve,
         tolerance: common.tolerance,
         remainder: common.remainder,
+        scheme: common.directions_scheme.into(),
     };
     let fingerprint = (common.checkpoint.is_some() || common.resume.is_some())
         .then(|| voxrad::checkpoint::fingerprint(&voxels, &options));

@@ -6,7 +6,7 @@
 //! ```text
 //! magic        8 bytes  "VOXRADCK"
 //! version      u32      1
-//! fingerprint  u64      hash of the voxel scene, the direction sphere and `conserve`
+//! fingerprint  u64      hash of the voxel scene, the direction sphere, `conserve`, the scheme
 //! voxels       u64      voxel count of the scene (sides = 2 x voxels)
 //! directions   u32      sphere directions used
 //! conserve     u8       0 or 1
@@ -62,7 +62,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     let mut h = Fnv::new();
     h.u32(radius);
     h.u32(directions);
-    h.bytes(&[options.conserve as u8]);
+    h.bytes(&[options.conserve as u8, options.scheme as u8]);
     let grid = &scene.grid;
     grid.dims.iter().for_each(|&d| h.u32(d));
     h.f64(grid.voxel_size);

@@ -26,6 +26,7 @@
 //! * [`checkpoint`]: the solver state saved between bounces, to stop and resume long solves.
 
 pub mod checkpoint;
+pub mod direct;
 pub mod directions;
 pub mod display;
 pub mod error;

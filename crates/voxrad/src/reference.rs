@@ -12,8 +12,8 @@ use crate::Result;
 use crate::directions::DirectionSet;
 use crate::lines::LineFrame;
 use crate::solver::{
-    Mode, PassSums, Prepared, Solution, SolveHooks, SolveOptions, check_options, iterate,
-    lit_sides, sun_line,
+    Mode, PassSums, Prepared, Solution, SolveHooks, SolveOptions, check_options, direct_light,
+    iterate, lit_sides, sun_line, uses_direct,
 };
 use crate::voxelize::VoxelScene;
 
@@ -36,6 +36,9 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
             })
             .collect();
         prep.sun = lit_sides(&prep, towards, &open, sun);
+    }
+    if uses_direct(&prep, options) {
+        prep.direct = direct_light(&prep, scene, &|_| {});
     }
     let all: Vec<_> = dirs.all().collect();
     let n = scene.voxels.len();

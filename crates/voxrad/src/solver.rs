@@ -47,10 +47,26 @@ pub struct SolveOptions {
     /// Add to the last bounce an estimate of the bounces not computed (see
     /// [`Solution::remainder`]).
     pub remainder: bool,
+    /// How the directions carry the light (`--directions-scheme`).
+    pub scheme: Scheme,
+}
+
+/// How light is carried between surfaces.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Scheme {
+    /// The seed's method: the one direction set carries all light, emitted and reflected.
+    /// A small light is then seen through few directions and streaks (ray effects).
+    Plain,
+    /// Light from small emitters is gathered exactly, by shadow rays towards them (see
+    /// [`crate::direct`]); the direction set carries only reflected light, which is smooth.
+    /// Scenes whose emitters are large (a furnace) are solved as with `Plain`.
+    #[default]
+    Direct,
 }
 
 impl SolveOptions {
-    /// The plain method: `directions`, `bounces`, receivers normalised.
+    /// The seed's plain method: `directions`, `bounces`, receivers normalised, all light
+    /// through the lines ([`Scheme::Plain`]).
     pub fn new(directions: u32, bounces: u32) -> SolveOptions {
         SolveOptions {
             directions,
@@ -58,6 +74,7 @@ impl SolveOptions {
             conserve: false,
             tolerance: None,
             remainder: false,
+            scheme: Scheme::Plain,
         }
     }
 }
@@ -219,6 +236,9 @@ pub(crate) struct Prepared {
     /// Per side: the sun's irradiance (exact hard shadows, see [`sun_irradiance`]); empty
     /// without a sun.
     pub sun: Vec<[f32; 3]>,
+    /// Per side: the irradiance straight from small emitters ([`crate::direct`]); empty
+    /// when the lines carry the emitters' light too. When set, the lines carry `B - E`.
+    pub direct: Vec<[f32; 3]>,
 }
 
 impl Prepared {
@@ -268,6 +288,7 @@ impl Prepared {
             area: Vec::new(),
             sky: scene.sky,
             sun: Vec::new(),
+            direct: Vec::new(),
         }
         .with_areas(scene)
     }
@@ -363,7 +384,7 @@ impl Prepared {
     }
 
     /// The next Jacobi iterate from gathered light `acc`, the sky's light `sky` (empty for
-    /// none) and the receivers' scales `row`, the sun's irradiance added: writes B into `b`
+    /// none) and the receivers' scales `row`, the sun's and the direct light added: writes B into `b`
     /// and returns H (made in place from `acc`: a bounce allocates nothing per voxel beyond
     /// its pass).
     pub fn update(
@@ -384,8 +405,8 @@ impl Prepared {
                 }
             }
         }
-        if !self.sun.is_empty() {
-            for (a, s) in h.iter_mut().zip(&self.sun) {
+        for exact in [&self.sun, &self.direct] {
+            for (a, s) in h.iter_mut().zip(exact) {
                 for c in 0..3 {
                     a[c] += s[c];
                 }
@@ -623,27 +644,58 @@ pub fn solve_with(
     }
     let dirs = DirectionSet::with_at_least(options.directions);
     let mut prep = Prepared::new(scene, &dirs);
-    if let Some(sun) = &scene.sun {
-        // Before the bounces' sweep is allocated: the two never coexist.
-        prep.sun = sun_irradiance(&prep, scene.grid.dims, sun)?;
-    }
     let done_bounces = hooks.resume.as_ref().map_or(0, |s| s.bounces);
     let balance_passes = if options.conserve && options.bounces > 0 && hooks.resume.is_none() {
         BALANCE_PASSES
     } else {
         0
     };
-    let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
-    let total_work =
-        ((options.bounces - done_bounces) as u64 + balance_passes) * sweep.work_per_pass();
+    let direct = uses_direct(&prep, options);
+    let total_work = ((options.bounces - done_bounces) as u64 + balance_passes)
+        * dirs.pairs.len() as u64
+        + if direct {
+            crate::direct::work_units(crate::direct::DEFAULT_SAMPLES)
+        } else {
+            0
+        };
     let done = std::sync::atomic::AtomicU64::new(0);
-    let mut pass = |mode: Mode| {
-        sweep.pass(&prep, mode, &|units| {
-            let k = done.fetch_add(units, std::sync::atomic::Ordering::Relaxed) + units;
-            progress.report(k, total_work);
-        })
+    let report = |units| {
+        let k = done.fetch_add(units, std::sync::atomic::Ordering::Relaxed) + units;
+        progress.report(k, total_work);
     };
+    if let Some(sun) = &scene.sun {
+        // Before the bounces' sweep is allocated: the two never coexist.
+        prep.sun = sun_irradiance(&prep, scene.grid.dims, sun)?;
+    }
+    if direct {
+        prep.direct = direct_light(&prep, scene, &report);
+    }
+    let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
+    let mut pass = |mode: Mode| sweep.pass(&prep, mode, &report);
     iterate(&prep, options, dirs.len(), &mut pass, hooks)
+}
+
+/// Whether a solve with `options` gathers `prep`'s emitters by shadow rays.
+pub(crate) fn uses_direct(prep: &Prepared, options: &SolveOptions) -> bool {
+    options.bounces > 0
+        && options.scheme == Scheme::Direct
+        && crate::direct::has_small_emitters(prep)
+}
+
+/// The direct light of [`crate::direct`] with the default samples, for both solvers.
+pub(crate) fn direct_light(
+    prep: &Prepared,
+    scene: &VoxelScene,
+    done: &(dyn Fn(u64) + Sync),
+) -> Vec<[f32; 3]> {
+    crate::direct::direct_irradiance(
+        prep,
+        scene.grid.dims,
+        scene.grid.voxel_size,
+        crate::direct::DEFAULT_SAMPLES,
+        done,
+    )
+    .unwrap_or_default()
 }
 
 /// Largest component of the line direction standing for the sun: the integer vector
@@ -887,12 +939,22 @@ pub(crate) fn iterate(
     let mut previous: Vec<[f32; 3]> = Vec::new();
     while state.bounces < options.bounces {
         let scales = state.balance.as_ref().unwrap_or(&plain);
-        let sums = if state.balance.is_some() {
+        let sums = if state.balance.is_some() || !prep.direct.is_empty() {
+            // With the direct light computed exactly, the lines carry only reflected light.
+            let exact = !prep.direct.is_empty();
             let sent: Vec<[f32; 3]> = state
                 .radiosity
                 .iter()
-                .zip(&scales.col)
-                .map(|(b, c)| b.map(|x| x * c))
+                .enumerate()
+                .map(|(k, b)| {
+                    let e = if exact {
+                        prep.surfaces[prep.surface[k] as usize].0
+                    } else {
+                        [0.0; 3]
+                    };
+                    let c = state.balance.as_ref().map_or(1.0, |s| s.col[k]);
+                    [0, 1, 2].map(|i| (b[i] - e[i]) * c)
+                })
                 .collect();
             pass(Mode::Gather(&sent))
         } else {

@@ -94,12 +94,8 @@ impl<'d> LineSweep<'d> {
         }
     }
 
-    /// Units of progress one pass reports.
-    pub fn work_per_pass(&self) -> u64 {
-        self.pairs.len() as u64
-    }
-
-    /// One pass over every direction; `done(units)` after each unit of work.
+    /// One pass over every direction; `done(units)` after each unit of work, one unit a
+    /// direction pair.
     ///
     /// The result does not depend on the number of threads: a gather splits each direction's
     /// lines into a fixed number of blocks that write disjoint receivers and adds the
