@@ -89,7 +89,7 @@ pub(crate) fn has_small_emitters(prep: &Prepared) -> bool {
 }
 
 fn side_normal(prep: &Prepared, k: usize) -> Vec3 {
-    if k % 2 == 0 {
+    if k.is_multiple_of(2) {
         prep.normal[k / 2]
     } else {
         -prep.normal[k / 2]
@@ -284,8 +284,8 @@ pub(crate) fn direct_irradiance(
                     let form = e.area * cos_r * cos_e / (std::f32::consts::PI * r2 * h2 + e.area);
                     // One sample stands for total / weight(e) of this emitter's power.
                     let scale = form as f64 * total / (weight(e) * samples as f64);
-                    for c in 0..3 {
-                        h[c] += e.emission[c] as f64 * scale;
+                    for (h, e) in h.iter_mut().zip(e.emission) {
+                        *h += e as f64 * scale;
                     }
                 }
                 h.map(|x| x as f32)
