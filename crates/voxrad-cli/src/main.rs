@@ -72,6 +72,11 @@ struct Common {
     /// `plain` is the seed's method, every light along the directions.
     #[arg(long, value_enum, value_name = "SCHEME", default_value = "direct")]
     directions_scheme: DirectionsScheme,
+    /// With `--directions-scheme direct`: shadow rays from each voxel side towards the
+    /// emitters (more: less noise in soft shadows, cost linear in it).
+    #[arg(long, value_name = "N", default_value_t = voxrad::direct::DEFAULT_SAMPLES,
+          value_parser = clap::value_parser!(u32).range(1..=voxrad::direct::MAX_SAMPLES as i64))]
+    shadow_rays: u32,
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "T")]
     threads: Option<usize>,
@@ -673,6 +678,7 @@ fn solve_scene(
         tolerance: common.tolerance,
         remainder: common.remainder,
         scheme: common.directions_scheme.into(),
+        shadow_rays: common.shadow_rays,
     };
     let fingerprint = (common.checkpoint.is_some() || common.resume.is_some())
         .then(|| voxrad::checkpoint::fingerprint(&voxels, &options));
@@ -850,6 +856,7 @@ fn finish(
         let stats = Stats {
             voxels: solved.voxels.voxels.len(),
             directions: solved.solution.directions,
+            shadow_rays: solved.solution.shadow_rays,
             bounces: solved.solution.bounces,
             resolution: solved.resolution,
             voxel_size: solved.voxels.grid.voxel_size,

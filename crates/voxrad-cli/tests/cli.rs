@@ -786,3 +786,42 @@ fn bad_looks_and_sample_counts() {
         "--look smooth",
     );
 }
+
+#[test]
+fn directions_scheme_and_shadow_rays() {
+    // The built-in Cornell box's lamp is small: the default scheme shoots shadow rays at
+    // it, the plain one does not, and the stats say which.
+    let dir = TempDir::new().unwrap();
+    let shot = |extra: &[&str]| {
+        let mut args = vec![
+            "solve",
+            "cornell",
+            "--resolution",
+            "16",
+            "--directions",
+            "100",
+            "--bounces",
+            "1",
+            "-q",
+            "-o",
+            "c.ply",
+            "--stats",
+            "s.json",
+        ];
+        args.extend(extra);
+        assert_ok(&voxrad(dir.path(), &args));
+        let stats: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
+        stats["shadow_rays"].as_u64().unwrap()
+    };
+    assert_eq!(shot(&[]), voxrad::direct::DEFAULT_SAMPLES as u64);
+    assert_eq!(shot(&["--shadow-rays", "16"]), 16);
+    assert_eq!(shot(&["--directions-scheme", "plain"]), 0);
+    for (flag, value) in [
+        ("--shadow-rays", "0"),
+        ("--shadow-rays", "65537"),
+        ("--directions-scheme", "jittery"),
+    ] {
+        assert_bad_input(&[], &["solve", "plates", flag, value], value);
+    }
+}

@@ -63,6 +63,9 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     h.u32(radius);
     h.u32(directions);
     h.bytes(&[options.conserve as u8, options.scheme as u8]);
+    if options.scheme == crate::solver::Scheme::Direct {
+        h.u32(options.shadow_rays);
+    }
     let grid = &scene.grid;
     grid.dims.iter().for_each(|&d| h.u32(d));
     h.f64(grid.voxel_size);

@@ -29,6 +29,9 @@ use crate::solver::{NONE, Prepared};
 /// Shadow rays per receiving side.
 pub const DEFAULT_SAMPLES: u32 = 64;
 
+/// The most shadow rays per side a solve accepts.
+pub const MAX_SAMPLES: u32 = 65_536;
+
 /// The emitters count as small, and are sampled, when at most this fraction of the voxels
 /// has an emitting side. Larger emitters (a glowing wall, a furnace) are seen through
 /// enough directions for the lines to carry them smoothly, and sampling them would only

@@ -366,6 +366,9 @@ pub struct Stats {
     pub voxels: usize,
     /// Sphere directions used by the solver.
     pub directions: usize,
+    /// Shadow rays per side towards small emitters (`--directions-scheme direct`); 0 when
+    /// the directions carried all the light.
+    pub shadow_rays: u32,
     /// Bounces computed.
     pub bounces: u32,
     /// Voxels along the longest side of the scene bounds.

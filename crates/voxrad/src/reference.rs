@@ -38,7 +38,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
         prep.sun = lit_sides(&prep, towards, &open, sun);
     }
     if uses_direct(&prep, options) {
-        prep.direct = direct_light(&prep, scene, &|_| {});
+        prep.direct = direct_light(&prep, scene, options, &|_| {});
     }
     let all: Vec<_> = dirs.all().collect();
     let n = scene.voxels.len();

@@ -49,6 +49,8 @@ pub struct SolveOptions {
     pub remainder: bool,
     /// How the directions carry the light (`--directions-scheme`).
     pub scheme: Scheme,
+    /// With [`Scheme::Direct`]: shadow rays per receiving side (`--shadow-rays`).
+    pub shadow_rays: u32,
 }
 
 /// How light is carried between surfaces.
@@ -75,6 +77,7 @@ impl SolveOptions {
             tolerance: None,
             remainder: false,
             scheme: Scheme::Plain,
+            shadow_rays: crate::direct::DEFAULT_SAMPLES,
         }
     }
 }
@@ -105,6 +108,9 @@ pub struct Solution {
     /// increment times q / (1 - q); each side's irradiance gets its own last increment
     /// times that factor. `radiosity` and `irradiance` include it; `bounce_flux` does not.
     pub remainder: Option<Remainder>,
+    /// Shadow rays per side that gathered the small emitters' light ([`Scheme::Direct`]);
+    /// 0 when the lines carried all of it.
+    pub shadow_rays: u32,
 }
 
 /// The estimate of the bounces not computed; see [`Solution::remainder`].
@@ -490,8 +496,15 @@ pub(crate) fn flux(areas: &[f32], b: &[[f32; 3]]) -> [f64; 3] {
     f
 }
 
-/// Validate direction and bounce counts.
+/// Validate direction, bounce and shadow-ray counts.
 pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
+    if options.shadow_rays == 0 || options.shadow_rays > crate::direct::MAX_SAMPLES {
+        return Err(Error::input(format!(
+            "shadow rays: must be in 1..={}, got {}",
+            crate::direct::MAX_SAMPLES,
+            options.shadow_rays
+        )));
+    }
     if options.directions == 0 || options.directions > MAX_DIRECTIONS {
         return Err(Error::input(format!(
             "directions: must be in 1..={MAX_DIRECTIONS}, got {}",
@@ -650,11 +663,12 @@ pub fn solve_with(
     } else {
         0
     };
-    let direct = uses_direct(&prep, options);
+    // Nothing to compute it for when a resumed solve has no bounce left.
+    let direct = done_bounces < options.bounces && uses_direct(&prep, options);
     let total_work = ((options.bounces - done_bounces) as u64 + balance_passes)
         * dirs.pairs.len() as u64
         + if direct {
-            crate::direct::work_units(crate::direct::DEFAULT_SAMPLES)
+            crate::direct::work_units(options.shadow_rays)
         } else {
             0
         };
@@ -668,7 +682,7 @@ pub fn solve_with(
         prep.sun = sun_irradiance(&prep, scene.grid.dims, sun)?;
     }
     if direct {
-        prep.direct = direct_light(&prep, scene, &report);
+        prep.direct = direct_light(&prep, scene, options, &report);
     }
     let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
     let mut pass = |mode: Mode| sweep.pass(&prep, mode, &report);
@@ -682,17 +696,18 @@ pub(crate) fn uses_direct(prep: &Prepared, options: &SolveOptions) -> bool {
         && crate::direct::has_small_emitters(prep)
 }
 
-/// The direct light of [`crate::direct`] with the default samples, for both solvers.
+/// The direct light of [`crate::direct`], for both solvers.
 pub(crate) fn direct_light(
     prep: &Prepared,
     scene: &VoxelScene,
+    options: &SolveOptions,
     done: &(dyn Fn(u64) + Sync),
 ) -> Vec<[f32; 3]> {
     crate::direct::direct_irradiance(
         prep,
         scene.grid.dims,
         scene.grid.voxel_size,
-        crate::direct::DEFAULT_SAMPLES,
+        options.shadow_rays,
         done,
     )
     .unwrap_or_default()
@@ -781,20 +796,21 @@ pub(crate) fn lit_sides(
 /// voxel scene itself included: what a run needs beyond the program's own few megabytes.
 ///
 /// Per voxel (two sides): the voxel scene (about 60 bytes), the solver's per-voxel data
-/// (69), the sweep's records, sums and geometry (112) and slice orders (12), and for a
+/// (93, the direct scheme's irradiance included), the sweep's records, sums and geometry (112) and slice orders (12), and for a
 /// bounce B, H, the escape weights, the scales, the pass's sums and, with `--conserve`,
 /// a scaled copy of B (136). One line table
 /// of 16 bytes a line for the direction with the most lines (at most
 /// `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). With `--conserve`, each worker thread
 /// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
 /// they are counted whatever the options, so this is an upper bound for plain solves. The
+/// direct scheme adds one bit per grid cell while it shoots its shadow rays. The
 /// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
 /// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
     let scene = std::mem::size_of::<crate::voxelize::Voxel>() as u64 + 16;
     // pos, normal, plane, two_sided, surface, proxy, coverage, side_height,
-    // inv_hemisphere, edge, area.
-    let prepared = 12 + 12 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8;
+    // inv_hemisphere, edge, area, and the direct scheme's irradiance.
+    let prepared = 12 + 12 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8 + 24;
     let sweep = crate::sweep::BYTES_PER_VOXEL as u64;
     let orders = 12;
     // B, H, escape weights, row and col, a gather's sums (acc, escape, dark), and with
@@ -811,10 +827,13 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threa
         .max()
         .unwrap_or(0);
     let direction_bytes = pairs * std::mem::size_of::<crate::directions::Direction>() as u64;
+    // The direct scheme's occupancy bits, one a cell, while the shadow rays are shot.
+    let occupancy = x * y * z / 8;
     voxels
         .saturating_mul(per_voxel + workers * scatter_sums)
         .saturating_add((workers + 1).saturating_mul(lines * 16))
         .saturating_add(direction_bytes)
+        .saturating_add(occupancy)
 }
 
 /// Sweeps of one pass over every direction, as the solvers provide them.
@@ -1017,6 +1036,11 @@ pub(crate) fn iterate(
         directions,
         bounces: state.bounces,
         remainder,
+        shadow_rays: if prep.direct.is_empty() {
+            0
+        } else {
+            options.shadow_rays
+        },
     })
 }
 

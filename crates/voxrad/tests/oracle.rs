@@ -7,7 +7,7 @@ use glam::DVec3;
 use proptest::prelude::*;
 use voxrad::reference::solve_reference;
 use voxrad::scene::{Scene, Sky, Sun};
-use voxrad::solver::{NoProgress, Solution, SolveOptions, solve};
+use voxrad::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
 use voxrad::voxelize::{VoxelScene, voxelize};
 
 fn point() -> impl Strategy<Value = DVec3> {
@@ -106,9 +106,22 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
 
     #[test]
-    fn fast_solver_equals_reference(s in scene(), res in 6u32..14, dirs in 20u32..300, bounces in 1u32..4, conserve in any::<bool>()) {
+    fn fast_solver_equals_reference(s in scene(), res in 6u32..14, dirs in 20u32..300, bounces in 1u32..4, conserve in any::<bool>(), direct in any::<bool>()) {
+        let mut s = s;
+        if direct {
+            // Small emitters, so that their light goes by shadow rays: a lamp of a voxel or
+            // two, the rest only reflecting.
+            for m in &mut s.materials {
+                m.emission = [0.0; 3];
+            }
+            let lamp = s.add_material("lamp", [0.3; 3], [3.0, 2.0, 1.0]);
+            let c = DVec3::new(0.5, 0.5, 0.9);
+            let (u, v) = (DVec3::X * 0.08, DVec3::Y * 0.08);
+            s.add_quad([c - u - v, c - u + v, c + u + v, c + u - v], lamp, true);
+        }
         let Ok(vs) = voxelize(&s, res) else { return Ok(()) };
-        let opts = SolveOptions { conserve, ..SolveOptions::new(dirs, bounces) };
+        let scheme = if direct { Scheme::Direct } else { Scheme::Plain };
+        let opts = SolveOptions { conserve, scheme, ..SolveOptions::new(dirs, bounces) };
         let fast = solve(&vs, &opts, &NoProgress).unwrap();
         let slow = solve_reference(&vs, &opts).unwrap();
         // Float rounding: sums in another order, and in conserve mode seven balancing passes
@@ -130,9 +143,14 @@ fn thread_count_does_not_change_the_result() {
     let vs = voxelize(&scene, 40).unwrap();
     // Gathers split lines into blocks, scatters (conserve) split directions into chunks:
     // both must add every sum in an order independent of the threads.
-    for conserve in [false, true] {
+    for (conserve, scheme) in [
+        (false, Scheme::Plain),
+        (true, Scheme::Plain),
+        (false, Scheme::Direct),
+    ] {
         let opts = SolveOptions {
             conserve,
+            scheme,
             ..SolveOptions::new(500, 3)
         };
         let on = |threads| {

@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use voxrad::checkpoint;
 use voxrad::scene::Scene;
 use voxrad::solver::{
-    NoProgress, Progress, Solution, SolveHooks, SolveOptions, SolverState, solve, solve_with,
+    NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState, solve,
+    solve_with,
 };
 use voxrad::voxelize::{VoxelScene, voxelize};
 
@@ -18,6 +19,14 @@ fn options(conserve: bool, bounces: u32) -> SolveOptions {
     SolveOptions {
         conserve,
         ..SolveOptions::new(200, bounces)
+    }
+}
+
+/// The same with the direct scheme (shadow rays towards the Cornell lamp).
+fn direct(conserve: bool, bounces: u32) -> SolveOptions {
+    SolveOptions {
+        scheme: Scheme::Direct,
+        ..options(conserve, bounces)
     }
 }
 
@@ -51,8 +60,10 @@ fn solve_keeping(
 #[test]
 fn resumed_solve_is_bit_exact() {
     let vs = cornell();
-    for conserve in [false, true] {
-        let o = options(conserve, 4);
+    for (conserve, o) in [false, true]
+        .into_iter()
+        .flat_map(|c| [(c, options(c, 4)), (c, direct(c, 4))])
+    {
         let full = solve(&vs, &o, &NoProgress).unwrap();
         let (watched, states) = solve_keeping(&vs, &o, None);
         assert_same(&full, &watched);

@@ -1,0 +1,218 @@
+//! The direct scheme: small emitters' light by shadow rays, against analytic answers,
+//! against the plain scheme, and for leaks.
+
+mod common;
+
+use common::*;
+use glam::DVec3;
+use voxrad::scene::Scene;
+use voxrad::solver::{Scheme, SolveOptions};
+
+fn direct(directions: u32, bounces: u32) -> SolveOptions {
+    SolveOptions {
+        scheme: Scheme::Direct,
+        ..SolveOptions::new(directions, bounces)
+    }
+}
+
+/// Form factor from a point to the rectangle `[x0, x1] x [y0, y1]` of a parallel plane at
+/// height `c`, the point below the origin (Howell's catalogue B-3, by inclusion-exclusion
+/// of the corner formula).
+fn point_to_rectangle(x0: f64, x1: f64, y0: f64, y1: f64, c: f64) -> f64 {
+    let corner = |x: f64, y: f64| {
+        let (a, b) = (x.abs() / c, y.abs() / c);
+        let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
+        let f =
+            (a / sa * (b / sa).atan() + b / sb * (a / sb).atan()) / (2.0 * std::f64::consts::PI);
+        f * x.signum() * y.signum()
+    };
+    corner(x1, y1) - corner(x0, y1) - corner(x1, y0) + corner(x0, y0)
+}
+
+/// A black 4 x 4 floor under a 0.4 x 0.4 lamp of exitance 1 at height 1, facing down.
+fn lamp_over_floor() -> (Scene, u32) {
+    let mut s = Scene::new("lamp over floor");
+    let floor = s.add_material("floor", [0.0; 3], [0.0; 3]);
+    let lamp = s.add_material("lamp", [0.0; 3], [1.0; 3]);
+    s.add_quad(square(DVec3::ZERO, DVec3::Z, 4.0), floor, false);
+    s.add_quad(square(DVec3::Z, -DVec3::Z, 0.4), lamp, false);
+    (s, floor)
+}
+
+/// Largest relative error of the floor's irradiance against the analytic one, over the
+/// floor voxels within 1.5 of the lamp's axis.
+fn worst_floor_error(options: SolveOptions) -> f64 {
+    let (scene, floor) = lamp_over_floor();
+    let (vs, sol) = run_with(&scene, 64, options);
+    let mut worst = 0.0f64;
+    for (i, v) in vs.voxels.iter().enumerate() {
+        if v.material[0] != floor || v.area[0] <= 0.0 {
+            continue;
+        }
+        let p = vs.grid.center(v.pos);
+        if p.x.abs() > 1.5 || p.y.abs() > 1.5 {
+            continue;
+        }
+        let exact = point_to_rectangle(-0.2 - p.x, 0.2 - p.x, -0.2 - p.y, 0.2 - p.y, 1.0);
+        let got = sol.irradiance[2 * i][0] as f64;
+        worst = worst.max((got - exact).abs() / exact);
+    }
+    worst
+}
+
+#[test]
+fn direct_light_matches_the_point_to_rectangle_form_factor() {
+    let exact = worst_floor_error(direct(600, 1));
+    assert!(exact < 0.03, "direct scheme: worst error {exact}");
+    // The plain scheme sees the lamp through few of its 600 directions: the test can fail.
+    let plain = worst_floor_error(SolveOptions::new(600, 1));
+    assert!(plain > 4.0 * exact, "plain {plain} vs direct {exact}");
+}
+
+#[test]
+fn the_scheme_is_used_only_for_small_emitters() {
+    let (scene, _) = lamp_over_floor();
+    let (_, sol) = run_with(&scene, 32, direct(200, 1));
+    assert_eq!(sol.shadow_rays, voxrad::direct::DEFAULT_SAMPLES);
+    // Every wall of a furnace emits: the lines carry it, and it stays exact.
+    let (vs, sol) = run_with(&furnace(1.0, 0.5), 12, direct(300, 3));
+    assert_eq!(sol.shadow_rays, 0);
+    let expected = 1.0 + 0.5 + 0.25 + 0.125;
+    for (i, v) in vs.voxels.iter().enumerate() {
+        if v.area[0] > 0.0 {
+            let b = sol.radiosity[2 * i][0];
+            assert!((b - expected).abs() < 1e-4, "furnace voxel {i}: {b}");
+        }
+    }
+    // The plain scheme never shoots them.
+    let (_, sol) = run_with(&scene, 32, SolveOptions::new(200, 1));
+    assert_eq!(sol.shadow_rays, 0);
+}
+
+#[test]
+fn shadow_rays_do_not_pass_walls() {
+    // A small lamp, a wall of each orientation, a receiver behind it.
+    let normals = [
+        DVec3::X,
+        DVec3::new(1.0, 1.0, 0.0).normalize(),
+        DVec3::new(1.0, 2.0, 3.0).normalize(),
+        DVec3::new(-3.0, 1.0, 7.0).normalize(),
+    ];
+    for n in normals {
+        let lamp_and_receiver = |s: &mut Scene| {
+            let e = s.add_material("lamp", [0.5; 3], [10.0; 3]);
+            let r = s.add_material("receiver", [0.5; 3], [0.0; 3]);
+            s.add_quad(square(-n * 0.4, n, 0.15), e, false);
+            s.add_quad(square(n * 0.4, -n, 1.0), r, false);
+            r
+        };
+        // Without a wall, the receiver is lit.
+        let mut open = Scene::new("open");
+        let r = lamp_and_receiver(&mut open);
+        let (vs, sol) = run_with(&open, 24, direct(300, 1));
+        assert!(max_irradiance(&vs, &sol, r) > 0.0);
+        for two_sided in [false, true] {
+            for facing in [n, -n] {
+                let mut s = Scene::new("leak");
+                let r = lamp_and_receiver(&mut s);
+                let w = s.add_material("wall", [0.8; 3], [0.0; 3]);
+                s.add_quad(square(DVec3::ZERO, facing, 3.0), w, two_sided);
+                for res in [24, 37] {
+                    let (vs, sol) = run_with(&s, res, direct(300, 3));
+                    assert!(sol.shadow_rays > 0, "the lamp is small");
+                    let leaked = max_irradiance(&vs, &sol, r);
+                    assert_eq!(leaked, 0.0, "normal {n}, facing {facing}, res {res}");
+                    // The test can fail: the wall's side towards the lamp is lit.
+                    if two_sided || facing == -n {
+                        assert!(max_irradiance(&vs, &sol, w) > 0.0, "normal {n}: wall dark");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn closed_box_keeps_a_small_lamp_out() {
+    let mut s = Scene::new("box");
+    let e = s.add_material("lamp", [0.5; 3], [10.0; 3]);
+    let shell = s.add_material("shell", [0.7; 3], [0.0; 3]);
+    let inner = s.add_material("inner", [0.7; 3], [0.0; 3]);
+    s.add_box(DVec3::ZERO, DVec3::ONE, shell);
+    s.add_box(DVec3::splat(0.3), DVec3::splat(0.7), inner);
+    s.add_quad(
+        square(
+            DVec3::new(1.5, 1.4, 0.5),
+            DVec3::new(-1.0, -1.0, 0.2).normalize(),
+            0.2,
+        ),
+        e,
+        false,
+    );
+    for res in [20, 33] {
+        let (vs, sol) = run_with(&s, res, direct(600, 3));
+        assert!(sol.shadow_rays > 0);
+        assert_eq!(max_irradiance(&vs, &sol, inner), 0.0, "resolution {res}");
+        assert!(max_irradiance(&vs, &sol, shell) > 0.0);
+    }
+}
+
+#[test]
+fn direct_light_lands_exactly_where_the_lamp_sends_it() {
+    // A closed room, every surface black: after one bounce it has absorbed all the lamp
+    // emitted, and only the shadow rays brought it.
+    let mut room = closed_room();
+    for m in &mut room.materials {
+        m.reflectance = [0.0; 3];
+    }
+    for res in [24, 40] {
+        let (vs, sol) = run_with(&room, res, direct(300, 1));
+        assert!(sol.shadow_rays > 0, "the lamp is 1.5 % of the walls");
+        let pb = sol.power_balance(&vs);
+        let rel = (pb.absorbed[0] - pb.emitted[0]).abs() / pb.emitted[0];
+        assert!(
+            rel < 0.01,
+            "resolution {res}: absorbed {} of {}",
+            pb.absorbed[0],
+            pb.emitted[0]
+        );
+    }
+}
+
+#[test]
+fn direct_light_agrees_with_the_conserving_plain_scheme() {
+    // The closed room's first bounce: the lines conserve energy only when balanced
+    // (`--conserve`), and many of them are needed to see a small lamp smoothly; the
+    // shadow rays get the same mean with few directions. The unbalanced plain scheme is
+    // about 3 % high here, which the direct scheme does not inherit.
+    let room = closed_room();
+    let (vs, conserving) = run_conserving(&room, 32, 12000, 1);
+    let (_, exact) = run_with(&room, 32, direct(1000, 1));
+    for m in 0..2 {
+        for c in 0..3 {
+            let a = mean_irradiance_channel(&vs, &conserving, m, c);
+            let b = mean_irradiance_channel(&vs, &exact, m, c);
+            assert!(
+                (a - b).abs() < 0.01 * a,
+                "material {m}, channel {c}: conserving plain {a}, direct {b}"
+            );
+        }
+    }
+}
+
+#[test]
+fn direct_light_does_not_depend_on_the_thread_count() {
+    let (scene, _) = lamp_over_floor();
+    let vs = voxrad::voxelize::voxelize(&scene, 40).unwrap();
+    let on = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                voxrad::solver::solve(&vs, &direct(200, 2), &voxrad::solver::NoProgress).unwrap()
+            })
+    };
+    let one = on(1);
+    assert_eq!(one.irradiance, on(3).irradiance);
+}
