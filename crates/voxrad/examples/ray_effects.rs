@@ -8,7 +8,7 @@
 //! its direct light is converged (the shadow rays' noise is below 0.1 %) and the light it
 //! sends along the lines is smooth. The error is over every lit, non-emitting voxel side,
 //! on luminance, area-weighted: the relative RMS (RMS difference over mean radiosity) and
-//! the 99th percentile of the relative difference.
+//! the 99th percentile of the relative difference. A second table varies the shadow rays.
 
 use std::time::Instant;
 
@@ -55,6 +55,18 @@ fn main() {
             100.0 * pp,
             100.0 * rd,
             100.0 * pd
+        );
+    }
+    println!("\nThe direct scheme's noise against its shadow rays, 4 000 directions:\n");
+    println!("| shadow rays | rel. RMS | p99 | solve s |");
+    println!("|---:|---:|---:|---:|");
+    for rays in [16, 64, 256] {
+        let (direct, t) = run(Scheme::Direct, 4000, rays);
+        let (r, p) = error(&voxels, &direct, &reference);
+        println!(
+            "| {rays} | {:.2} % | {:.1} % | {t:.1} |",
+            100.0 * r,
+            100.0 * p
         );
     }
 }
