@@ -858,7 +858,15 @@ pub fn bake_mesh(scene: &Scene, voxels: &VoxelScene, solution: &Solution, spacin
 /// The radiosity of the surface through world point `p` facing `normal`, from the
 /// voxels around it, with the baking kernel (see [`bake_mesh`]).
 fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Option<[f32; 3]> {
-    surface_radiosity(scene, solution, p, normal, BAKE_RADIUS, BAKE_RADIUS + 0.5)
+    surface_radiosity(
+        scene,
+        solution,
+        p,
+        normal,
+        None,
+        BAKE_RADIUS,
+        BAKE_RADIUS + 0.5,
+    )
 }
 
 /// The radiosity of the surface through world point `p` facing `normal`, interpolated
@@ -868,12 +876,15 @@ fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Op
 /// `d`; failing that, the nearest side within 8 voxels that faces the same way (cosine
 /// above 0). `None` when there is none. Shared by the baked mesh and the smooth render
 /// ([`crate::smooth`]), which takes `support == radius` so weights fade to zero at the
-/// edge and colours vary continuously along a surface.
+/// edge and colours vary continuously along a surface. With `material`, only sides of
+/// that material count (then, failing them, any): a lamp set into a ceiling, in the same
+/// plane, must not bleed into it.
 pub(crate) fn surface_radiosity(
     scene: &VoxelScene,
     solution: &Solution,
     p: DVec3,
     normal: Vec3,
+    material: Option<u32>,
     radius: f64,
     support: f64,
 ) -> Option<[f32; 3]> {
@@ -881,47 +892,65 @@ pub(crate) fn surface_radiosity(
     let n = normal.as_dvec3();
     // Calls `found(distance, radiosity)` for each matching side within `radius` voxels.
     // No list is collected: the render calls this for every sample of every pixel.
-    let around = |radius: f64, min_cos: f32, found: &mut dyn FnMut(f64, [f32; 3])| {
-        let lo = (g - radius).floor();
-        let hi = (g + radius).floor();
-        for x in lo.x as i64..=hi.x as i64 {
-            for y in lo.y as i64..=hi.y as i64 {
-                for z in lo.z as i64..=hi.z as i64 {
-                    let centre = DVec3::new(x as f64, y as f64, z as f64) + 0.5;
-                    let d = centre.distance(g);
-                    if d > radius || (centre - g).dot(n).abs() > BAKE_PLANE_DISTANCE {
-                        continue;
-                    }
-                    let Some(i) = scene.find([x, y, z]).filter(|&i| exported(scene, i)) else {
-                        continue;
-                    };
-                    if let Some(k) = facing_side(scene, i, normal, min_cos) {
-                        found(d, solution.radiosity[k]);
+    let around =
+        |radius: f64, min_cos: f32, material: Option<u32>, found: &mut dyn FnMut(f64, [f32; 3])| {
+            let lo = (g - radius).floor();
+            let hi = (g + radius).floor();
+            for x in lo.x as i64..=hi.x as i64 {
+                for y in lo.y as i64..=hi.y as i64 {
+                    for z in lo.z as i64..=hi.z as i64 {
+                        let centre = DVec3::new(x as f64, y as f64, z as f64) + 0.5;
+                        let d = centre.distance(g);
+                        if d > radius || (centre - g).dot(n).abs() > BAKE_PLANE_DISTANCE {
+                            continue;
+                        }
+                        let Some(i) = scene.find([x, y, z]).filter(|&i| exported(scene, i)) else {
+                            continue;
+                        };
+                        let Some(k) = facing_side(scene, i, normal, min_cos) else {
+                            continue;
+                        };
+                        if material.is_none_or(|m| scene.voxels[k / 2].material[k % 2] == m) {
+                            found(d, solution.radiosity[k]);
+                        }
                     }
                 }
             }
-        }
+        };
+    // The material's own sides first; any side when it has none near (a sliver of a
+    // triangle whose voxels another surface owns).
+    let filters = if material.is_some() {
+        vec![material, None]
+    } else {
+        vec![None]
     };
-    let mut sum = [0.0f64; 3];
-    let mut total = 0.0;
-    around(radius, BAKE_MIN_COS, &mut |d, b| {
-        // A tent: the nearest voxels count most.
-        let w = (1.0 - d / support).max(0.0);
-        for c in 0..3 {
-            sum[c] += w * f64::from(b[c]);
+    for &only in &filters {
+        let mut sum = [0.0f64; 3];
+        let mut total = 0.0;
+        around(radius, BAKE_MIN_COS, only, &mut |d, b| {
+            // A tent: the nearest voxels count most.
+            let w = (1.0 - d / support).max(0.0);
+            for c in 0..3 {
+                sum[c] += w * f64::from(b[c]);
+            }
+            total += w;
+        });
+        if total > 0.0 {
+            return Some(sum.map(|s| (s / total) as f32));
         }
-        total += w;
-    });
-    if total > 0.0 {
-        return Some(sum.map(|s| (s / total) as f32));
     }
-    let mut nearest: Option<(f64, [f32; 3])> = None;
-    around(8.0, 0.0, &mut |d, b| {
-        if nearest.is_none_or(|(best, _)| d < best) {
-            nearest = Some((d, b));
+    for &only in &filters {
+        let mut nearest: Option<(f64, [f32; 3])> = None;
+        around(8.0, 0.0, only, &mut |d, b| {
+            if nearest.is_none_or(|(best, _)| d < best) {
+                nearest = Some((d, b));
+            }
+        });
+        if let Some((_, b)) = nearest {
+            return Some(b);
         }
-    });
-    nearest.map(|(_, b)| b)
+    }
+    None
 }
 
 /// The solution index (`2 * voxel + side`) of the side of voxel `i` that faces along

@@ -170,6 +170,7 @@ fn shade_smooth(
         solution,
         point,
         facing.as_vec3(),
+        Some(triangle.material),
         SMOOTH_RADIUS,
         SMOOTH_RADIUS,
     )
@@ -188,6 +189,7 @@ struct TracedTriangle {
     edge2: DVec3,
     normal: DVec3,
     two_sided: bool,
+    material: u32,
 }
 
 /// An axis-aligned box.
@@ -272,6 +274,7 @@ impl Bvh {
                     edge2: c - a,
                     normal,
                     two_sided: t.two_sided,
+                    material: t.material,
                 })
             })
             .collect();
@@ -485,6 +488,60 @@ mod tests {
         let front = centre_pixel(&scene, &voxels, &solution, 5.0);
         assert!(approx(front, [1.0, 0.0, 0.0]), "{front:?}");
         assert_eq!(centre_pixel(&scene, &voxels, &solution, -5.0), [0.0; 3]);
+    }
+
+    /// Regression: a lamp set into a ceiling, in the same plane, bled into the ceiling
+    /// around it (the interpolation took every voxel of the plane), which haloed the
+    /// Cornell box's lamp by two voxels.
+    #[test]
+    fn coplanar_materials_do_not_bleed_into_each_other() {
+        let mut scene = Scene::new("ceiling and lamp");
+        let ceiling = scene.add_material("ceiling", [0.5; 3], [0.0; 3]);
+        let lamp = scene.add_material("lamp", [0.5; 3], [10.0; 3]);
+        let quad = |x0: f64, x1: f64| {
+            [
+                DVec3::new(x0, 0.0, 0.0),
+                DVec3::new(x1, 0.0, 0.0),
+                DVec3::new(x1, 1.0, 0.0),
+                DVec3::new(x0, 1.0, 0.0),
+            ]
+        };
+        scene.add_quad(quad(0.0, 0.5), ceiling, false);
+        scene.add_quad(quad(0.5, 1.0), lamp, false);
+        let voxels = voxelize(&scene, 16).unwrap();
+        let pi = std::f32::consts::PI;
+        let solution = Solution {
+            radiosity: (0..2 * voxels.voxels.len())
+                .map(|k| {
+                    let m = voxels.voxels[k / 2].material[k % 2];
+                    if m == lamp {
+                        [10.0 * pi; 3]
+                    } else {
+                        [0.1 * pi; 3]
+                    }
+                })
+                .collect(),
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
+            ..Solution::default()
+        };
+        // Half a voxel from the boundary, on either side.
+        for (x, expect) in [(0.47, 0.1), (0.53, 10.0)] {
+            let camera = Camera {
+                position: DVec3::new(x, 0.5, 5.0),
+                look_at: DVec3::new(x, 0.5, 0.0),
+                up: DVec3::Y,
+                fov_deg: 0.05,
+                width: 1,
+                height: 1,
+            };
+            let options = ImageOptions {
+                size: RenderOptions::default(),
+                look: Look::Smooth,
+                samples: 1,
+            };
+            let pixel = render_image(&scene, &voxels, &solution, &camera, &options).pixels[0];
+            assert!(approx(pixel, [expect; 3]), "x = {x}: {pixel:?}");
+        }
     }
 
     #[test]
