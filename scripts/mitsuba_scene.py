@@ -1,0 +1,196 @@
+"""Translate a voxrad scene TOML into a Mitsuba 3 scene (variant scalar_rgb).
+
+Supported objects: quad, triangle, box and mesh (OBJ only; `scale` then
+`translate`, as voxrad places meshes). Materials become `diffuse` BSDFs (wrapped
+in `twosided` for two-sided objects); an emitting material becomes an `area`
+emitter of radiance E / pi (voxrad's `emission` is the exitance E). The camera
+is voxrad's pinhole (vertical fov, pixel centres at +0.5, box filter).
+
+Orientation: voxrad lights the side that (v1 - v0) x (v2 - v0) points to; a Mitsuba
+triangle's front (its emitting side, and the side a one-sided `diffuse` reflects
+from) is the same right-hand-rule side, so the vertex order is kept as it is.
+Light arriving at the back of a one-sided surface is absorbed in both.
+
+Usage as a module:
+    import mitsuba_scene as ms
+    scene_dict, info = ms.scene_dict("crates/voxrad/scenes/cornell.toml", spp=64)
+    scene = mi.load_dict(scene_dict)
+Run as a script it prints a summary of the translation.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+import tomllib
+
+import mitsuba as mi
+
+if mi.variant() is None:
+    mi.set_variant("scalar_rgb")
+
+# Folder for the triangle files written from the TOML's primitives (one per object).
+_TMP = None
+
+
+def _tmpdir() -> str:
+    global _TMP
+    if _TMP is None:
+        _TMP = tempfile.mkdtemp(prefix="voxrad-mitsuba-")
+    return _TMP
+
+
+def load_toml(path: str) -> dict:
+    with open(path, "rb") as f:
+        return tomllib.load(f)
+
+
+def _write_obj(name: str, verts: list, faces: list) -> str:
+    """An OBJ of flat triangles (no normals: Mitsuba takes the winding's normal)."""
+    path = os.path.join(_tmpdir(), name + ".obj")
+    with open(path, "w") as f:
+        for v in verts:
+            f.write("v %.9g %.9g %.9g\n" % tuple(v))
+        for a, b, c in faces:
+            f.write("f %d %d %d\n" % (a + 1, b + 1, c + 1))
+    return path
+
+
+def _box_triangles(lo, hi):
+    """The 12 triangles of an axis-aligned box, counter-clockwise seen from outside."""
+    x0, y0, z0 = lo
+    x1, y1, z1 = hi
+    quads = [
+        # -x, +x
+        [(x0, y0, z0), (x0, y0, z1), (x0, y1, z1), (x0, y1, z0)],
+        [(x1, y0, z0), (x1, y1, z0), (x1, y1, z1), (x1, y0, z1)],
+        # -y, +y
+        [(x0, y0, z0), (x1, y0, z0), (x1, y0, z1), (x0, y0, z1)],
+        [(x0, y1, z0), (x0, y1, z1), (x1, y1, z1), (x1, y1, z0)],
+        # -z, +z
+        [(x0, y0, z0), (x0, y1, z0), (x1, y1, z0), (x1, y0, z0)],
+        [(x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)],
+    ]
+    verts, faces = [], []
+    for q in quads:
+        b = len(verts)
+        verts += q
+        faces += [(b, b + 1, b + 2), (b, b + 2, b + 3)]
+    return verts, faces
+
+
+def _bsdf(mat: dict, two_sided: bool) -> dict:
+    d = {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(mat["reflectance"])}}
+    if two_sided:
+        d = {"type": "twosided", "material": d}
+    return d
+
+
+def camera_dict(cam: dict, width: int, height: int, spp: int, seed: int = 0) -> dict:
+    """voxrad's camera: fov is vertical, image y down, box filter over each pixel."""
+    T = mi.ScalarTransform4f
+    return {
+        "type": "perspective",
+        "fov_axis": "y",
+        "fov": float(cam.get("fov", 40.0)),
+        "near_clip": 1e-3,
+        "far_clip": 1e7,
+        "to_world": T().look_at(
+            origin=list(map(float, cam["position"])),
+            target=list(map(float, cam["look_at"])),
+            up=list(map(float, cam.get("up", [0, 1, 0]))),
+        ),
+        "film": {
+            "type": "hdrfilm",
+            "width": int(width),
+            "height": int(height),
+            "rfilter": {"type": "box"},
+            "pixel_format": "rgb",
+            "component_format": "float32",
+        },
+        "sampler": {"type": "independent", "sample_count": int(spp), "seed": int(seed)},
+    }
+
+
+def shapes(path: str) -> tuple[dict, list]:
+    """Mitsuba shape dicts for every object of the TOML, and a list of notes."""
+    doc = load_toml(path)
+    base = os.path.dirname(os.path.abspath(path))
+    mats = {m["name"]: m for m in doc.get("materials", [])}
+    out, notes = {}, []
+    stem = os.path.splitext(os.path.basename(path))[0]
+    for i, obj in enumerate(doc.get("objects", [])):
+        kind = obj["type"]
+        mname = obj.get("material")
+        two = bool(obj.get("two_sided", False))
+        name = f"{stem}_{i}_{kind}"
+        if kind in ("quad", "triangle"):
+            v = [list(map(float, p)) for p in obj["vertices"]]
+            f = [(0, 1, 2)] if kind == "triangle" else [(0, 1, 2), (0, 2, 3)]
+            shape = {"type": "obj", "filename": _write_obj(name, v, f), "face_normals": True}
+        elif kind == "box":
+            v, f = _box_triangles(obj["min"], obj["max"])
+            shape = {"type": "obj", "filename": _write_obj(name, v, f), "face_normals": True}
+        elif kind == "mesh":
+            mpath = obj["path"]
+            if not os.path.isabs(mpath):
+                mpath = os.path.normpath(os.path.join(base, mpath))
+            if not mpath.lower().endswith(".obj"):
+                raise SystemExit(f"{path}: objects[{i}]: only OBJ meshes are translated, got {mpath}")
+            if mname is None:
+                raise SystemExit(f"{path}: objects[{i}]: give the mesh a material (MTL colours are not translated)")
+            s = float(obj.get("scale", 1.0))
+            t = list(map(float, obj.get("translate", [0, 0, 0])))
+            T = mi.ScalarTransform4f
+            shape = {
+                "type": "obj",
+                "filename": mpath,
+                "face_normals": True,  # voxrad voxelises and renders flat triangles
+                "to_world": T().translate(t) @ T().scale(s),
+            }
+        else:
+            raise SystemExit(f"{path}: objects[{i}]: type {kind!r} is not translated")
+        mat = mats[mname]
+        shape["bsdf"] = _bsdf(mat, two)
+        e = [float(x) for x in mat.get("emission", [0, 0, 0])]
+        if any(x > 0 for x in e):
+            shape["emitter"] = {"type": "area", "radiance": {"type": "rgb", "value": [x / math.pi for x in e]}}
+            if two:
+                notes.append(f"objects[{i}]: two-sided emitter emits on its front only in Mitsuba")
+        out[name] = shape
+    for key in ("sky", "sun"):
+        if key in doc:
+            notes.append(f"[{key}] is not translated")
+    return out, notes
+
+
+def scene_dict(path: str, spp: int = 64, width: int | None = None, height: int | None = None,
+               max_depth: int = -1, seed: int = 0, sensor: dict | None = None) -> tuple[dict, dict]:
+    """A dict for mi.load_dict: the TOML's shapes, a `path` integrator of the given
+    max_depth (-1: unbounded, Russian roulette from depth 5) and voxrad's camera at
+    the TOML's size (or width/height), or `sensor` if given."""
+    doc = load_toml(path)
+    cam = dict(doc.get("camera", {}))
+    if "position" not in cam or "look_at" not in cam:
+        raise SystemExit(f"{path}: give [camera] position and look_at (the defaults are not reproduced)")
+    w = width or int(cam.get("width", 512))
+    h = height or int(cam.get("height", 512))
+    sh, notes = shapes(path)
+    d = {"type": "scene", "integrator": {"type": "path", "max_depth": int(max_depth)}}
+    d.update(sh)
+    d["sensor"] = sensor if sensor is not None else camera_dict(cam, w, h, spp, seed)
+    return d, {"width": w, "height": h, "notes": notes, "camera": cam}
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        raise SystemExit("usage: mitsuba_scene.py SCENE.toml")
+    d, info = scene_dict(sys.argv[1])
+    for k, v in d.items():
+        if isinstance(v, dict) and "filename" in v:
+            print(k, v["filename"], "emitter" if "emitter" in v else "")
+    print(info)
+    mi.load_dict(d)
+    print("loaded OK")
