@@ -1,0 +1,213 @@
+"""Compare a voxrad solve and render with the Mitsuba references of reference.py.
+
+    python3 scripts/compare.py scripts/scenes/cornell.probes.json \
+        --voxrad target/release/voxrad --refs /work/refs/cornell \
+        --results scripts/results/cornell --work /work/refs/cornell-vx --label current \
+        -- --tolerance 1e-4
+
+Everything after `--` is passed to both `voxrad solve` and `voxrad render` (e.g.
+`--directions-scheme plain --resolution 192 --directions 8000 --tolerance 1e-4`).
+
+Runs, one after the other (never concurrently, so that times are fair):
+  1. `voxrad render SCENE --width W --height H --exr WORK/voxrad.exr FLAGS`: the
+     solve + render wall time, measured around the process;
+  2. `voxrad solve SCENE --npy WORK/npy --stats WORK/solve-stats.json FLAGS`: the
+     radiosity per voxel side, for the probes;
+  3. unless --no-mitsuba, Mitsuba at each --ladder spp, timed (scene load + render)
+     in this process, right after voxrad, so both see the same machine load; with
+     --no-mitsuba the ladder's stored renders and times (RESULTS-mitsuba-ladder.json)
+     are used.
+
+Probe rule: voxrad's B at a probe p with normal n is the unweighted mean of the B of
+the voxel sides whose normal is within 25 degrees of n (dot > 0.9), whose centre is
+within 1 voxel of the probe's plane ((c - p).n) and within --radius voxels (default 2)
+of p along the plane. Relative error = voxrad / Mitsuba - 1, on the mean of the three
+channels ("B") and per channel.
+
+Image error: relative RMSE = sqrt(mean over pixels (v - r)^2) / mean(r), on the
+luminance Y = 0.2126 R + 0.7152 G + 0.0722 B, against the reference image; "all" is
+every pixel, "no emitter" leaves out the pixels that see an emitter and a one-pixel rim
+around them (common.emitter_mask), where the few anti-aliasing samples per pixel of
+either program dominate the error. The reference's own noise (its per-pixel standard
+error) is also subtracted in quadrature ("-noise" columns).
+
+Equal time: Mitsuba's error at voxrad's wall time, interpolated log-log between ladder
+rows (extrapolated from the nearest two). Equal error: the Mitsuba wall time that
+reaches voxrad's error, the same way. Writes RESULTS-voxrad-LABEL.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import common  # noqa: E402
+
+
+def run(cmd: list[str]) -> float:
+    print("$ " + " ".join(cmd), flush=True)
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True)
+    return time.perf_counter() - t
+
+
+def probe_value(pos, nrm, rad, p, n, voxel, radius):
+    d = pos - p
+    along = d @ n
+    tang = np.linalg.norm(d - along[:, None] * n[None, :], axis=1)
+    sel = (nrm @ n > 0.9) & (np.abs(along) <= 1.0 * voxel) & (tang <= radius * voxel)
+    if not sel.any():
+        return None, 0
+    return rad[sel].mean(0), int(sel.sum())
+
+
+def loglog(xs, ys, x):
+    """Interpolate y(x) log-log through the points (sorted by x), extrapolating with
+    the two nearest."""
+    xs, ys = np.log(np.asarray(xs, float)), np.log(np.asarray(ys, float))
+    o = np.argsort(xs)
+    xs, ys = xs[o], ys[o]
+    lx = np.log(x)
+    i = int(np.clip(np.searchsorted(xs, lx) - 1, 0, len(xs) - 2))
+    t = (lx - xs[i]) / (xs[i + 1] - xs[i])
+    return float(np.exp(ys[i] + t * (ys[i + 1] - ys[i])))
+
+
+def main() -> None:
+    argv = sys.argv[1:]
+    extra = []
+    if "--" in argv:
+        k = argv.index("--")
+        argv, extra = argv[:k], argv[k + 1:]
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("probes")
+    ap.add_argument("--voxrad", required=True, help="path to the voxrad binary")
+    ap.add_argument("--refs", required=True, help="folder reference.py wrote the EXRs to")
+    ap.add_argument("--results", required=True, help="prefix of reference.py's JSON results")
+    ap.add_argument("--work", required=True, help="folder for voxrad's outputs (outside the repository)")
+    ap.add_argument("--label", default="run", help="name of this voxrad configuration in the output JSON")
+    ap.add_argument("--radius", type=float, default=2.0, help="probe radius, in voxels")
+    ap.add_argument("--ladder", default="4,16,64,256", help="Mitsuba spp to time beside voxrad")
+    ap.add_argument("--no-mitsuba", action="store_true", help="use the stored ladder instead of re-timing Mitsuba")
+    ap.add_argument("--skip-voxrad", action="store_true", help="reuse WORK's outputs (times from WORK/times.json)")
+    a = ap.parse_args(argv)
+
+    spec = common.load_probes(a.probes)
+    toml = spec["scene"]
+    with open(a.results + "-probes.json") as f:
+        probes = json.load(f)["probes"]
+    ref = common.read_exr(os.path.join(a.refs, "reference.exr"))
+    ref_se = common.read_exr(os.path.join(a.refs, "reference_stderr.exr"))
+    ref_var = (ref_se @ common.LUM) ** 2
+    H, W = ref.shape[:2]
+    thr = common.emitter_luminance_threshold(toml)
+    os.makedirs(a.work, exist_ok=True)
+    exr = os.path.join(a.work, "voxrad.exr")
+    times_path = os.path.join(a.work, "times.json")
+
+    if not a.skip_voxrad:
+        t_render = run([a.voxrad, "render", toml, "--width", str(W), "--height", str(H), "--exr", exr,
+                        "-o", os.path.join(a.work, "voxrad.png"), "--stats",
+                        os.path.join(a.work, "render-stats.json"), "-q"] + extra)
+        t_solve = run([a.voxrad, "solve", toml, "--npy", os.path.join(a.work, "npy"), "-o",
+                       os.path.join(a.work, "voxrad.ply"), "--stats", os.path.join(a.work, "solve-stats.json"),
+                       "-q"] + extra)
+        with open(times_path, "w") as f:
+            json.dump({"render_wall_s": t_render, "solve_wall_s": t_solve, "flags": extra}, f)
+    with open(times_path) as f:
+        times = json.load(f)
+    with open(os.path.join(a.work, "solve-stats.json")) as f:
+        st = json.load(f)
+    voxel = st["voxel_size"]
+    npy = os.path.join(a.work, "npy")
+    pos = np.load(f"{npy}/positions.npy").astype(np.float64)
+    nrm = np.load(f"{npy}/normals.npy").astype(np.float64)
+    rad = np.load(f"{npy}/radiosity.npy").astype(np.float64)
+
+    print(f"\nvoxrad {' '.join(extra) or '(scene defaults)'}: {st['voxels']} voxels, {st['directions']} directions, "
+          f"{st['bounces']} bounces, voxel {voxel:.4g}; render (solve + render) {times['render_wall_s']:.1f} s wall, "
+          f"solve alone {st['seconds']['solve']:.1f} s")
+    print(f"\nprobes (radius {a.radius} voxels):")
+    print(f"{'probe':34s} {'Mitsuba B':>10s} {'+-':>7s} {'voxrad B':>10s} {'n':>4s} {'err B':>8s} {'err R':>8s} {'err G':>8s} {'err B(lue)':>10s}")
+    prow = []
+    for pr in probes:
+        p, n = np.array(pr["position"]), np.array(pr["normal"])
+        mB = np.array(pr["B"])
+        v, cnt = probe_value(pos, nrm, rad, p, n, voxel, a.radius)
+        if v is None:
+            print(f"{pr['name']:34s} no voxel side found")
+            prow.append(dict(name=pr["name"], voxrad=None))
+            continue
+        e = v.mean() / mB.mean() - 1
+        ec = v / mB - 1
+        prow.append(dict(name=pr["name"], mitsuba_B=mB.tolist(), mitsuba_rel_stderr=pr["rel_stderr_mean"],
+                         voxrad_B=v.tolist(), sides=cnt, rel_err_mean=float(e), rel_err_rgb=ec.tolist()))
+        print(f"{pr['name']:34s} {mB.mean():10.4f} {pr['rel_stderr_mean'] * 100:6.2f}% {v.mean():10.4f} {cnt:4d} "
+              f"{e * 100:+7.2f}% {ec[0] * 100:+7.2f}% {ec[1] * 100:+7.2f}% {ec[2] * 100:+9.2f}%")
+    errs = [abs(r["rel_err_mean"]) for r in prow if r.get("voxrad_B") is not None and "light" not in r["name"]]
+    print(f"worst |err B| over the non-emitter probes: {max(errs) * 100:.2f} %; mean {np.mean(errs) * 100:.2f} %")
+
+    vx = common.read_exr(exr)
+    ve = common.image_errors(vx, ref, thr, ref_var)
+
+    # Mitsuba ladder: re-timed now, or the stored one.
+    rows = []
+    if not a.no_mitsuba:
+        import mitsuba as mi
+
+        mi.set_variant("scalar_rgb")
+        import mitsuba_scene as ms
+
+        for spp in [int(x) for x in a.ladder.split(",")]:
+            t = time.perf_counter()
+            d, _ = ms.scene_dict(toml, spp=spp, width=W, height=H, seed=2000 + spp)
+            img = np.array(mi.render(mi.load_dict(d), spp=spp, seed=2000 + spp), dtype=np.float64)
+            s = time.perf_counter() - t
+            rows.append(dict(spp=spp, seconds=s, **common.image_errors(img, ref, thr, ref_var)))
+    else:
+        with open(a.results + "-mitsuba-ladder.json") as f:
+            lad = json.load(f)
+        for r in lad["rows"]:
+            img = common.read_exr(os.path.join(a.refs, f"mitsuba_spp{r['spp']}.exr"))
+            rows.append(dict(spp=r["spp"], seconds=r["seconds"], **common.image_errors(img, ref, thr, ref_var)))
+
+    keys = [("rel_rmse_lum", "all"), ("rel_rmse_lum_minus_ref_noise", "all -noise"),
+            ("rel_rmse_lum_no_emitter", "no emitter"), ("rel_rmse_lum_no_emitter_minus_ref_noise", "no em. -noise")]
+    print(f"\nimage {W}x{H}, relative RMSE of the luminance vs the reference "
+          f"({ve['masked_pixels']} emitter pixels left out in 'no emitter'):")
+    print(f"{'renderer':22s} {'wall s':>8s} " + " ".join(f"{h:>14s}" for _, h in keys))
+    print(f"{'voxrad':22s} {times['render_wall_s']:8.2f} " + " ".join(f"{ve[k]:14.4f}" for k, _ in keys))
+    for r in rows:
+        print(f"{'Mitsuba ' + str(r['spp']) + ' spp':22s} {r['seconds']:8.2f} " + " ".join(f"{r[k]:14.4f}" for k, _ in keys))
+
+    t_vx = times["render_wall_s"]
+    cmp = {}
+    print("\nequal time / equal error (log-log interpolation over the Mitsuba rows):")
+    for k, h in keys:
+        ts = [r["seconds"] for r in rows]
+        es = [max(r[k], 1e-12) for r in rows]
+        e_at_t = loglog(ts, es, t_vx)
+        t_at_e = loglog(es, ts, max(ve[k], 1e-12))
+        cmp[k] = dict(mitsuba_error_at_voxrad_time=e_at_t, mitsuba_time_at_voxrad_error=t_at_e)
+        print(f"  {h:14s}: voxrad {ve[k]:.4f} in {t_vx:.1f} s; Mitsuba in {t_vx:.1f} s: {e_at_t:.4f}; "
+              f"Mitsuba to reach {ve[k]:.4f}: {t_at_e:.1f} s")
+
+    out = dict(label=a.label, voxrad=a.voxrad, flags=extra, stats={k: st[k] for k in
+               ("voxels", "directions", "bounces", "resolution", "voxel_size", "seconds")},
+               times=times, probe_radius_voxels=a.radius, probes=prow, image=ve,
+               mitsuba_rows=rows, mitsuba_retimed=not a.no_mitsuba, equal=cmp)
+    path = f"{a.results}-voxrad-{a.label}.json"
+    with open(path, "w") as f:
+        json.dump(out, f, indent=1)
+    print(f"\nwrote {path}")
+
+
+if __name__ == "__main__":
+    main()
