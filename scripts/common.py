@@ -89,7 +89,8 @@ def emitter_mask(yr: np.ndarray, threshold: float, grow: int = 1) -> np.ndarray:
     return m
 
 
-def image_errors(img: np.ndarray, ref: np.ndarray, mask_threshold: float, ref_var: np.ndarray | None = None) -> dict:
+def image_errors(img: np.ndarray, ref: np.ndarray, mask_threshold: float, ref_var: np.ndarray | None = None,
+                 grow: int = 1) -> dict:
     """Relative RMSE of img against ref: sqrt(mean over pixels of (v - r)^2) / mean(r),
     on the luminance (LUM weights), on each channel, and on the luminance over the
     pixels outside emitter_mask(ref luminance, mask_threshold) (emitters and their rim left out).
@@ -100,7 +101,7 @@ def image_errors(img: np.ndarray, ref: np.ndarray, mask_threshold: float, ref_va
         "rel_rmse_lum": float(np.sqrt(np.mean((yi - yr) ** 2)) / np.mean(yr)),
         "rel_rmse_rgb": [float(np.sqrt(np.mean((img[..., c] - ref[..., c]) ** 2)) / np.mean(ref[..., c])) for c in range(3)],
     }
-    m = ~emitter_mask(yr, mask_threshold)
+    m = ~emitter_mask(yr, mask_threshold, grow)
     out["rel_rmse_lum_no_emitter"] = float(np.sqrt(np.mean((yi[m] - yr[m]) ** 2)) / np.mean(yr[m]))
     out["masked_pixels"] = int((~m).sum())
     if ref_var is not None:

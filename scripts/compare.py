@@ -92,8 +92,10 @@ def main() -> None:
     ap.add_argument("--refs", required=True, help="folder reference.py wrote the EXRs to")
     ap.add_argument("--results", required=True, help="prefix of reference.py's JSON results")
     ap.add_argument("--work", required=True, help="folder for voxrad's outputs (outside the repository)")
+    ap.add_argument("--out-json", help="where to write the comparison (default RESULTS-voxrad-LABEL.json)")
     ap.add_argument("--label", default="run", help="name of this voxrad configuration in the output JSON")
     ap.add_argument("--radius", type=float, default=2.0, help="probe radius, in voxels")
+    ap.add_argument("--mask-grow", type=int, default=1, help="pixels the emitter mask is grown by ('no emitter')")
     ap.add_argument("--ladder", default="4,16,64,256", help="Mitsuba spp to time beside voxrad")
     ap.add_argument("--no-mitsuba", action="store_true", help="use the stored ladder instead of re-timing Mitsuba")
     ap.add_argument("--skip-voxrad", action="store_true", help="reuse WORK's outputs (times from WORK/times.json)")
@@ -155,7 +157,7 @@ def main() -> None:
     print(f"worst |err B| over the non-emitter probes: {max(errs) * 100:.2f} %; mean {np.mean(errs) * 100:.2f} %")
 
     vx = common.read_exr(exr)
-    ve = common.image_errors(vx, ref, thr, ref_var)
+    ve = common.image_errors(vx, ref, thr, ref_var, a.mask_grow)
 
     # Mitsuba ladder: re-timed now, or the stored one.
     rows = []
@@ -170,13 +172,13 @@ def main() -> None:
             d, _ = ms.scene_dict(toml, spp=spp, width=W, height=H, seed=2000 + spp)
             img = np.array(mi.render(mi.load_dict(d), spp=spp, seed=2000 + spp), dtype=np.float64)
             s = time.perf_counter() - t
-            rows.append(dict(spp=spp, seconds=s, **common.image_errors(img, ref, thr, ref_var)))
+            rows.append(dict(spp=spp, seconds=s, **common.image_errors(img, ref, thr, ref_var, a.mask_grow)))
     else:
         with open(a.results + "-mitsuba-ladder.json") as f:
             lad = json.load(f)
         for r in lad["rows"]:
             img = common.read_exr(os.path.join(a.refs, f"mitsuba_spp{r['spp']}.exr"))
-            rows.append(dict(spp=r["spp"], seconds=r["seconds"], **common.image_errors(img, ref, thr, ref_var)))
+            rows.append(dict(spp=r["spp"], seconds=r["seconds"], **common.image_errors(img, ref, thr, ref_var, a.mask_grow)))
 
     keys = [("rel_rmse_lum", "all"), ("rel_rmse_lum_minus_ref_noise", "all -noise"),
             ("rel_rmse_lum_no_emitter", "no emitter"), ("rel_rmse_lum_no_emitter_minus_ref_noise", "no em. -noise")]
@@ -203,7 +205,7 @@ def main() -> None:
                ("voxels", "directions", "bounces", "resolution", "voxel_size", "seconds")},
                times=times, probe_radius_voxels=a.radius, probes=prow, image=ve,
                mitsuba_rows=rows, mitsuba_retimed=not a.no_mitsuba, equal=cmp)
-    path = f"{a.results}-voxrad-{a.label}.json"
+    path = a.out_json or f"{a.results}-voxrad-{a.label}.json"
     with open(path, "w") as f:
         json.dump(out, f, indent=1)
     print(f"\nwrote {path}")
