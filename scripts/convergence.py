@@ -30,6 +30,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 
 
 def parallel_squares(a: float = 1.0, b: float = 1.0, c: float = 1.0) -> float:
@@ -105,6 +106,8 @@ def main() -> None:
         axis.set_xlabel(xlabel)
         axis.set_ylabel("|F / F_exact - 1|  (%)")
         axis.set_title(f"parallel unit squares, {fixed}")
+        axis.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        axis.yaxis.set_minor_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
         axis.grid(True, which="both", alpha=0.3)
         axis.legend()
     fig.suptitle(f"voxrad form factor vs Howell C-11 (F = {exact:.5f}) {a.label}".strip())
