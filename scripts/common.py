@@ -90,7 +90,7 @@ def emitter_mask(yr: np.ndarray, threshold: float, grow: int = 1) -> np.ndarray:
 
 
 def image_errors(img: np.ndarray, ref: np.ndarray, mask_threshold: float, ref_var: np.ndarray | None = None,
-                 grow: int = 1) -> dict:
+                 grow: int = 3) -> dict:
     """Relative RMSE of img against ref: sqrt(mean over pixels of (v - r)^2) / mean(r),
     on the luminance (LUM weights), on each channel, and on the luminance over the
     pixels outside emitter_mask(ref luminance, mask_threshold) (emitters and their rim left out).
@@ -104,6 +104,9 @@ def image_errors(img: np.ndarray, ref: np.ndarray, mask_threshold: float, ref_va
     m = ~emitter_mask(yr, mask_threshold, grow)
     out["rel_rmse_lum_no_emitter"] = float(np.sqrt(np.mean((yi[m] - yr[m]) ** 2)) / np.mean(yr[m]))
     out["masked_pixels"] = int((~m).sum())
+    out["mask_grow_px"] = grow
+    m1 = ~emitter_mask(yr, mask_threshold, 1)
+    out["rel_rmse_lum_no_emitter_rim1"] = float(np.sqrt(np.mean((yi[m1] - yr[m1]) ** 2)) / np.mean(yr[m1]))
     if ref_var is not None:
         ms = np.mean((yi - yr) ** 2) - np.mean(ref_var)
         out["rel_rmse_lum_minus_ref_noise"] = float(np.sqrt(max(ms, 0.0)) / np.mean(yr))

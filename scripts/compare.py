@@ -27,8 +27,10 @@ channels ("B") and per channel.
 Image error: relative RMSE = sqrt(mean over pixels (v - r)^2) / mean(r), on the
 luminance Y = 0.2126 R + 0.7152 G + 0.0722 B, against the reference image; "all" is
 every pixel, "no emitter" leaves out the pixels that see an emitter and a one-pixel rim
-around them (common.emitter_mask), where the few anti-aliasing samples per pixel of
-either program dominate the error. The reference's own noise (its per-pixel standard
+around them (common.emitter_mask; --mask-grow pixels, 3 by default, and also 1 in
+"no em. rim 1"), where the few anti-aliasing samples per pixel of either program, and
+voxrad's smooth look (which blends the lamp's voxels into the ceiling's over its
+2-voxel interpolation tent, about 2 pixels at 256x256), dominate the error. The reference's own noise (its per-pixel standard
 error) is also subtracted in quadrature ("-noise" columns).
 
 Equal time: Mitsuba's error at voxrad's wall time, interpolated log-log between ladder
@@ -95,7 +97,7 @@ def main() -> None:
     ap.add_argument("--out-json", help="where to write the comparison (default RESULTS-voxrad-LABEL.json)")
     ap.add_argument("--label", default="run", help="name of this voxrad configuration in the output JSON")
     ap.add_argument("--radius", type=float, default=2.0, help="probe radius, in voxels")
-    ap.add_argument("--mask-grow", type=int, default=1, help="pixels the emitter mask is grown by ('no emitter')")
+    ap.add_argument("--mask-grow", type=int, default=3, help="pixels the emitter mask is grown by ('no emitter')")
     ap.add_argument("--ladder", default="4,16,64,256", help="Mitsuba spp to time beside voxrad")
     ap.add_argument("--no-mitsuba", action="store_true", help="use the stored ladder instead of re-timing Mitsuba")
     ap.add_argument("--skip-voxrad", action="store_true", help="reuse WORK's outputs (times from WORK/times.json)")
@@ -181,9 +183,11 @@ def main() -> None:
             rows.append(dict(spp=r["spp"], seconds=r["seconds"], **common.image_errors(img, ref, thr, ref_var, a.mask_grow)))
 
     keys = [("rel_rmse_lum", "all"), ("rel_rmse_lum_minus_ref_noise", "all -noise"),
+            ("rel_rmse_lum_no_emitter_rim1", "no em. rim 1"),
             ("rel_rmse_lum_no_emitter", "no emitter"), ("rel_rmse_lum_no_emitter_minus_ref_noise", "no em. -noise")]
     print(f"\nimage {W}x{H}, relative RMSE of the luminance vs the reference "
-          f"({ve['masked_pixels']} emitter pixels left out in 'no emitter'):")
+          f"({ve['masked_pixels']} pixels of emitter and a {a.mask_grow}-pixel rim left out in 'no emitter', "
+          f"a 1-pixel rim in 'no em. rim 1'):")
     print(f"{'renderer':22s} {'wall s':>8s} " + " ".join(f"{h:>14s}" for _, h in keys))
     print(f"{'voxrad':22s} {times['render_wall_s']:8.2f} " + " ".join(f"{ve[k]:14.4f}" for k, _ in keys))
     for r in rows:
