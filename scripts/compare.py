@@ -98,7 +98,7 @@ def main() -> None:
     ap.add_argument("--label", default="run", help="name of this voxrad configuration in the output JSON")
     ap.add_argument("--radius", type=float, default=2.0, help="probe radius, in voxels")
     ap.add_argument("--mask-grow", type=int, default=3, help="pixels the emitter mask is grown by ('no emitter')")
-    ap.add_argument("--ladder", default="4,16,64,256", help="Mitsuba spp to time beside voxrad")
+    ap.add_argument("--ladder", default="4,16,64,256,1024", help="Mitsuba spp to time beside voxrad")
     ap.add_argument("--no-mitsuba", action="store_true", help="use the stored ladder instead of re-timing Mitsuba")
     ap.add_argument("--skip-voxrad", action="store_true", help="reuse WORK's outputs (times from WORK/times.json)")
     a = ap.parse_args(argv)
