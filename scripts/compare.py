@@ -155,8 +155,10 @@ def main() -> None:
                          voxrad_B=v.tolist(), sides=cnt, rel_err_mean=float(e), rel_err_rgb=ec.tolist()))
         print(f"{pr['name']:34s} {mB.mean():10.4f} {pr['rel_stderr_mean'] * 100:6.2f}% {v.mean():10.4f} {cnt:4d} "
               f"{e * 100:+7.2f}% {ec[0] * 100:+7.2f}% {ec[1] * 100:+7.2f}% {ec[2] * 100:+9.2f}%")
-    errs = [abs(r["rel_err_mean"]) for r in prow if r.get("voxrad_B") is not None and "light" not in r["name"]]
-    print(f"worst |err B| over the non-emitter probes: {max(errs) * 100:.2f} %; mean {np.mean(errs) * 100:.2f} %")
+    emitters = {p["name"] for p in spec["probes"] if p.get("emitter")}
+    errs = [abs(r["rel_err_mean"]) for r in prow if r.get("voxrad_B") is not None and r["name"] not in emitters]
+    print(f"non-emitter probes: worst |err B| {max(errs) * 100:.2f} %, mean {np.mean(errs) * 100:.2f} %, "
+          f"{sum(e <= 0.02 for e in errs)} of {len(errs)} within 2 %, {sum(e <= 0.03 for e in errs)} within 3 %")
 
     vx = common.read_exr(exr)
     ve = common.image_errors(vx, ref, thr, ref_var, a.mask_grow)
