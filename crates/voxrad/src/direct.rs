@@ -13,10 +13,14 @@
 //! is the point-to-disc one, `A cos cos' / (pi r^2 + A)`, exact on axis and finite when
 //! `r -> 0`.
 //!
-//! Visibility keeps the lines' rules: a ray passes through voxels of the receiver's and of
-//! the emitter's own plane, and stops at any other voxel it enters. A ray visits every cell
-//! it crosses (a 6-connected path), so a surface that stops 26-connected discrete lines
-//! stops rays too: no leak.
+//! Visibility is exact where the scene is made of triangles: a ray is tested against them
+//! (a [`Bvh`]), so shadows have their true extent rather than that of the conservative
+//! voxels, which stand up to a voxel proud of every surface and widen every shadow. Where
+//! the scene has voxel solids, the voxels are the geometry and the ray walks the grid with
+//! the lines' rules: it passes through voxels of the receiver's and of the emitter's own
+//! plane and stops at any other voxel it enters. It visits every cell it crosses (a
+//! 6-connected path), so a surface that stops 26-connected discrete lines stops rays too:
+//! no leak.
 //!
 //! Cost: O(N x samples x ray length) once per solve, independent of the bounces; memory, one
 //! bit per grid cell and the emitters.
@@ -24,7 +28,9 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use crate::bvh::Bvh;
 use crate::solver::{NONE, Prepared};
+use crate::voxelize::VoxelScene;
 
 /// Shadow rays per receiving side.
 pub const DEFAULT_SAMPLES: u32 = 64;
@@ -45,13 +51,21 @@ pub(crate) fn work_units(samples: u32) -> u64 {
     samples.max(1) as u64 * 8
 }
 
+/// An emitting patch: a voxel side, or a piece of an emitting triangle.
 struct Emitter {
+    /// The voxel, for a voxel side; `NONE` for a piece of triangle.
     voxel: u32,
-    /// The side's surface point, grid units (voxel `p` spans `[p, p + 1]`).
+    /// The side's surface point, or the piece's centroid, grid units (voxel `p` spans
+    /// `[p, p + 1]`).
     point: Vec3,
     normal: Vec3,
     emission: [f32; 3],
+    /// Scene units squared.
     area: f32,
+    /// A piece of triangle, in grid units: rays aim at a random point of it.
+    triangle: Option<[Vec3; 3]>,
+    /// A piece of a two-sided triangle emits on both sides.
+    two_sided: bool,
 }
 
 /// The emitting sides of `prep`, when they are few enough to sample (see
@@ -74,6 +88,8 @@ fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
                     normal,
                     emission: e,
                     area: prep.area[k],
+                    triangle: None,
+                    two_sided: false,
                 });
             }
         }
@@ -84,6 +100,64 @@ fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
     }
     emitters.sort_by_key(|e| morton(e.point));
     Some(emitters)
+}
+
+/// The scene's emitting triangles cut into pieces of at most a voxel across, in grid
+/// units, in Morton order: where the scene is made of triangles, rays aim at the lamp
+/// itself rather than at its voxels, whose centres stand up to half a voxel outside its
+/// outline (a deep penumbra sees only a sliver of the lamp, and that half voxel was a
+/// quarter of its light at resolution 128).
+fn triangle_emitters(scene: &VoxelScene) -> Vec<Emitter> {
+    let grid = &scene.grid;
+    let h2 = (grid.voxel_size * grid.voxel_size) as f32;
+    let mut emitters = Vec::new();
+    let mut pending = Vec::new();
+    for t in &scene.occluders {
+        let Some(m) = scene.materials.get(t.material as usize) else {
+            continue;
+        };
+        if !m.emission.iter().any(|&c| c > 0.0) {
+            continue;
+        }
+        let Some(normal) = t.cross().try_normalize() else {
+            continue;
+        };
+        pending.push((t.vertices.map(|v| grid.to_grid(v).as_vec3()), 0u32));
+        while let Some((v, depth)) = pending.pop() {
+            let edges = [(0, 1), (1, 2), (2, 0)].map(|(a, b)| (v[a] - v[b]).length_squared());
+            let (longest, &l2) = edges
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .expect("three edges");
+            // Depth 40 halves a triangle 2^40 times: a guard against NaN, never reached.
+            if l2 > 1.0 && depth < 40 {
+                let (a, b) = [(0, 1), (1, 2), (2, 0)][longest];
+                let mid = (v[a] + v[b]) * 0.5;
+                let mut first = v;
+                first[b] = mid;
+                let mut second = v;
+                second[a] = mid;
+                pending.push((first, depth + 1));
+                pending.push((second, depth + 1));
+                continue;
+            }
+            let area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length() * h2;
+            if area > 0.0 {
+                emitters.push(Emitter {
+                    voxel: NONE,
+                    point: (v[0] + v[1] + v[2]) / 3.0,
+                    normal: normal.as_vec3(),
+                    emission: m.emission,
+                    area,
+                    triangle: Some(v),
+                    two_sided: t.two_sided,
+                });
+            }
+        }
+    }
+    emitters.sort_by_key(|e| morton(e.point));
+    emitters
 }
 
 /// Whether [`direct_irradiance`] would gather `prep`'s emitters by shadow rays.
@@ -229,19 +303,75 @@ fn visible(
     }
 }
 
-/// Per side, the irradiance from the scene's small emitters (see the module documentation),
-/// grid of `dims` with voxels of `voxel_size`; `None` when the emitters are not small (or
-/// there are none), and the lines are to carry all the light. `done(units)` reports progress
-/// in the units of [`work_units`].
+/// What stops a shadow ray.
+enum Blockers {
+    /// The scene's triangles, in grid units.
+    Triangles(Bvh),
+    /// The voxels.
+    Voxels(Occupancy),
+}
+
+impl Blockers {
+    fn new(prep: &Prepared, scene: &VoxelScene) -> Blockers {
+        if scene.occluders.is_empty() {
+            return Blockers::Voxels(Occupancy::new(prep, scene.grid.dims));
+        }
+        let grid = &scene.grid;
+        let in_grid: Vec<_> = scene
+            .occluders
+            .iter()
+            .map(|t| crate::scene::Triangle {
+                vertices: t.vertices.map(|v| grid.to_grid(v)),
+                ..*t
+            })
+            .collect();
+        Blockers::Triangles(Bvh::new(&in_grid))
+    }
+
+    /// Whether the segment from `a` on side `from` (of voxel `from / 2`, normal `n`) to
+    /// `b` on emitter voxel `to` is free.
+    fn free(
+        &self,
+        prep: &Prepared,
+        (a, n, from): (Vec3, Vec3, usize),
+        (b, to): (Vec3, usize),
+    ) -> bool {
+        match self {
+            Blockers::Voxels(occ) => visible(prep, occ, (a, from / 2), (b, to)),
+            Blockers::Triangles(bvh) => {
+                // The receiving point is its voxel's centre moved onto the plane of the
+                // triangle that owns the voxel; on a curved mesh that plane can dip under
+                // the neighbouring triangles by a few hundredths of a voxel. A twentieth of
+                // a voxel out along the normal the ray starts in front of them (half a
+                // voxel visibly lifted deep penumbras: the eye rises over the occluder);
+                // it stops a hundredth of a voxel short of the emitter's surface.
+                let start = (a + n * 0.05).as_dvec3();
+                let d = b.as_dvec3() - start;
+                let margin = 0.01 / d.length();
+                !bvh.occluded(start, d, 0.0, 1.0 - margin)
+            }
+        }
+    }
+}
+
+/// Per side, the irradiance from the scene's small emitters (see the module documentation);
+/// `None` when the emitters are not small (or there are none), and the lines are to carry
+/// all the light. `done(units)` reports progress in the units of [`work_units`].
 pub(crate) fn direct_irradiance(
     prep: &Prepared,
-    dims: [u32; 3],
-    voxel_size: f64,
+    scene: &VoxelScene,
     samples: u32,
     done: &(dyn Fn(u64) + Sync),
 ) -> Option<Vec<[f32; 3]>> {
-    let emitters = small_emitters(prep)?;
-    let occ = Occupancy::new(prep, dims);
+    let mut emitters = small_emitters(prep)?;
+    let blockers = Blockers::new(prep, scene);
+    if matches!(blockers, Blockers::Triangles(_)) {
+        let pieces = triangle_emitters(scene);
+        if !pieces.is_empty() {
+            emitters = pieces;
+        }
+    }
+    let voxel_size = scene.grid.voxel_size;
     let weight = |e: &Emitter| e.area as f64 * e.emission.iter().map(|&c| c as f64).sum::<f64>();
     let mut cdf = Vec::with_capacity(emitters.len());
     let mut total = 0.0f64;
@@ -271,17 +401,35 @@ pub(crate) fn direct_irradiance(
                     if e.voxel as usize == i {
                         continue;
                     }
-                    let d = e.point - a;
+                    let point = match e.triangle {
+                        // A uniform point of the piece, folded into it from the square.
+                        Some([p0, p1, p2]) => {
+                            let (mut u, mut v) = (
+                                jitter(k, j ^ 0x4000_0000) as f32,
+                                jitter(k, j ^ 0x8000_0000) as f32,
+                            );
+                            if u + v > 1.0 {
+                                (u, v) = (1.0 - u, 1.0 - v);
+                            }
+                            p0 + (p1 - p0) * u + (p2 - p0) * v
+                        }
+                        None => e.point,
+                    };
+                    let d = point - a;
                     let r2 = d.length_squared();
                     if r2 <= 0.0 {
                         continue;
                     }
                     let r = r2.sqrt();
-                    let (cos_r, cos_e) = (n_k.dot(d) / r, -e.normal.dot(d) / r);
+                    let mut cos_e = -e.normal.dot(d) / r;
+                    if e.two_sided {
+                        cos_e = cos_e.abs();
+                    }
+                    let cos_r = n_k.dot(d) / r;
                     if cos_r <= 0.0 || cos_e <= 0.0 {
                         continue;
                     }
-                    if !visible(prep, &occ, (a, i), (e.point, e.voxel as usize)) {
+                    if !blockers.free(prep, (a, n_k, k), (point, e.voxel as usize)) {
                         continue;
                     }
                     let form = e.area * cos_r * cos_e / (std::f32::consts::PI * r2 * h2 + e.area);

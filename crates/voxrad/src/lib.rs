@@ -25,6 +25,7 @@
 //!   [`export`]: baked outputs for other tools (MagicaVoxel, glTF, baked meshes, NumPy).
 //! * [`checkpoint`]: the solver state saved between bounces, to stop and resume long solves.
 
+pub mod bvh;
 pub mod checkpoint;
 pub mod direct;
 pub mod directions;

@@ -703,14 +703,7 @@ pub(crate) fn direct_light(
     options: &SolveOptions,
     done: &(dyn Fn(u64) + Sync),
 ) -> Vec<[f32; 3]> {
-    crate::direct::direct_irradiance(
-        prep,
-        scene.grid.dims,
-        scene.grid.voxel_size,
-        options.shadow_rays,
-        done,
-    )
-    .unwrap_or_default()
+    crate::direct::direct_irradiance(prep, scene, options.shadow_rays, done).unwrap_or_default()
 }
 
 /// Largest component of the line direction standing for the sun: the integer vector

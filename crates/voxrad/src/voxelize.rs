@@ -192,6 +192,10 @@ pub struct VoxelScene {
     /// The scene's sky and sun (light from outside it), as the solver needs them.
     pub sky: Option<Sky>,
     pub sun: Option<Sun>,
+    /// The triangles the voxels were made from, in world units, against which the direct
+    /// scheme's shadow rays test exact visibility; empty when the scene has voxel solids
+    /// (their voxels are the geometry, and rays walk the grid instead).
+    pub occluders: Vec<crate::scene::Triangle>,
     /// `voxels[columns[x * dims_y + y]..columns[x * dims_y + y + 1]]` is the column `(x, y)`.
     columns: Vec<u32>,
     /// Per voxel: for a backing voxel, the surface voxel whose radiosity it shows; else NONE.
@@ -227,6 +231,7 @@ impl VoxelScene {
             materials,
             sky: None,
             sun: None,
+            occluders: Vec::new(),
             columns,
             proxy: vec![NO_PROXY; n],
             coverage: vec![1.0; n],
@@ -473,6 +478,9 @@ pub fn voxelize(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
     // Light from outside travels with the voxels to the solver, whatever made them.
     vs.sky = scene.sky;
     vs.sun = scene.sun;
+    if scene.solids.is_empty() {
+        vs.occluders = scene.triangles.clone();
+    }
     Ok(vs)
 }
 

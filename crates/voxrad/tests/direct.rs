@@ -6,13 +6,30 @@ mod common;
 use common::*;
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::solver::{Scheme, SolveOptions};
+use voxrad::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
+use voxrad::voxelize::{VoxelScene, voxelize};
 
 fn direct(directions: u32, bounces: u32) -> SolveOptions {
     SolveOptions {
         scheme: Scheme::Direct,
         ..SolveOptions::new(directions, bounces)
     }
+}
+
+/// Shadow rays test the scene's triangles, or, for scenes of voxel solids (which have
+/// none), walk the voxels: `walk` forces the second on a scene of triangles.
+fn run_rays(
+    scene: &Scene,
+    resolution: u32,
+    options: SolveOptions,
+    walk: bool,
+) -> (VoxelScene, Solution) {
+    let mut vs = voxelize(scene, resolution).expect("voxelise");
+    if walk {
+        vs.occluders.clear();
+    }
+    let sol = solve(&vs, &options, &NoProgress).expect("solve");
+    (vs, sol)
 }
 
 /// Form factor from a point to the rectangle `[x0, x1] x [y0, y1]` of a parallel plane at
@@ -39,12 +56,12 @@ fn lamp_over_floor() -> (Scene, u32) {
     (s, floor)
 }
 
-/// Largest relative error of the floor's irradiance against the analytic one, over the
-/// floor voxels within 1.5 of the lamp's axis.
-fn worst_floor_error(options: SolveOptions) -> f64 {
+/// Largest and mean relative error of the floor's irradiance against the analytic one,
+/// over the floor voxels within 1.5 of the lamp's axis.
+fn floor_errors(options: SolveOptions, walk: bool) -> (f64, f64) {
     let (scene, floor) = lamp_over_floor();
-    let (vs, sol) = run_with(&scene, 64, options);
-    let mut worst = 0.0f64;
+    let (vs, sol) = run_rays(&scene, 64, options, walk);
+    let (mut worst, mut sum, mut count) = (0.0f64, 0.0, 0);
     for (i, v) in vs.voxels.iter().enumerate() {
         if v.material[0] != floor || v.area[0] <= 0.0 {
             continue;
@@ -56,17 +73,36 @@ fn worst_floor_error(options: SolveOptions) -> f64 {
         let exact = point_to_rectangle(-0.2 - p.x, 0.2 - p.x, -0.2 - p.y, 0.2 - p.y, 1.0);
         let got = sol.irradiance[2 * i][0] as f64;
         worst = worst.max((got - exact).abs() / exact);
+        sum += (got - exact) / exact;
+        count += 1;
     }
-    worst
+    (worst, sum / count as f64)
 }
 
 #[test]
 fn direct_light_matches_the_point_to_rectangle_form_factor() {
-    let exact = worst_floor_error(direct(600, 1));
-    assert!(exact < 0.03, "direct scheme: worst error {exact}");
+    // Rays aimed at the lamp's triangles: unbiased, only the shadow rays' noise is left.
+    let (worst, bias) = floor_errors(direct(600, 1), false);
+    assert!(
+        worst < 0.03,
+        "direct scheme on triangles: worst error {worst}"
+    );
+    assert!(
+        bias.abs() < 0.002,
+        "direct scheme on triangles: mean error {bias}"
+    );
+    // Aimed at its voxels, whose centres blur its outline by half a voxel.
+    let (voxels, _) = floor_errors(direct(600, 1), true);
+    assert!(
+        voxels < 0.03,
+        "direct scheme on voxels: worst error {voxels}"
+    );
     // The plain scheme sees the lamp through few of its 600 directions: the test can fail.
-    let plain = worst_floor_error(SolveOptions::new(600, 1));
-    assert!(plain > 4.0 * exact, "plain {plain} vs direct {exact}");
+    let (plain, _) = floor_errors(SolveOptions::new(600, 1), false);
+    assert!(
+        plain > 4.0 * voxels.max(worst),
+        "plain {plain} vs direct {voxels}"
+    );
 }
 
 #[test]
@@ -117,8 +153,8 @@ fn shadow_rays_do_not_pass_walls() {
                 let r = lamp_and_receiver(&mut s);
                 let w = s.add_material("wall", [0.8; 3], [0.0; 3]);
                 s.add_quad(square(DVec3::ZERO, facing, 3.0), w, two_sided);
-                for res in [24, 37] {
-                    let (vs, sol) = run_with(&s, res, direct(300, 3));
+                for (res, walk) in [(24, false), (37, false), (24, true), (37, true)] {
+                    let (vs, sol) = run_rays(&s, res, direct(300, 3), walk);
                     assert!(sol.shadow_rays > 0, "the lamp is small");
                     let leaked = max_irradiance(&vs, &sol, r);
                     assert_eq!(leaked, 0.0, "normal {n}, facing {facing}, res {res}");
@@ -149,8 +185,8 @@ fn closed_box_keeps_a_small_lamp_out() {
         e,
         false,
     );
-    for res in [20, 33] {
-        let (vs, sol) = run_with(&s, res, direct(600, 3));
+    for (res, walk) in [(20, false), (33, false), (20, true), (33, true)] {
+        let (vs, sol) = run_rays(&s, res, direct(600, 3), walk);
         assert!(sol.shadow_rays > 0);
         assert_eq!(max_irradiance(&vs, &sol, inner), 0.0, "resolution {res}");
         assert!(max_irradiance(&vs, &sol, shell) > 0.0);
@@ -165,8 +201,8 @@ fn direct_light_lands_exactly_where_the_lamp_sends_it() {
     for m in &mut room.materials {
         m.reflectance = [0.0; 3];
     }
-    for res in [24, 40] {
-        let (vs, sol) = run_with(&room, res, direct(300, 1));
+    for (res, walk) in [(24, false), (40, false), (24, true), (40, true)] {
+        let (vs, sol) = run_rays(&room, res, direct(300, 1), walk);
         assert!(sol.shadow_rays > 0, "the lamp is 1.5 % of the walls");
         let pb = sol.power_balance(&vs);
         let rel = (pb.absorbed[0] - pb.emitted[0]).abs() / pb.emitted[0];

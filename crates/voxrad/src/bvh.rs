@@ -1,0 +1,317 @@
+//! A bounding volume hierarchy over triangles: the nearest hit for the smooth render,
+//! any hit for the direct scheme's exact shadow rays.
+
+use glam::DVec3;
+
+use crate::scene::Triangle;
+
+/// A triangle prepared for intersection: one vertex, two edges, its unit normal.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TracedTriangle {
+    origin: DVec3,
+    edge1: DVec3,
+    edge2: DVec3,
+    pub normal: DVec3,
+    pub two_sided: bool,
+    pub material: u32,
+}
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug)]
+struct Aabb {
+    min: DVec3,
+    max: DVec3,
+}
+
+impl Aabb {
+    const EMPTY: Aabb = Aabb {
+        min: DVec3::INFINITY,
+        max: DVec3::NEG_INFINITY,
+    };
+
+    fn grow(self, p: DVec3) -> Aabb {
+        Aabb {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+
+    fn union(self, other: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(other.min),
+            max: self.max.max(other.max),
+        }
+    }
+
+    /// Entry distance of the ray (given by `origin` and `1 / dir`) if it meets the box
+    /// before `t_max`.
+    fn entry(&self, origin: DVec3, inv_dir: DVec3, t_max: f64) -> Option<f64> {
+        let t0 = (self.min - origin) * inv_dir;
+        let t1 = (self.max - origin) * inv_dir;
+        // NaN (0 * inf on a slab face) compares false and is ignored by min/max.
+        let near = t0.min(t1).max_element().max(0.0);
+        let far = t0.max(t1).min_element().min(t_max);
+        (near <= far).then_some(near)
+    }
+}
+
+/// A node: its box and either two children (`count == 0`, left child next in the array,
+/// right at `index`) or a leaf of `count` triangles from `index` in the order list.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    bounds: Aabb,
+    index: u32,
+    count: u32,
+}
+
+/// Triangles a leaf holds at most.
+const LEAF_SIZE: usize = 4;
+
+/// A ray's nearest triangle: its index among the traced triangles and the distance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub triangle: usize,
+    pub t: f64,
+}
+
+/// A bounding volume hierarchy over a scene's triangles, split at the median centroid
+/// along the longest axis of each node.
+pub struct Bvh {
+    pub(crate) triangles: Vec<TracedTriangle>,
+    /// Triangle indices in leaf order.
+    order: Vec<u32>,
+    nodes: Vec<Node>,
+}
+
+impl Bvh {
+    /// Build over `triangles`; degenerate ones (no area, non-finite) are left out, so a
+    /// [`Hit`] names an index into the kept ones, which keep their relative order.
+    pub fn new(triangles: &[Triangle]) -> Bvh {
+        let traced: Vec<TracedTriangle> = triangles
+            .iter()
+            .filter_map(|t| {
+                let normal = t.cross().try_normalize()?;
+                let [a, b, c] = t.vertices;
+                Some(TracedTriangle {
+                    origin: a,
+                    edge1: b - a,
+                    edge2: c - a,
+                    normal,
+                    two_sided: t.two_sided,
+                    material: t.material,
+                })
+            })
+            .collect();
+        let boxes: Vec<Aabb> = traced
+            .iter()
+            .map(|t| {
+                Aabb::EMPTY
+                    .grow(t.origin)
+                    .grow(t.origin + t.edge1)
+                    .grow(t.origin + t.edge2)
+            })
+            .collect();
+        let centroids: Vec<DVec3> = boxes.iter().map(|b| (b.min + b.max) * 0.5).collect();
+        let mut order: Vec<u32> = (0..traced.len() as u32).collect();
+        let mut nodes = Vec::with_capacity(2 * traced.len() / LEAF_SIZE + 1);
+        if !order.is_empty() {
+            build(&mut nodes, &mut order, 0, &boxes, &centroids);
+        }
+        Bvh {
+            triangles: traced,
+            order,
+            nodes,
+        }
+    }
+
+    /// Whether any triangle meets the segment `origin + t dir`, `t_min < t < t_max`, either
+    /// side. A hit within `1e-7` of a triangle's edge counts, so that a ray through the
+    /// diagonal of a quad, or the edge two walls share, cannot slip between them.
+    pub fn occluded(&self, origin: DVec3, dir: DVec3, t_min: f64, t_max: f64) -> bool {
+        if self.nodes.is_empty() {
+            return false;
+        }
+        let inv_dir = dir.recip();
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        stack.push(0);
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n as usize];
+            if node.bounds.entry(origin, inv_dir, t_max).is_none() {
+                continue;
+            }
+            if node.count == 0 {
+                stack.extend([n + 1, node.index]);
+                continue;
+            }
+            let range = node.index as usize..(node.index + node.count) as usize;
+            for &k in &self.order[range] {
+                let tri = &self.triangles[k as usize];
+                if intersect_within(tri, origin, dir, EDGE_SLACK)
+                    .is_some_and(|t| t > t_min && t < t_max)
+                {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// The nearest triangle the ray `origin + t dir`, `t > 0`, meets (either side).
+    pub fn nearest_hit(&self, origin: DVec3, dir: DVec3) -> Option<Hit> {
+        if self.nodes.is_empty() {
+            return None;
+        }
+        let inv_dir = dir.recip();
+        let mut best: Option<Hit> = None;
+        let mut t_max = f64::INFINITY;
+        let mut stack: Vec<u32> = Vec::with_capacity(64);
+        stack.push(0);
+        while let Some(n) = stack.pop() {
+            let node = &self.nodes[n as usize];
+            if node.bounds.entry(origin, inv_dir, t_max).is_none() {
+                continue;
+            }
+            if node.count > 0 {
+                let range = node.index as usize..(node.index + node.count) as usize;
+                for &k in &self.order[range] {
+                    if let Some(t) = intersect(&self.triangles[k as usize], origin, dir)
+                        && t < t_max
+                    {
+                        t_max = t;
+                        best = Some(Hit {
+                            triangle: k as usize,
+                            t,
+                        });
+                    }
+                }
+                continue;
+            }
+            // Visit the nearer child first so the farther is often culled by `t_max`.
+            let (left, right) = (n + 1, node.index);
+            let entry = |c: u32| self.nodes[c as usize].bounds.entry(origin, inv_dir, t_max);
+            match (entry(left), entry(right)) {
+                (Some(l), Some(r)) if l <= r => stack.extend([right, left]),
+                (Some(_), Some(_)) => stack.extend([left, right]),
+                (Some(_), None) => stack.push(left),
+                (None, Some(_)) => stack.push(right),
+                (None, None) => {}
+            }
+        }
+        best
+    }
+}
+
+/// Build the subtree over `order` (which starts at `offset` in the full order list) and
+/// append it to `nodes`, root first. Recursion depth is about `log2(n / LEAF_SIZE)`:
+/// median splits halve the list.
+fn build(
+    nodes: &mut Vec<Node>,
+    order: &mut [u32],
+    offset: usize,
+    boxes: &[Aabb],
+    centroids: &[DVec3],
+) {
+    let bounds = order
+        .iter()
+        .fold(Aabb::EMPTY, |b, &k| b.union(boxes[k as usize]));
+    let me = nodes.len();
+    nodes.push(Node {
+        bounds,
+        index: offset as u32,
+        count: order.len() as u32,
+    });
+    if order.len() <= LEAF_SIZE {
+        return;
+    }
+    let spread = order
+        .iter()
+        .fold(Aabb::EMPTY, |b, &k| b.grow(centroids[k as usize]));
+    let extent = spread.max - spread.min;
+    let axis = if extent.x >= extent.y && extent.x >= extent.z {
+        0
+    } else if extent.y >= extent.z {
+        1
+    } else {
+        2
+    };
+    let mid = order.len() / 2;
+    order.select_nth_unstable_by(mid, |&a, &b| {
+        centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis])
+    });
+    let (left, right) = order.split_at_mut(mid);
+    build(nodes, left, offset, boxes, centroids);
+    let right_index = nodes.len() as u32;
+    build(nodes, right, offset + mid, boxes, centroids);
+    nodes[me].index = right_index;
+    nodes[me].count = 0;
+}
+
+/// Barycentric slack of [`Bvh::occluded`].
+const EDGE_SLACK: f64 = 1e-7;
+
+/// Distance along the ray to triangle `tri` (Möller & Trumbore 1997), either side.
+fn intersect(tri: &TracedTriangle, origin: DVec3, dir: DVec3) -> Option<f64> {
+    intersect_within(tri, origin, dir, 0.0)
+}
+
+/// [`intersect`], the triangle grown by `slack` in barycentric terms.
+fn intersect_within(tri: &TracedTriangle, origin: DVec3, dir: DVec3, slack: f64) -> Option<f64> {
+    let p = dir.cross(tri.edge2);
+    let det = tri.edge1.dot(p);
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = origin - tri.origin;
+    let u = s.dot(p) * inv;
+    if !(-slack..=1.0 + slack).contains(&u) {
+        return None;
+    }
+    let q = s.cross(tri.edge1);
+    let v = dir.dot(q) * inv;
+    if v < -slack || u + v > 1.0 + slack {
+        return None;
+    }
+    let t = tri.edge2.dot(q) * inv;
+    (t > 0.0).then_some(t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bvh_of_nothing_and_of_degenerate_triangles_hits_nothing() {
+        assert!(Bvh::new(&[]).nearest_hit(DVec3::ZERO, DVec3::Z).is_none());
+        let flat = Triangle {
+            vertices: [DVec3::ZERO, DVec3::X, DVec3::X * 2.0],
+            material: 0,
+            two_sided: false,
+        };
+        let bvh = Bvh::new(&[flat]);
+        assert!(
+            bvh.nearest_hit(DVec3::new(1.0, 0.0, -1.0), DVec3::Z)
+                .is_none()
+        );
+    }
+
+    #[test]
+    fn occlusion_sees_triangles_between_the_ends_only() {
+        let wall = |z: f64| Triangle {
+            vertices: [
+                DVec3::new(-1.0, -1.0, z),
+                DVec3::new(1.0, -1.0, z),
+                DVec3::new(1.0, 1.0, z),
+            ],
+            material: 0,
+            two_sided: false,
+        };
+        let bvh = Bvh::new(&[wall(0.5)]);
+        let (o, d) = (DVec3::new(0.5, -0.5, 0.0), DVec3::Z);
+        assert!(bvh.occluded(o, d, 1e-9, 1.0));
+        assert!(!bvh.occluded(o, d, 1e-9, 0.4), "the wall is past the end");
+        assert!(!bvh.occluded(o, -d, 1e-9, 1.0), "the wall is behind");
+        // Exactly through the triangle's hypotenuse: still stopped.
+        assert!(bvh.occluded(DVec3::new(0.25, 0.25, 0.0), d, 1e-9, 1.0));
+    }
+}
