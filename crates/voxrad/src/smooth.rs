@@ -62,6 +62,12 @@ pub struct ImageOptions {
     pub samples: u32,
 }
 
+/// A pixel whose samples' luminances spread over more than this fraction of their mean is
+/// resampled with [`REFINE`] times as many samples (at most [`REFINED_SAMPLES`]).
+const REFINE_CONTRAST: f32 = 0.25;
+const REFINE: u32 = 16;
+const REFINED_SAMPLES: u32 = 256;
+
 /// Interpolation radius (voxels) of the smooth look: wide enough that a point between
 /// voxel centres always has several neighbours on its surface, narrow enough that light
 /// does not bleed far past shadow edges.
@@ -117,27 +123,78 @@ pub fn render_image(
         Look::Voxels => None,
     };
     let offsets = subpixel_offsets(options.samples);
-    let scale = 1.0 / offsets.len() as f32;
+    // Pixels across a high-contrast edge (a lamp's rim is a hundred times brighter than
+    // the ceiling around it) are resampled more finely.
+    let fine = (options.samples >= 2)
+        .then(|| subpixel_offsets((options.samples * REFINE).min(REFINED_SAMPLES)));
     let origin = camera.position;
+    let sample = |x: usize, y: usize, offsets: &[(f64, f64)]| {
+        let mut sum = [0.0f32; 3];
+        let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
+        for &(dx, dy) in offsets {
+            let dir = basis.ray_through(x as f64 + dx, y as f64 + dy);
+            let value = match &bvh {
+                Some(bvh) => shade_smooth(bvh, voxels, solution, origin, dir),
+                None => shade(voxels, solution, origin, dir),
+            };
+            for c in 0..3 {
+                sum[c] += value[c];
+            }
+            let l = value[0] + value[1] + value[2];
+            (lo, hi) = (lo.min(l), hi.max(l));
+        }
+        let mean = sum.map(|c| c / offsets.len() as f32);
+        (
+            mean,
+            hi - lo > REFINE_CONTRAST * (mean[0] + mean[1] + mean[2]),
+        )
+    };
+    let w = width as usize;
+    let mut contrasted = vec![false; pixels.len()];
     pixels
-        .par_chunks_mut(width as usize)
+        .par_chunks_mut(w)
+        .zip(contrasted.par_chunks_mut(w))
         .enumerate()
-        .for_each(|(y, row)| {
-            for (x, pixel) in row.iter_mut().enumerate() {
-                let mut sum = [0.0f32; 3];
-                for &(dx, dy) in &offsets {
-                    let dir = basis.ray_through(x as f64 + dx, y as f64 + dy);
-                    let value = match &bvh {
-                        Some(bvh) => shade_smooth(bvh, voxels, solution, origin, dir),
-                        None => shade(voxels, solution, origin, dir),
-                    };
-                    for c in 0..3 {
-                        sum[c] += value[c];
-                    }
-                }
-                *pixel = sum.map(|c| c * scale);
+        .for_each(|(y, (row, flags))| {
+            for x in 0..row.len() {
+                (row[x], flags[x]) = sample(x, y, &offsets);
             }
         });
+    let Some(fine) = fine else {
+        return Image {
+            width,
+            height,
+            pixels,
+        };
+    };
+    // A pixel is resampled when its own samples disagree or when it differs from a
+    // neighbour by as much: a thin bright edge can fall between all of one pixel's samples.
+    let h = pixels.len() / w.max(1);
+    let lum = |p: [f32; 3]| p[0] + p[1] + p[2];
+    let refine: Vec<bool> = (0..pixels.len())
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            contrasted[i]
+                || [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)]
+                    .iter()
+                    .any(|&(dx, dy)| {
+                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                        if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                            return false;
+                        }
+                        let (a, b) = (lum(pixels[i]), lum(pixels[ny as usize * w + nx as usize]));
+                        (a - b).abs() > REFINE_CONTRAST * a.max(b)
+                    })
+        })
+        .collect();
+    pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (x, pixel) in row.iter_mut().enumerate() {
+            if refine[y * w + x] {
+                *pixel = sample(x, y, &fine).0;
+            }
+        }
+    });
     Image {
         width,
         height,
@@ -307,6 +364,60 @@ mod tests {
             };
             let pixel = render_image(&scene, &voxels, &solution, &camera, &options).pixels[0];
             assert!(approx(pixel, [expect; 3]), "x = {x}: {pixel:?}");
+        }
+    }
+
+    /// Regression: with 4 samples a pixel that a lamp's edge crosses near its border
+    /// could miss the lamp entirely (the Cornell box's lamp rim was most of the image's
+    /// error against Mitsuba): pixels that disagree with a neighbour are resampled.
+    #[test]
+    fn high_contrast_edges_are_resampled() {
+        let mut scene = Scene::new("lamp edge");
+        let lamp = scene.add_material("lamp", [0.0; 3], [1.0; 3]);
+        // A square whose edges cut pixels of an 8 x 8 image (1/8 wide) part-way: 0.355 is
+        // 0.84 pixels in, 0.655 is 0.24.
+        let (lo, hi) = (0.355, 0.655);
+        scene.add_quad(
+            [
+                DVec3::new(lo, lo, 0.0),
+                DVec3::new(hi, lo, 0.0),
+                DVec3::new(hi, hi, 0.0),
+                DVec3::new(lo, hi, 0.0),
+            ],
+            lamp,
+            false,
+        );
+        let voxels = voxelize(&scene, 16).unwrap();
+        let solution = Solution {
+            radiosity: vec![[100.0; 3]; 2 * voxels.voxels.len()],
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
+            ..Solution::default()
+        };
+        let camera = Camera {
+            position: DVec3::new(0.5, 0.5, 10.0),
+            look_at: DVec3::new(0.5, 0.5, 0.0),
+            up: DVec3::Y,
+            fov_deg: 2.0 * (0.5f64 / 10.0).atan().to_degrees(),
+            width: 8,
+            height: 8,
+        };
+        let image = |samples| {
+            let options = ImageOptions {
+                size: RenderOptions::default(),
+                look: Look::Smooth,
+                samples,
+            };
+            render_image(&scene, &voxels, &solution, &camera, &options).pixels
+        };
+        let (coarse, fine) = (image(4), image(REFINED_SAMPLES));
+        let bright = 100.0 / std::f32::consts::PI;
+        for (i, (a, b)) in coarse.iter().zip(&fine).enumerate() {
+            assert!(
+                (a[0] - b[0]).abs() < 0.07 * bright,
+                "pixel {i}: {} with 4 samples, {} with {REFINED_SAMPLES}",
+                a[0],
+                b[0]
+            );
         }
     }
 
