@@ -634,6 +634,9 @@ fn solve_scene(
     let needed = |voxels: u64, dims| {
         voxrad::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
             .saturating_add(extra)
+            .saturating_add(
+                (scene.triangles.len() as u64).saturating_mul(voxrad::direct::BYTES_PER_TRIANGLE),
+            )
     };
     let what = |voxels: String| {
         format!(

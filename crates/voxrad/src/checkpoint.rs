@@ -33,7 +33,8 @@ use crate::voxelize::VoxelScene;
 use crate::{Error, Result};
 
 const MAGIC: &[u8; 8] = b"VOXRADCK";
-const VERSION: u32 = 1;
+/// 2: the fingerprint covers the directions scheme (older checkpoints are refused).
+const VERSION: u32 = 2;
 /// Bytes before the arrays: magic, version, fingerprint, voxels, directions, two flags, bounces.
 const HEADER_BYTES: u64 = 8 + 4 + 8 + 8 + 4 + 1 + 1 + 4;
 
@@ -54,8 +55,9 @@ pub struct Fingerprint {
 ///
 /// It hashes every voxel's position, normal, plane, materials (their values, not only
 /// their indices), areas, and what the voxeliser derived for it (proxy, coverage, plane
-/// heights, edge surfaces), the grid, the direction sphere and `conserve`: two runs with
-/// the same fingerprint compute the same bounces.
+/// heights, edge surfaces), the grid, the direction sphere, `conserve` and the directions
+/// scheme (with the direct scheme, its shadow-ray count and the scene's triangles, which
+/// its rays test): two runs with the same fingerprint compute the same bounces.
 pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     let radius = radius_for(options.directions);
     let directions = u32::try_from(sphere_count(radius)).unwrap_or(u32::MAX);
@@ -64,7 +66,17 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     h.u32(directions);
     h.bytes(&[options.conserve as u8, options.scheme as u8]);
     if options.scheme == crate::solver::Scheme::Direct {
+        // Exact shadow rays see the triangles themselves, finer than the voxels.
         h.u32(options.shadow_rays);
+        h.u64(scene.occluders.len() as u64);
+        for t in &scene.occluders {
+            t.vertices
+                .iter()
+                .flat_map(|v| v.to_array())
+                .for_each(|c| h.f64(c));
+            h.u32(t.material);
+            h.bytes(&[t.two_sided as u8]);
+        }
     }
     let grid = &scene.grid;
     grid.dims.iter().for_each(|&d| h.u32(d));

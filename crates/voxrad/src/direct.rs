@@ -38,6 +38,16 @@ pub const DEFAULT_SAMPLES: u32 = 64;
 /// The most shadow rays per side a solve accepts.
 pub const MAX_SAMPLES: u32 = 65_536;
 
+/// Memory a solve holds per scene triangle for exact shadow rays, bytes: the voxel scene's
+/// copy of the triangles, their copy in grid units, the hierarchy over them and its
+/// build's boxes and centroids.
+pub const BYTES_PER_TRIANGLE: u64 = 400;
+
+/// The most pieces emitting triangles are cut into, per emitting voxel side (and a few
+/// thousand more): past it, rays aim at the voxels instead.
+const PIECES_PER_SIDE: usize = 16;
+const EXTRA_PIECES: usize = 4096;
+
 /// The emitters count as small, and are sampled, when at most this fraction of the voxels
 /// has an emitting side. Larger emitters (a glowing wall, a furnace) are seen through
 /// enough directions for the lines to carry them smoothly, and sampling them would only
@@ -102,12 +112,14 @@ fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
     Some(emitters)
 }
 
-/// The scene's emitting triangles cut into pieces of at most a voxel across, in grid
-/// units, in Morton order: where the scene is made of triangles, rays aim at the lamp
-/// itself rather than at its voxels, whose centres stand up to half a voxel outside its
-/// outline (a deep penumbra sees only a sliver of the lamp, and that half voxel was a
-/// quarter of its light at resolution 128).
-fn triangle_emitters(scene: &VoxelScene) -> Vec<Emitter> {
+/// The scene's emitting triangles cut into pieces of at most half a voxel of area and four
+/// voxels of length, in grid units, in Morton order: where the scene is made of
+/// triangles, rays aim at the lamp itself rather than at its voxels, whose centres stand
+/// up to half a voxel outside its outline (a deep penumbra sees only a sliver of the
+/// lamp, and that half voxel was a quarter of its light at resolution 128). Cutting by
+/// area and length keeps a long sliver to a number of pieces linear in its length. `None`
+/// past `max_pieces` (many overlapping emitting triangles): the voxels then stand for them.
+fn triangle_emitters(scene: &VoxelScene, max_pieces: usize) -> Option<Vec<Emitter>> {
     let grid = &scene.grid;
     let h2 = (grid.voxel_size * grid.voxel_size) as f32;
     let mut emitters = Vec::new();
@@ -130,8 +142,9 @@ fn triangle_emitters(scene: &VoxelScene) -> Vec<Emitter> {
                 .enumerate()
                 .max_by(|a, b| a.1.total_cmp(b.1))
                 .expect("three edges");
+            let area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length();
             // Depth 40 halves a triangle 2^40 times: a guard against NaN, never reached.
-            if l2 > 1.0 && depth < 40 {
+            if (area > 0.5 || l2 > 16.0) && depth < 40 {
                 let (a, b) = [(0, 1), (1, 2), (2, 0)][longest];
                 let mid = (v[a] + v[b]) * 0.5;
                 let mut first = v;
@@ -142,8 +155,11 @@ fn triangle_emitters(scene: &VoxelScene) -> Vec<Emitter> {
                 pending.push((second, depth + 1));
                 continue;
             }
-            let area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length() * h2;
+            let area = area * h2;
             if area > 0.0 {
+                if emitters.len() == max_pieces {
+                    return None;
+                }
                 emitters.push(Emitter {
                     voxel: NONE,
                     point: (v[0] + v[1] + v[2]) / 3.0,
@@ -157,7 +173,7 @@ fn triangle_emitters(scene: &VoxelScene) -> Vec<Emitter> {
         }
     }
     emitters.sort_by_key(|e| morton(e.point));
-    emitters
+    Some(emitters)
 }
 
 /// Whether [`direct_irradiance`] would gather `prep`'s emitters by shadow rays.
@@ -366,8 +382,8 @@ pub(crate) fn direct_irradiance(
     let mut emitters = small_emitters(prep)?;
     let blockers = Blockers::new(prep, scene);
     if matches!(blockers, Blockers::Triangles(_)) {
-        let pieces = triangle_emitters(scene);
-        if !pieces.is_empty() {
+        let max_pieces = PIECES_PER_SIDE * emitters.len() + EXTRA_PIECES;
+        if let Some(pieces) = triangle_emitters(scene, max_pieces).filter(|p| !p.is_empty()) {
             emitters = pieces;
         }
     }
@@ -455,6 +471,57 @@ pub(crate) fn direct_irradiance(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Regression (review): cutting until every edge was under a voxel made a long sliver
+    /// into a number of pieces growing faster than its length, and overlapping copies of a
+    /// lamp grew it without bound. The pieces are capped; past the cap the voxels stand in.
+    #[test]
+    fn emitting_triangles_are_cut_into_boundedly_many_pieces() {
+        let mut scene = crate::scene::Scene::new("sliver");
+        let lamp = scene.add_material("lamp", [0.0; 3], [1.0; 3]);
+        let floor = scene.add_material("floor", [0.5; 3], [0.0; 3]);
+        let v = |x: f64, y: f64, z: f64| glam::DVec3::new(x, y, z);
+        scene.add_quad(
+            [
+                v(0.0, 0.0, 0.0),
+                v(1.0, 0.0, 0.0),
+                v(1.0, 1.0, 0.0),
+                v(0.0, 1.0, 0.0),
+            ],
+            floor,
+            false,
+        );
+        // A sliver across the whole scene, 1e-4 wide.
+        scene.add_triangle(
+            [v(0.0, 0.5, 0.5), v(1.0, 0.5, 0.5), v(1.0, 0.5001, 0.5)],
+            lamp,
+            false,
+        );
+        for resolution in [64, 256, 1024] {
+            let voxels = crate::voxelize::voxelize(&scene, resolution).unwrap();
+            let prep = Prepared::new(&voxels, &crate::directions::DirectionSet::with_radius(2));
+            let sides = small_emitters(&prep)
+                .expect("a sliver is a small emitter")
+                .len();
+            let cap = PIECES_PER_SIDE * sides + EXTRA_PIECES;
+            if let Some(pieces) = triangle_emitters(&voxels, cap) {
+                assert!(pieces.len() <= cap);
+                let area: f32 = pieces.iter().map(|p| p.area).sum();
+                assert!(
+                    (area - 0.5e-4).abs() < 1e-7,
+                    "resolution {resolution}: {area}"
+                );
+            }
+            // A thousand copies of it exceed the cap: the voxels stand in.
+            let mut copies = voxels.clone();
+            let sliver = *copies.occluders.last().unwrap();
+            copies.occluders.extend(std::iter::repeat_n(sliver, 1000));
+            assert!(
+                triangle_emitters(&copies, cap).is_none(),
+                "resolution {resolution}"
+            );
+        }
+    }
 
     #[test]
     fn jitter_is_uniform_enough() {

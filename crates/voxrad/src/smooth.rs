@@ -125,8 +125,9 @@ pub fn render_image(
     let offsets = subpixel_offsets(options.samples);
     // Pixels across a high-contrast edge (a lamp's rim is a hundred times brighter than
     // the ceiling around it) are resampled more finely.
-    let fine = (options.samples >= 2)
-        .then(|| subpixel_offsets((options.samples * REFINE).min(REFINED_SAMPLES)));
+    let refined = options.samples.saturating_mul(REFINE).min(REFINED_SAMPLES);
+    let fine =
+        (options.samples >= 2 && refined > options.samples).then(|| subpixel_offsets(refined));
     let origin = camera.position;
     let sample = |x: usize, y: usize, offsets: &[(f64, f64)]| {
         let mut sum = [0.0f32; 3];

@@ -498,7 +498,9 @@ pub(crate) fn flux(areas: &[f32], b: &[[f32; 3]]) -> [f64; 3] {
 
 /// Validate direction, bounce and shadow-ray counts.
 pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
-    if options.shadow_rays == 0 || options.shadow_rays > crate::direct::MAX_SAMPLES {
+    if options.scheme == Scheme::Direct
+        && (options.shadow_rays == 0 || options.shadow_rays > crate::direct::MAX_SAMPLES)
+    {
         return Err(Error::input(format!(
             "shadow rays: must be in 1..={}, got {}",
             crate::direct::MAX_SAMPLES,
@@ -796,7 +798,9 @@ pub(crate) fn lit_sides(
 /// `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). With `--conserve`, each worker thread
 /// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
 /// they are counted whatever the options, so this is an upper bound for plain solves. The
-/// direct scheme adds one bit per grid cell while it shoots its shadow rays. The
+/// direct scheme adds one bit per grid cell while it shoots its shadow rays, and for scenes
+/// of triangles [`crate::direct::BYTES_PER_TRIANGLE`] a triangle, which the caller adds
+/// (this knows no triangle count). The
 /// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
 /// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
@@ -1029,10 +1033,11 @@ pub(crate) fn iterate(
         directions,
         bounces: state.bounces,
         remainder,
-        shadow_rays: if prep.direct.is_empty() {
-            0
-        } else {
+        // Not `prep.direct`: a resumed solve with no bounce left does not compute it.
+        shadow_rays: if uses_direct(prep, options) {
             options.shadow_rays
+        } else {
+            0
         },
     })
 }

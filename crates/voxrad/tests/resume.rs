@@ -36,6 +36,8 @@ fn assert_same(a: &Solution, b: &Solution) {
     assert_eq!(a.escape, b.escape);
     assert_eq!(a.bounce_flux, b.bounce_flux);
     assert_eq!((a.directions, a.bounces), (b.directions, b.bounces));
+    // Regression: a resume with no bounce left reported 0 shadow rays.
+    assert_eq!(a.shadow_rays, b.shadow_rays);
 }
 
 /// Solve, keeping every state reported.
