@@ -5,8 +5,8 @@
 //! `cargo run --release -p voxrad --example ray_effects [-- RESOLUTION]`
 //!
 //! The reference is the direct scheme with 16 000 directions and 1 024 shadow rays a side:
-//! its direct light is converged (the shadow rays' noise is below 0.1 %) and the light it
-//! sends along the lines is smooth. The error is over every lit, non-emitting voxel side,
+//! its direct light is nearly converged (the shadow rays' noise, 0.5 % RMS at 256 rays, is
+//! about 0.25 % at 1 024) and the light it sends along the lines is smooth. The error is over every lit, non-emitting voxel side,
 //! on luminance, area-weighted: the relative RMS (RMS difference over mean radiosity) and
 //! the 99th percentile of the relative difference. A second table varies the shadow rays.
 

@@ -128,13 +128,7 @@ fn the_scheme_is_used_only_for_small_emitters() {
 #[test]
 fn shadow_rays_do_not_pass_walls() {
     // A small lamp, a wall of each orientation, a receiver behind it.
-    let normals = [
-        DVec3::X,
-        DVec3::new(1.0, 1.0, 0.0).normalize(),
-        DVec3::new(1.0, 2.0, 3.0).normalize(),
-        DVec3::new(-3.0, 1.0, 7.0).normalize(),
-    ];
-    for n in normals {
+    for n in wall_normals() {
         let lamp_and_receiver = |s: &mut Scene| {
             let e = s.add_material("lamp", [0.5; 3], [10.0; 3]);
             let r = s.add_material("receiver", [0.5; 3], [0.0; 3]);

@@ -165,13 +165,7 @@ fn walled(n: DVec3, wall: impl Fn(&mut Scene, u32)) -> (Scene, u32, u32) {
 
 #[test]
 fn walls_of_every_orientation_stop_all_light() {
-    let normals = [
-        DVec3::X,
-        DVec3::new(1.0, 1.0, 0.0).normalize(),
-        DVec3::new(1.0, 2.0, 3.0).normalize(),
-        DVec3::new(-3.0, 1.0, 7.0).normalize(),
-    ];
-    for n in normals {
+    for n in wall_normals() {
         // A closed slab thinner than a voxel, oblique in all three axes, still passes about
         // 1e-6 of the light (an open defect, docs/validation.md): held to zero only when it
         // is axis-aligned or at 45 degrees.

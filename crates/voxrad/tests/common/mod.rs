@@ -62,6 +62,17 @@ pub fn max_irradiance(vs: &VoxelScene, sol: &Solution, material: u32) -> f32 {
     m
 }
 
+/// Wall normals of the leak tests: along an axis, at 45 degrees, and oblique in all three
+/// axes (two ways).
+pub fn wall_normals() -> [DVec3; 4] {
+    [
+        DVec3::X,
+        DVec3::new(1.0, 1.0, 0.0).normalize(),
+        DVec3::new(1.0, 2.0, 3.0).normalize(),
+        DVec3::new(-3.0, 1.0, 7.0).normalize(),
+    ]
+}
+
 /// An orthonormal basis (u, v) of the plane with unit normal n.
 pub fn basis(n: DVec3) -> (DVec3, DVec3) {
     let helper = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
