@@ -33,8 +33,9 @@ use crate::voxelize::VoxelScene;
 use crate::{Error, Result};
 
 const MAGIC: &[u8; 8] = b"VOXRADCK";
-/// 2: the fingerprint covers the directions scheme (older checkpoints are refused).
-const VERSION: u32 = 2;
+/// 2: the fingerprint covers the directions scheme. 3: lines pass through curved smooth
+/// surfaces, and the fingerprint covers each voxel's one. Older checkpoints are refused.
+const VERSION: u32 = 3;
 /// Bytes before the arrays: magic, version, fingerprint, voxels, directions, two flags, bounces.
 const HEADER_BYTES: u64 = 8 + 4 + 8 + 8 + 4 + 1 + 1 + 4;
 
@@ -53,7 +54,7 @@ pub struct Fingerprint {
 
 /// The fingerprint of solving `scene` with `options` (whatever the bounce count).
 ///
-/// It hashes every voxel's position, normal, plane, materials (their values, not only
+/// It hashes every voxel's position, normal, plane, smooth surface, materials (their values, not only
 /// their indices), areas, and what the voxeliser derived for it (proxy, coverage, plane
 /// heights, edge surfaces), the grid, the direction sphere, `conserve` and the directions
 /// scheme (with the direct scheme, its shadow-ray count and the scene's triangles, which
@@ -107,6 +108,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
         v.pos.iter().for_each(|&c| h.u32(c));
         v.normal.to_array().iter().for_each(|&c| h.f32(c));
         h.u32(v.plane);
+        h.u32(scene.smooth_surface(i).unwrap_or(u32::MAX));
         v.material.iter().for_each(|&m| h.u32(m));
         v.area.iter().for_each(|&a| h.f32(a));
         h.u32(scene.proxy(i).map_or(u32::MAX, |p| p as u32));

@@ -80,7 +80,8 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
 }
 
 /// The first voxel met from voxel `i` along the discrete line of direction `sigma`, not
-/// counting voxels of `i`'s own plane.
+/// counting the voxels of `i`'s run: each met voxel [`linked`](Prepared::linked) to the
+/// one met before it (`i` first) is passed through.
 fn first_seen(scene: &VoxelScene, prep: &Prepared, i: usize, sigma: [i32; 3]) -> Option<usize> {
     let frame = LineFrame::new(sigma);
     let p = prep.pos[i].map(|c| c as i64);
@@ -88,11 +89,13 @@ fn first_seen(scene: &VoxelScene, prep: &Prepared, i: usize, sigma: [i32; 3]) ->
     let step = if sigma[frame.d] > 0 { 1 } else { -1 };
     let len = scene.grid.dims[frame.d] as i64;
     let mut t = p[frame.d] + step;
+    let mut previous = i;
     while (0..len).contains(&t) {
         if let Some(q) = scene.find(frame.point(key, t)) {
-            if prep.plane[q] != prep.plane[i] {
+            if !prep.linked(previous, q, frame.d) {
                 return Some(q);
             }
+            previous = q;
         }
         t += step;
     }

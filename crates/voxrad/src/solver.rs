@@ -17,8 +17,10 @@
 //! or sorted per direction, memory O(N) plus one slice-sized table.
 //!
 //! Visibility rules (shared with the [`reference`](crate::reference) solver):
-//! * a voxel never occludes itself: voxels of the receiver's own plane are passed through
-//!   (a grazing line over a flat floor crosses several floor voxels);
+//! * a voxel never occludes itself: a line passes through the run of voxels it lies in,
+//!   consecutive voxels of the line that are [`linked`](Prepared::linked): of one plane
+//!   (a grazing line over a flat floor crosses several floor voxels), or neighbours on
+//!   one curved smooth surface whose normals agree (a mesh's triangles are each a plane);
 //! * the seen voxel passes on the radiosity of the side facing the receiver; a one-sided
 //!   voxel seen from behind is black but still blocks;
 //! * a side receives only from its own half-space.
@@ -212,11 +214,27 @@ impl Progress for NoProgress {
 /// Marks "no voxel" in line tables.
 pub(crate) const NONE: u32 = u32::MAX;
 
+/// Consecutive voxels of a line, each `(smooth surface, slice, normal)`, that lie on one
+/// curved smooth surface: in neighbouring slices (no gap between them) with normals within
+/// 30 degrees. The line passes through such a run as through a plane's voxels. A link is
+/// between neighbours only, so a line that leaves the surface's shell and meets it again
+/// (the far wall of a bowl) is stopped; a line that crosses into the body meets a backing
+/// voxel or a normal turned away (the other face of a thin part), which stop it too.
+#[inline]
+pub(crate) fn smooth_link(a: (u32, u32, Vec3), b: (u32, u32, Vec3)) -> bool {
+    a.0 == b.0 && a.0 != NONE && a.1.abs_diff(b.1) == 1 && a.2.dot(b.2) >= SMOOTH_LINK_COS
+}
+
+/// Cosine of the largest turn of the normal between linked neighbours (30 degrees).
+const SMOOTH_LINK_COS: f32 = 0.866;
+
 /// The per-voxel data both solvers read, laid out for the sweep.
 pub(crate) struct Prepared {
     pub pos: Vec<[u32; 3]>,
     pub normal: Vec<Vec3>,
     pub plane: Vec<u32>,
+    /// Per voxel: its curved smooth surface ([`VoxelScene::smooth_surface`]) or `NONE`.
+    pub smooth: Vec<u32>,
     pub two_sided: Vec<bool>,
     /// Per side: index into `surfaces` (0, black, for absent sides).
     pub surface: Vec<u32>,
@@ -279,6 +297,9 @@ impl Prepared {
             normal,
             inv_hemisphere,
             plane: scene.voxels.iter().map(|v| v.plane).collect(),
+            smooth: (0..n)
+                .map(|i| scene.smooth_surface(i).unwrap_or(NONE))
+                .collect(),
             two_sided: scene.voxels.iter().map(|v| v.two_sided()).collect(),
             surface,
             surfaces,
@@ -310,6 +331,17 @@ impl Prepared {
     fn with_areas(mut self, scene: &VoxelScene) -> Prepared {
         self.area = effective_areas(scene);
         self
+    }
+
+    /// Whether voxels `a` and `b`, consecutive on a line whose slices lie along `axis`,
+    /// belong to one run that the line passes through: of one plane, or [`smooth_link`]ed.
+    #[inline]
+    pub fn linked(&self, a: usize, b: usize, axis: usize) -> bool {
+        self.plane[a] == self.plane[b]
+            || smooth_link(
+                (self.smooth[a], self.pos[a][axis], self.normal[a]),
+                (self.smooth[b], self.pos[b][axis], self.normal[b]),
+            )
     }
 
     /// The side of voxel `i` that receives light from view direction `view` (pointing from
@@ -805,9 +837,9 @@ pub(crate) fn lit_sides(
 /// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
     let scene = std::mem::size_of::<crate::voxelize::Voxel>() as u64 + 16;
-    // pos, normal, plane, two_sided, surface, proxy, coverage, side_height,
+    // pos, normal, plane, smooth, two_sided, surface, proxy, coverage, side_height,
     // inv_hemisphere, edge, area, and the direct scheme's irradiance.
-    let prepared = 12 + 12 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8 + 24;
+    let prepared = 12 + 12 + 4 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8 + 24;
     let sweep = crate::sweep::BYTES_PER_VOXEL as u64;
     let orders = 12;
     // B, H, escape weights, row and col, a gather's sums (acc, escape, dark), and with

@@ -308,6 +308,8 @@ struct Record {
     plane: u32,
     normal: Vec3,
     coverage: f32,
+    /// The voxel's curved smooth surface, or `NONE`.
+    smooth: u32,
     /// Signed distance from the centre to each side's plane (see `Prepared::side_height`).
     height: [f32; 2],
     /// The radiosity of the sides it shows, this pass.
@@ -335,6 +337,7 @@ fn records(prep: &Prepared) -> Vec<Record> {
                 plane: prep.plane[i],
                 normal: prep.normal[i],
                 coverage: prep.coverage[i],
+                smooth: prep.smooth[i],
                 height: [prep.side_height[2 * i], prep.side_height[2 * i + 1]],
                 sent: [[0.0; 3]; 2],
             }
@@ -459,10 +462,14 @@ impl PairSweep<'_> {
                         before: NONE,
                     };
                     self.look::<MEASURE>(i, back, NONE);
-                } else if entry.plane == r.plane {
-                    // A grazing line crossing its own plane again: passed through.
+                } else if entry.plane == r.plane
+                    || (r.smooth != NONE && self.smooth_linked(entry.last, r))
+                {
+                    // A grazing line crossing its own plane again, or its own curved
+                    // surface's next voxel: passed through.
                     *link = entry.last;
                     entry.last = i;
+                    entry.plane = r.plane;
                     self.look::<MEASURE>(i, back, entry.before);
                 } else {
                     let mut k = entry.last;
@@ -500,6 +507,18 @@ impl PairSweep<'_> {
                 }
             }
         }
+    }
+
+    /// Whether record `r`, met next on a line, continues the run of the line's last voxel
+    /// `last` on one curved smooth surface (see [`crate::solver::smooth_link`]).
+    #[inline]
+    fn smooth_linked(&self, last: u32, r: &Record) -> bool {
+        let q = &self.records[last as usize];
+        let d = self.frame.d;
+        crate::solver::smooth_link(
+            (q.smooth, q.pos[d] as u32, q.normal),
+            (r.smooth, r.pos[d] as u32, r.normal),
+        )
     }
 
     /// Voxel `i`, on one of this block's lines, gathers along `view` from voxel `seen`
@@ -654,9 +673,10 @@ impl Entry {
     };
 
     /// Meet voxel `i` of plane `plane` on this line in sweep `stamp`: returns the voxel it
-    /// sees back along the line (the last one not of its own plane), or `NONE`.
+    /// sees back along the line (the last one before its run), or `NONE`. `linked(last)`
+    /// tells whether `i` continues the run of the line's last voxel though of another plane.
     #[inline]
-    fn step(&mut self, stamp: u32, plane: u32, i: u32) -> u32 {
+    fn step(&mut self, stamp: u32, plane: u32, i: u32, linked: impl FnOnce(u32) -> bool) -> u32 {
         if self.stamp != stamp {
             *self = Entry {
                 stamp,
@@ -666,15 +686,12 @@ impl Entry {
             };
             return NONE;
         }
-        let seen = if self.plane == plane {
-            self.before
-        } else {
-            self.last
-        };
-        if self.plane != plane {
+        let continues = self.plane == plane || linked(self.last);
+        let seen = if continues { self.before } else { self.last };
+        if !continues {
             self.before = self.last;
-            self.plane = plane;
         }
+        self.plane = plane;
         self.last = i;
         seen
     }
@@ -748,7 +765,9 @@ impl Sweeper {
                 let p = prep.pos[i];
                 let ke = (p[frame.e] as i64 - oe - e0) as usize;
                 let kf = (p[frame.f] as i64 - of - f0) as usize;
-                let seen = self.table[ke * width + kf].step(stamp, prep.plane[i], i as u32);
+                let linked =
+                    |last: u32| prep.smooth[i] != NONE && prep.linked(last as usize, i, frame.d);
+                let seen = self.table[ke * width + kf].step(stamp, prep.plane[i], i as u32, linked);
                 let Some((side, cos)) = prep.receiving(i, view) else {
                     continue;
                 };

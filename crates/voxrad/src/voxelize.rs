@@ -28,6 +28,8 @@ use crate::{Error, Result};
 pub const NO_MATERIAL: u32 = u32::MAX;
 
 const NO_PROXY: u32 = u32::MAX;
+/// No curved smooth surface (see [`VoxelScene::smooth_surface`]).
+const NO_SURFACE: u32 = u32::MAX;
 
 /// Largest accepted resolution (voxels along the longest side).
 pub const MAX_RESOLUTION: u32 = 16_384;
@@ -209,6 +211,9 @@ pub struct VoxelScene {
     back_height: Vec<f32>,
     /// Edge voxels: every surface through them.
     edges: HashMap<u32, Vec<EdgeSurface>>,
+    /// Per voxel: the curved smooth surface it lies on (see [`VoxelScene::smooth_surface`]),
+    /// or `NO_SURFACE`.
+    smooth: Vec<u32>,
 }
 
 impl VoxelScene {
@@ -238,6 +243,7 @@ impl VoxelScene {
             height: vec![0.0; n],
             back_height: vec![0.0; n],
             edges: HashMap::new(),
+            smooth: vec![NO_SURFACE; n],
         }
     }
 
@@ -269,6 +275,7 @@ impl VoxelScene {
             Vec::with_capacity(n),
         );
         let (mut coverage, mut proxy) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut smooth = Vec::with_capacity(n);
         let mut extra = surface.into_iter().peekable();
         let mut own = 0..self.voxels.len();
         let mut next_own = own.next();
@@ -291,6 +298,7 @@ impl VoxelScene {
                 back_height.push(e.back_height);
                 coverage.push(1.0);
                 proxy.push(NO_PROXY);
+                smooth.push(NO_SURFACE);
             } else {
                 let i = next_own.expect("checked");
                 next_own = own.next();
@@ -303,6 +311,7 @@ impl VoxelScene {
                 back_height.push(self.back_height[i]);
                 coverage.push(self.coverage[i]);
                 proxy.push(self.proxy[i]);
+                smooth.push(self.smooth[i]);
             }
         }
         let moved = |p: u32| {
@@ -333,6 +342,7 @@ impl VoxelScene {
         vs.coverage = coverage;
         vs.proxy = proxy;
         vs.edges = edges;
+        vs.smooth = smooth;
         vs
     }
 
@@ -383,6 +393,19 @@ impl VoxelScene {
 
     /// For a voxel where non-parallel surfaces meet, each surface's (normal, signed distance
     /// of the voxel centre to its plane).
+    /// The curved smooth surface voxel `i` lies on, if any: an id shared by the voxels of
+    /// one connected piece of a mesh whose neighbouring triangles meet at less than 40
+    /// degrees and are not all in one plane. Edge and backing voxels lie on none.
+    ///
+    /// Every triangle of a curved mesh is its own plane, so a grazing line from one of its
+    /// voxels meets the surface's next voxels, a voxel thick, and the voxel would shadow
+    /// itself (a convex body in a furnace lost half its light). Lines pass through such
+    /// neighbours, as they pass through a plane's own voxels: see the solver's `linked`.
+    pub fn smooth_surface(&self, i: usize) -> Option<u32> {
+        let s = self.smooth[i];
+        (s != NO_SURFACE).then_some(s)
+    }
+
     pub fn edge_surfaces(&self, i: usize) -> Option<&[EdgeSurface]> {
         self.edges.get(&(i as u32)).map(Vec::as_slice)
     }
@@ -531,6 +554,7 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
         .filter_map(|t| GridTriangle::new(t, &grid))
         .collect();
     let planes = plane_ids(&tris);
+    let smooth_ids = smooth_surface_ids(&tris, &planes);
 
     // Surface claims: every (voxel, triangle) whose closed cube and triangle meet.
     let mut claims: Vec<(u64, Claim)> = Vec::new();
@@ -601,6 +625,8 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
     let mut height = Vec::new();
     let mut back_height = Vec::new();
     let mut needs_proxy = Vec::new();
+    let mut smooth = Vec::new();
+    let mut owner_smooth = Vec::new();
     // Edge voxels: (voxel, [(normal, height, plane)] of each surface through it).
     type EdgeClaims = Vec<(Vec3, f32, u32, f32)>;
     let mut edges: Vec<(u32, EdgeClaims)> = Vec::new();
@@ -625,7 +651,16 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
             _ => -h as f32,
         });
         let edge = on_an_edge(group, &tris);
-        needs_proxy.push(group.iter().all(|c| c.1.backing) || edge);
+        let backing = group.iter().all(|c| c.1.backing);
+        needs_proxy.push(backing || edge);
+        // A backing voxel lies inside the body: a line reaching it has crossed the
+        // surface, so it stays an occluder; so does an edge, where surfaces meet.
+        owner_smooth.push(smooth_ids[owner]);
+        smooth.push(if backing || edge {
+            NO_SURFACE
+        } else {
+            smooth_ids[owner]
+        });
         // Where surfaces meet, the voxel is not a free edge: it covers the whole line.
         coverage.push(if edge { 1.0 } else { cover(pos, group, &tris) });
         if edge {
@@ -652,6 +687,7 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
     vs.coverage = coverage;
     vs.height = height;
     vs.back_height = back_height;
+    vs.smooth = smooth;
     let owner_planes: Vec<u32> = vs.voxels.iter().map(|v| v.plane).collect();
     // An edge voxel belongs to no single plane: nobody passes through it as their own.
     let first_free = planes.iter().max().map_or(0, |m| m + 1);
@@ -670,9 +706,9 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
                     proxy: nearest_surface_voxel(
                         &vs,
                         i as usize,
-                        (plane, normal),
+                        (plane, NO_SURFACE, normal),
                         &needs_proxy,
-                        &owner_planes,
+                        (&owner_planes, &owner_smooth),
                     )
                     .map_or(NO_PROXY, |j| j as u32),
                 })
@@ -689,8 +725,9 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
     }
     for i in 0..vs.voxels.len() {
         if needs_proxy[i] {
-            let surface = (owner_planes[i], vs.voxels[i].normal);
-            vs.proxy[i] = nearest_surface_voxel(&vs, i, surface, &needs_proxy, &owner_planes)
+            let surface = (owner_planes[i], owner_smooth[i], vs.voxels[i].normal);
+            let owners = (&owner_planes[..], &owner_smooth[..]);
+            vs.proxy[i] = nearest_surface_voxel(&vs, i, surface, &needs_proxy, owners)
                 .map_or(NO_PROXY, |j| j as u32);
         }
     }
@@ -731,12 +768,15 @@ fn near_other_surface(vs: &VoxelScene, i: usize, planes: &[u32]) -> bool {
 /// The surface voxel of `plane`, front along `normal`, that a proxied voxel `i` shows: among the nearest voxels of it that
 /// need no proxy themselves, one well inside the surface (at least a quarter of a voxel
 /// face of area), the nearest such; a voxel that merely grazes the surface would not do.
+/// On a curved smooth surface (`smooth`, not `NO_SURFACE`), whose triangles are each a
+/// plane, a voxel of the same smooth surface with a normal within 30 degrees will do too:
+/// the triangle's own plane may have no voxel within reach.
 fn nearest_surface_voxel(
     vs: &VoxelScene,
     i: usize,
-    (plane, normal): (u32, Vec3),
+    (plane, smooth, normal): (u32, u32, Vec3),
     needs_proxy: &[bool],
-    planes: &[u32],
+    (planes, smooths): (&[u32], &[u32]),
 ) -> Option<usize> {
     let p = vs.voxels[i].pos.map(|c| c as i64);
     let full = (vs.grid.voxel_size * vs.grid.voxel_size) as f32;
@@ -751,10 +791,10 @@ fn nearest_surface_voxel(
                     };
                     // Same plane and same orientation: the two faces of a slab thinner
                     // than a voxel share a plane but not a front.
-                    if needs_proxy[j]
-                        || planes[j] != plane
-                        || vs.voxels[j].normal.dot(normal) <= 0.0
-                    {
+                    let n = vs.voxels[j].normal.dot(normal);
+                    let same = (planes[j] == plane && n > 0.0)
+                        || (smooth != NO_SURFACE && smooths[j] == smooth && n >= 0.866);
+                    if needs_proxy[j] || !same {
                         continue;
                     }
                     let d2 = dx * dx + dy * dy + dz * dz;
@@ -912,6 +952,58 @@ fn neighbours(p: [u32; 3]) -> impl Iterator<Item = [i64; 3]> {
                 .map(move |dz| [p[0] + dx, p[1] + dy, p[2] + dz])
         })
     })
+}
+
+/// Curved smooth surface id per triangle (`NO_SURFACE` for none): the connected pieces of
+/// triangles sharing an edge (vertices welded by position) across which the normal turns
+/// by less than [`CREASE`], except the pieces that lie in one plane, which the plane ids
+/// already pass through.
+fn smooth_surface_ids(tris: &[GridTriangle], planes: &[u32]) -> Vec<u32> {
+    let mut parent: Vec<u32> = (0..tris.len() as u32).collect();
+    fn root(parent: &mut [u32], mut a: u32) -> u32 {
+        while parent[a as usize] != a {
+            let up = parent[parent[a as usize] as usize];
+            parent[a as usize] = up;
+            a = up;
+        }
+        a
+    }
+    let mut vertices: HashMap<[u64; 3], u32> = HashMap::new();
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    for (ti, t) in tris.iter().enumerate() {
+        let ids = t.v.map(|v| {
+            let next = vertices.len() as u32;
+            *vertices
+                .entry([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()])
+                .or_insert(next)
+        });
+        for k in 0..3 {
+            let (a, b) = (ids[k], ids[(k + 1) % 3]);
+            if a == b {
+                continue;
+            }
+            let other = *edges.entry((a.min(b), a.max(b))).or_insert(ti as u32);
+            if other != ti as u32 && tris[other as usize].normal.dot(t.normal) >= CREASE {
+                let (ra, rb) = (root(&mut parent, other), root(&mut parent, ti as u32));
+                parent[ra.max(rb) as usize] = ra.min(rb);
+            }
+        }
+    }
+    let roots: Vec<u32> = (0..tris.len() as u32)
+        .map(|t| root(&mut parent, t))
+        .collect();
+    // A piece is curved when its triangles lie in more than one plane.
+    let mut first_plane: HashMap<u32, (u32, bool)> = HashMap::new();
+    for (t, &r) in roots.iter().enumerate() {
+        let entry = first_plane.entry(r).or_insert((planes[t], false));
+        if entry.0 != planes[t] {
+            entry.1 = true;
+        }
+    }
+    roots
+        .iter()
+        .map(|r| if first_plane[r].1 { *r } else { NO_SURFACE })
+        .collect()
 }
 
 /// Plane id per triangle: coplanar triangles (either orientation) share one.
@@ -1238,6 +1330,51 @@ mod tests {
         let m = s.add_material("white", [0.5; 3], [0.0; 3]);
         s.add_quad(v, m, two_sided);
         s
+    }
+
+    #[test]
+    fn only_curved_pieces_are_smooth_surfaces() {
+        let mut s = Scene::new("t");
+        let m = s.add_material("white", [0.5; 3], [0.0; 3]);
+        // A quarter cylinder of nine strips, 10 degrees apart: one curved smooth surface.
+        let arc = |k: u32| {
+            let a = f64::from(k) * std::f64::consts::FRAC_PI_2 / 9.0;
+            DVec3::new(0.5 + 0.4 * a.cos(), 0.1 + 0.4 * a.sin(), 0.0)
+        };
+        for k in 0..9 {
+            let (a, b) = (arc(k), arc(k + 1));
+            s.add_quad([a, a + DVec3::Z, b + DVec3::Z, b], m, false);
+        }
+        // A box (faces at 90 degrees) and a lone quad: flat pieces, no smooth surface.
+        s.add_box(DVec3::new(0.0, 0.6, 0.2), DVec3::new(0.3, 0.9, 0.5), m);
+        s.add_quad(
+            [
+                DVec3::new(0.0, 0.0, 0.7),
+                DVec3::new(0.3, 0.0, 0.7),
+                DVec3::new(0.3, 0.0, 1.0),
+                DVec3::new(0.0, 0.0, 1.0),
+            ],
+            m,
+            false,
+        );
+        let vs = voxelize(&s, 32).unwrap();
+        let h = vs.grid.voxel_size;
+        let mut ids = HashSet::new();
+        let (mut curved, mut flat) = (0, 0);
+        for (i, v) in vs.voxels.iter().enumerate() {
+            let c = vs.grid.origin + (DVec3::from(v.pos.map(f64::from)) + 0.5) * h;
+            let on_arc = ((c - DVec3::new(0.5, 0.1, c.z)).length() - 0.4).abs() < 1.5 * h;
+            let id = vs.smooth_surface(i);
+            if on_arc && vs.proxy(i).is_none() && c.x > 0.5 + h && c.y > 0.1 + h {
+                ids.insert(id.expect("a voxel of the curved strip"));
+                curved += 1;
+            } else if !on_arc {
+                assert_eq!(id, None, "flat voxel at {c}");
+                flat += 1;
+            }
+        }
+        assert_eq!(ids.len(), 1, "one surface: {ids:?}");
+        assert!(curved > 100 && flat > 100, "{curved} curved, {flat} flat");
     }
 
     #[test]

@@ -23,6 +23,8 @@ enum Shape {
     Triangle([DVec3; 3], bool),
     Quad(DVec3, DVec3, DVec3, bool),
     Box(DVec3, DVec3),
+    /// A curved closed mesh: lines pass through its linked voxels.
+    Ball(DVec3, f64, bool),
 }
 
 fn shape() -> impl Strategy<Value = Shape> {
@@ -36,6 +38,7 @@ fn shape() -> impl Strategy<Value = Shape> {
             two
         )),
         (point(), point()).prop_map(|(a, b)| Shape::Box(a.min(b), a.max(b) + 0.05)),
+        (point(), 0.1f64..0.45, any::<bool>()).prop_map(|(c, r, inward)| Shape::Ball(c, r, inward)),
     ]
 }
 
@@ -71,6 +74,9 @@ fn scene() -> impl Strategy<Value = Scene> {
                     Shape::Triangle(v, two) => s.add_triangle(v, m, two),
                     Shape::Quad(o, a, b, two) => s.add_quad([o, o + a, o + a + b, o + b], m, two),
                     Shape::Box(lo, hi) => s.add_box(lo, hi, m),
+                    Shape::Ball(c, r, inward) => {
+                        common::add_icosphere(&mut s, (c, r), 2, m, inward)
+                    }
                 }
             }
             s
@@ -134,6 +140,42 @@ proptest! {
                 prop_assert!((x[c] - y[c]).abs() <= tol * scale, "irradiance {} vs {}", x[c], y[c]);
             }
         }
+    }
+}
+
+/// Curved meshes large enough for their voxels to lie on smooth surfaces (random scenes
+/// are mostly too coarse): the sweep's runs through linked voxels against the reference's
+/// walk, plain and with conserve (a scatter), and with the direct scheme.
+#[test]
+fn curved_meshes_agree_with_reference() {
+    let mut s = Scene::new("balls");
+    let white = s.add_material("white", [0.7; 3], [0.0; 3]);
+    let lamp = s.add_material("lamp", [0.5; 3], [20.0; 3]);
+    common::add_closed_cube(&mut s, |_| white);
+    let under_ceiling = common::square(DVec3::new(0.5, 0.9, 0.5), -DVec3::Y, 0.2);
+    s.add_quad(under_ceiling, lamp, false);
+    common::add_icosphere(&mut s, (DVec3::new(0.35, 0.4, 0.5), 0.22), 3, white, false);
+    common::add_icosphere(&mut s, (DVec3::new(0.7, 0.6, 0.45), 0.2), 3, white, true);
+    let vs = voxelize(&s, 28).unwrap();
+    let smooth = (0..vs.voxels.len())
+        .filter(|&i| vs.smooth_surface(i).is_some())
+        .count();
+    assert!(smooth > 1000, "{smooth} voxels on smooth surfaces");
+    for (conserve, scheme) in [
+        (false, Scheme::Plain),
+        (true, Scheme::Plain),
+        (false, Scheme::Direct),
+    ] {
+        let opts = SolveOptions {
+            conserve,
+            scheme,
+            ..SolveOptions::new(200, 2)
+        };
+        let fast = solve(&vs, &opts, &NoProgress).unwrap();
+        let slow = solve_reference(&vs, &opts).unwrap();
+        assert_eq!(fast.shadow_rays > 0, scheme == Scheme::Direct);
+        let tol = if conserve { 3e-4 } else { 1e-5 };
+        assert_close(&vs, &fast, &slow, tol).unwrap();
     }
 }
 

@@ -170,3 +170,76 @@ pub fn mean_irradiance_channel(vs: &VoxelScene, sol: &Solution, material: u32, c
     }
     sum / area
 }
+
+/// A sphere of centre `c` and radius `r`: the icosahedron subdivided `levels` times
+/// (20 x 4^levels triangles, vertices shared exactly), lit outside, or inside when
+/// `inward`. A closed curved mesh, every triangle its own plane.
+pub fn add_icosphere(
+    scene: &mut Scene,
+    (c, r): (DVec3, f64),
+    levels: u32,
+    material: u32,
+    inward: bool,
+) {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut v: Vec<DVec3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|p| DVec3::from(*p).normalize())
+    .collect();
+    let mut faces: Vec<[usize; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut middle = std::collections::HashMap::new();
+        let mut mid = |a: usize, b: usize, v: &mut Vec<DVec3>| {
+            *middle.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                v.push((v[a] + v[b]).normalize());
+                v.len() - 1
+            })
+        };
+        faces = faces
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let (ab, bc, ca) = (mid(a, b, &mut v), mid(b, c, &mut v), mid(c, a, &mut v));
+                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    for [a, b, d] in faces {
+        let [a, b, d] = [a, b, d].map(|k| c + v[k] * r);
+        let tri = if inward { [a, d, b] } else { [a, b, d] };
+        scene.add_triangle(tri, material, false);
+    }
+}

@@ -1,0 +1,144 @@
+//! Curved meshes: every triangle is its own plane, yet a smooth surface must not shadow
+//! itself, and passing lines through it must not let light through a closed wall.
+
+mod common;
+
+use common::{add_closed_cube, add_icosphere};
+use glam::DVec3;
+use voxrad::scene::Scene;
+use voxrad::solver::{Scheme, Solution, SolveOptions};
+use voxrad::voxelize::VoxelScene;
+
+const RESOLUTION: u32 = 64;
+const CENTRE: DVec3 = DVec3::splat(0.5);
+
+/// Irradiance (channel 0) of every side of `material` that carries area: the surface
+/// voxels, not the backings that only block.
+fn irradiances(vs: &VoxelScene, sol: &Solution, material: u32) -> Vec<f32> {
+    let mut out = Vec::new();
+    for (i, v) in vs.voxels.iter().enumerate() {
+        for s in 0..2 {
+            if v.material[s] == material && v.area[s] > 0.0 {
+                out.push(sol.irradiance[2 * i + s][0]);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn convex_mesh_in_a_furnace_sees_only_the_room() {
+    // Black walls emitting 1 all round: every direction from a convex body meets a wall,
+    // so its irradiance is exactly 1 everywhere. Before the lines passed through a curved
+    // surface's own voxels, the sphere's sides gathered 0.5 on average, some nothing.
+    let mut s = Scene::new("sphere in a furnace");
+    let wall = s.add_material("wall", [0.0; 3], [1.0; 3]);
+    let grey = s.add_material("grey", [0.5; 3], [0.0; 3]);
+    add_closed_cube(&mut s, |_| wall);
+    add_icosphere(&mut s, (CENTRE, 0.25), 4, grey, false);
+    let (vs, sol) = common::run(&s, RESOLUTION, 2000, 1);
+    let h = irradiances(&vs, &sol, grey);
+    assert!(h.len() > 4000, "{} sides", h.len());
+    let mean = h.iter().map(|&x| x as f64).sum::<f64>() / h.len() as f64;
+    let min = h.iter().copied().fold(f32::INFINITY, f32::min);
+    // What is left is discretisation: a receiver's line starts at its voxel's centre,
+    // up to a voxel under the surface, and may graze the body for a few voxels.
+    assert!((mean - 1.0).abs() < 0.015, "mean irradiance {mean}");
+    assert!(min > 0.85, "least irradiance {min}");
+}
+
+/// A sphere whose wall is two voxels thick (an outer surface lit outside, an inner one lit
+/// inside), with the room's light outside it.
+fn hollow_sphere(scheme: Scheme) -> (Scene, u32, SolveOptions) {
+    let mut s = Scene::new("hollow sphere");
+    let white = s.add_material("white", [0.7; 3], [0.0; 3]);
+    let inside = s.add_material("inside", [0.7; 3], [0.0; 3]);
+    let r = 0.25;
+    add_icosphere(&mut s, (CENTRE, r), 4, white, false);
+    add_icosphere(
+        &mut s,
+        (CENTRE, r - 2.0 / RESOLUTION as f64),
+        4,
+        inside,
+        true,
+    );
+    match scheme {
+        Scheme::Plain => {
+            // Every wall emits: the lines carry all the light.
+            let wall = s.add_material("wall", [0.5; 3], [1.0; 3]);
+            add_closed_cube(&mut s, |_| wall);
+        }
+        Scheme::Direct => {
+            // A small lamp under the ceiling: its light goes by shadow rays, the
+            // reflected light by the lines.
+            let lamp = s.add_material("lamp", [0.5; 3], [20.0; 3]);
+            add_closed_cube(&mut s, |_| white);
+            s.add_quad(
+                common::square(DVec3::new(0.5, 0.95, 0.5), -DVec3::Y, 0.2),
+                lamp,
+                false,
+            );
+        }
+    }
+    let options = SolveOptions {
+        scheme,
+        ..SolveOptions::new(1000, 4)
+    };
+    (s, inside, options)
+}
+
+#[test]
+fn hollow_curved_wall_keeps_its_inside_dark() {
+    for scheme in [Scheme::Plain, Scheme::Direct] {
+        let (s, inside, options) = hollow_sphere(scheme);
+        let (vs, sol) = common::run_with(&s, RESOLUTION, options);
+        assert_eq!(sol.bounces, 4, "{scheme:?}");
+        assert_eq!(sol.shadow_rays > 0, scheme == Scheme::Direct, "{scheme:?}");
+        let h = irradiances(&vs, &sol, inside);
+        assert!(h.len() > 2000, "{scheme:?}: {} sides", h.len());
+        let max = h.iter().copied().fold(0.0f32, f32::max);
+        assert!(
+            max == 0.0,
+            "{scheme:?}: light inside the closed sphere: {max}"
+        );
+        // And the outside is lit: the wall is seen, not merely everything dark.
+        let outside = irradiances(&vs, &sol, 0);
+        let lit = outside.iter().filter(|&&x| x > 0.0).count();
+        assert!(
+            lit > outside.len() / 2,
+            "{scheme:?}: {lit} of {}",
+            outside.len()
+        );
+    }
+}
+
+#[test]
+fn open_bowl_sees_nothing_below_its_rim() {
+    // A one-sided hemispherical bowl, lit inside, over an emitting floor, the other
+    // walls black: from inside the bowl only what lies above the rim's plane is seen,
+    // and that is black. Lines through the bowl's own curved voxels must not reach the
+    // floor. What little arrives comes through the free rim, whose voxels are partly
+    // transparent (their coverage) so that a surface's edge does not dilate it.
+    let mut s = Scene::new("bowl");
+    let black = s.add_material("black", [0.0; 3], [0.0; 3]);
+    let floor = s.add_material("floor", [0.0; 3], [1.0; 3]);
+    let bowl = s.add_material("bowl", [0.5; 3], [0.0; 3]);
+    add_closed_cube(&mut s, |n| if n == DVec3::Y { floor } else { black });
+    let mut sphere = Scene::new("sphere");
+    add_icosphere(&mut sphere, (CENTRE, 0.25), 4, bowl, true);
+    for t in &sphere.triangles {
+        if t.vertices.iter().all(|v| v.y <= 0.5 + 1e-9) {
+            s.add_triangle(t.vertices, bowl, false);
+        }
+    }
+    let (vs, sol) = common::run(&s, RESOLUTION, 2000, 1);
+    let h = irradiances(&vs, &sol, bowl);
+    assert!(h.len() > 1500, "{} sides", h.len());
+    let max = h.iter().copied().fold(0.0f32, f32::max);
+    let mean = h.iter().map(|&x| x as f64).sum::<f64>() / h.len() as f64;
+    assert!(
+        max < 0.01,
+        "the floor's light reached the bowl's inside: {max}"
+    );
+    assert!(mean < 1e-4, "mean irradiance inside the bowl {mean}");
+}
