@@ -332,6 +332,11 @@ impl Blockers {
         if scene.occluders.is_empty() {
             return Blockers::Voxels(Occupancy::new(prep, scene.grid.dims));
         }
+        Blockers::Triangles(Blockers::triangles(scene))
+    }
+
+    /// The hierarchy over the scene's triangles, in grid units.
+    fn triangles(scene: &VoxelScene) -> Bvh {
         let grid = &scene.grid;
         let in_grid: Vec<_> = scene
             .occluders
@@ -341,7 +346,7 @@ impl Blockers {
                 ..*t
             })
             .collect();
-        Blockers::Triangles(Bvh::new(&in_grid))
+        Bvh::new(&in_grid)
     }
 
     /// Whether the segment from `a` on side `from` (of voxel `from / 2`, normal `n`) to
@@ -354,19 +359,168 @@ impl Blockers {
     ) -> bool {
         match self {
             Blockers::Voxels(occ) => visible(prep, occ, (a, from / 2), (b, to)),
-            Blockers::Triangles(bvh) => {
-                // The receiving point is its voxel's centre moved onto the plane of the
-                // triangle that owns the voxel; on a curved mesh that plane can dip under
-                // the neighbouring triangles by a few hundredths of a voxel. A twentieth of
-                // a voxel out along the normal the ray starts in front of them (half a
-                // voxel visibly lifted deep penumbras: the eye rises over the occluder);
-                // it stops a hundredth of a voxel short of the emitter's surface.
-                let start = (a + n * 0.05).as_dvec3();
-                let d = b.as_dvec3() - start;
-                let margin = 0.01 / d.length();
-                !bvh.occluded(start, d, 0.0, 1.0 - margin)
+            Blockers::Triangles(bvh) => clear_of_triangles(bvh, (a, n), b),
+        }
+    }
+}
+
+/// Emitting patches and their power's running sum: what the shadow rays aim at.
+struct Lights {
+    emitters: Vec<Emitter>,
+    cdf: Vec<f64>,
+    total: f64,
+    /// Scene units squared per grid unit squared.
+    h2: f32,
+}
+
+impl Lights {
+    fn new(emitters: Vec<Emitter>, voxel_size: f64) -> Lights {
+        let mut cdf = Vec::with_capacity(emitters.len());
+        let mut total = 0.0f64;
+        for e in &emitters {
+            total += Lights::weight(e);
+            cdf.push(total);
+        }
+        Lights {
+            emitters,
+            cdf,
+            total,
+            h2: (voxel_size * voxel_size) as f32,
+        }
+    }
+
+    fn weight(e: &Emitter) -> f64 {
+        e.area as f64 * e.emission.iter().map(|&c| c as f64).sum::<f64>()
+    }
+
+    /// The irradiance at `a` (grid units) on a surface of normal `n`, from `samples` rays
+    /// stratified over the power and jittered by `key`. Rays at the receiver's own voxel
+    /// `own` are skipped; `free(point, emitter voxel)` tells whether the way from `a` to
+    /// `point` is clear.
+    fn gather(
+        &self,
+        (a, n): (Vec3, Vec3),
+        (key, samples): (usize, u32),
+        own: Option<u32>,
+        free: impl Fn(Vec3, u32) -> bool,
+    ) -> [f64; 3] {
+        let emitters = &self.emitters;
+        let mut h = [0.0f64; 3];
+        for j in 0..samples {
+            let u = (j as f64 + jitter(key, j)) / samples as f64 * self.total;
+            let e = &emitters[self
+                .cdf
+                .partition_point(|&c| c <= u)
+                .min(emitters.len() - 1)];
+            if Some(e.voxel) == own {
+                continue;
+            }
+            let point = match e.triangle {
+                // A uniform point of the piece, folded into it from the square.
+                Some([p0, p1, p2]) => {
+                    let (mut u, mut v) = (
+                        jitter(key, j ^ 0x4000_0000) as f32,
+                        jitter(key, j ^ 0x8000_0000) as f32,
+                    );
+                    if u + v > 1.0 {
+                        (u, v) = (1.0 - u, 1.0 - v);
+                    }
+                    p0 + (p1 - p0) * u + (p2 - p0) * v
+                }
+                None => e.point,
+            };
+            let d = point - a;
+            let r2 = d.length_squared();
+            if r2 <= 0.0 {
+                continue;
+            }
+            let r = r2.sqrt();
+            let mut cos_e = -e.normal.dot(d) / r;
+            if e.two_sided {
+                cos_e = cos_e.abs();
+            }
+            let cos_r = n.dot(d) / r;
+            if cos_r <= 0.0 || cos_e <= 0.0 || !free(point, e.voxel) {
+                continue;
+            }
+            let form = e.area * cos_r * cos_e / (std::f32::consts::PI * r2 * self.h2 + e.area);
+            // One sample stands for total / weight(e) of this emitter's power.
+            let scale = form as f64 * self.total / (Lights::weight(e) * samples as f64);
+            for (h, e) in h.iter_mut().zip(e.emission) {
+                *h += e as f64 * scale;
             }
         }
+        h
+    }
+}
+
+/// Whether the segment from `a` (on a surface of normal `n`) to `b` misses the triangles.
+fn clear_of_triangles(bvh: &Bvh, (a, n): (Vec3, Vec3), b: Vec3) -> bool {
+    // The receiving point is its voxel's centre moved onto the plane of the triangle that
+    // owns the voxel; on a curved mesh that plane can dip under the neighbouring
+    // triangles by a few hundredths of a voxel. A twentieth of a voxel out along the
+    // normal the ray starts in front of them (half a voxel visibly lifted deep penumbras:
+    // the eye rises over the occluder); it stops a hundredth of a voxel short of the
+    // emitter's surface.
+    let start = (a + n * 0.05).as_dvec3();
+    let d = b.as_dvec3() - start;
+    let margin = 0.01 / d.length();
+    !bvh.occluded(start, d, 0.0, 1.0 - margin)
+}
+
+/// Exact direct light at any point of a scene made of triangles, for the renderer: the
+/// same lights and estimator as the solve's shadow rays, at the point a camera ray hits
+/// rather than at a voxel's surface point.
+pub(crate) struct ExactDirect {
+    lights: Lights,
+    /// The scene's triangles in grid units.
+    bvh: Bvh,
+    grid: crate::voxelize::Grid,
+}
+
+impl ExactDirect {
+    /// For `scene` when its small emitters' light went by shadow rays against its
+    /// triangles (`solution.direct` holds each side's share); `None` otherwise.
+    pub(crate) fn new(scene: &VoxelScene, solution: &crate::solver::Solution) -> Option<Self> {
+        if scene.occluders.is_empty()
+            || solution.direct.is_empty()
+            || solution.direct.len() != solution.radiosity.len()
+        {
+            return None;
+        }
+        let emitting_sides = (0..scene.voxels.len())
+            .flat_map(|i| [(i, 0), (i, 1)])
+            .filter(|&(i, s)| {
+                scene.voxels[i].area[s] > 0.0
+                    && scene
+                        .side_material(i, s)
+                        .is_some_and(|m| m.emission.iter().any(|&c| c > 0.0))
+            })
+            .count();
+        let max_pieces = PIECES_PER_SIDE * emitting_sides + EXTRA_PIECES;
+        let pieces = triangle_emitters(scene, max_pieces).filter(|p| !p.is_empty())?;
+        Some(ExactDirect {
+            lights: Lights::new(pieces, scene.grid.voxel_size),
+            bvh: Blockers::triangles(scene),
+            grid: scene.grid,
+        })
+    }
+
+    /// The irradiance at `point` (scene units) of a surface facing `normal`, from
+    /// `samples` rays jittered by `key`.
+    pub(crate) fn irradiance(
+        &self,
+        (point, normal): (glam::DVec3, glam::DVec3),
+        key: usize,
+        samples: u32,
+    ) -> [f32; 3] {
+        let a = self.grid.to_grid(point).as_vec3();
+        let n = normal.as_vec3();
+        self.lights
+            .gather((a, n), (key, samples.max(1)), None, |b, _| {
+                clear_of_triangles(&self.bvh, (a, n), b)
+            })
+            .map(|x| x as f32)
     }
 }
 
@@ -387,16 +541,8 @@ pub(crate) fn direct_irradiance(
             emitters = pieces;
         }
     }
-    let voxel_size = scene.grid.voxel_size;
-    let weight = |e: &Emitter| e.area as f64 * e.emission.iter().map(|&c| c as f64).sum::<f64>();
-    let mut cdf = Vec::with_capacity(emitters.len());
-    let mut total = 0.0f64;
-    for e in &emitters {
-        total += weight(e);
-        cdf.push(total);
-    }
+    let lights = Lights::new(emitters, scene.grid.voxel_size);
     let samples = samples.max(1);
-    let h2 = (voxel_size * voxel_size) as f32;
     let n = prep.pos.len();
     let units = work_units(samples);
     let per_side: Vec<[[f32; 3]; 2]> = (0..n)
@@ -410,52 +556,10 @@ pub(crate) fn direct_irradiance(
                 }
                 let n_k = side_normal(prep, k);
                 let a = surface_point(prep, k);
-                let mut h = [0.0f64; 3];
-                for j in 0..samples {
-                    let u = (j as f64 + jitter(k, j)) / samples as f64 * total;
-                    let e = &emitters[cdf.partition_point(|&c| c <= u).min(emitters.len() - 1)];
-                    if e.voxel as usize == i {
-                        continue;
-                    }
-                    let point = match e.triangle {
-                        // A uniform point of the piece, folded into it from the square.
-                        Some([p0, p1, p2]) => {
-                            let (mut u, mut v) = (
-                                jitter(k, j ^ 0x4000_0000) as f32,
-                                jitter(k, j ^ 0x8000_0000) as f32,
-                            );
-                            if u + v > 1.0 {
-                                (u, v) = (1.0 - u, 1.0 - v);
-                            }
-                            p0 + (p1 - p0) * u + (p2 - p0) * v
-                        }
-                        None => e.point,
-                    };
-                    let d = point - a;
-                    let r2 = d.length_squared();
-                    if r2 <= 0.0 {
-                        continue;
-                    }
-                    let r = r2.sqrt();
-                    let mut cos_e = -e.normal.dot(d) / r;
-                    if e.two_sided {
-                        cos_e = cos_e.abs();
-                    }
-                    let cos_r = n_k.dot(d) / r;
-                    if cos_r <= 0.0 || cos_e <= 0.0 {
-                        continue;
-                    }
-                    if !blockers.free(prep, (a, n_k, k), (point, e.voxel as usize)) {
-                        continue;
-                    }
-                    let form = e.area * cos_r * cos_e / (std::f32::consts::PI * r2 * h2 + e.area);
-                    // One sample stands for total / weight(e) of this emitter's power.
-                    let scale = form as f64 * total / (weight(e) * samples as f64);
-                    for (h, e) in h.iter_mut().zip(e.emission) {
-                        *h += e as f64 * scale;
-                    }
-                }
-                h.map(|x| x as f32)
+                let free = |b: Vec3, to: u32| blockers.free(prep, (a, n_k, k), (b, to as usize));
+                lights
+                    .gather((a, n_k), (k, samples), Some(i as u32), free)
+                    .map(|x| x as f32)
             });
             // This voxel's share of the work, rounded so that the shares add up exactly.
             let share = units * (i as u64 + 1) / n as u64 - units * i as u64 / n as u64;

@@ -76,7 +76,11 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                 },
             )
     };
-    iterate(&prep, options, dirs.len(), &mut pass, SolveHooks::default())
+    let solution = iterate(&prep, options, dirs.len(), &mut pass, SolveHooks::default())?;
+    Ok(Solution {
+        direct: std::mem::take(&mut prep.direct),
+        ..solution
+    })
 }
 
 /// The first voxel met from voxel `i` along the discrete line of direction `sigma`, not

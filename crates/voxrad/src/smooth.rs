@@ -19,6 +19,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 pub use crate::bvh::{Bvh, Hit};
+use crate::direct::ExactDirect;
 use crate::export::surface_radiosity;
 use crate::render::{CameraBasis, Image, RenderOptions, shade};
 use crate::scene::{Camera, Scene};
@@ -67,6 +68,13 @@ pub struct ImageOptions {
 const REFINE_CONTRAST: f32 = 0.25;
 const REFINE: u32 = 16;
 const REFINED_SAMPLES: u32 = 256;
+
+/// A pixel of the smooth look recomputes the direct light with this many times the solve's
+/// shadow rays per side, shared among its samples: a voxel side's estimate is averaged
+/// with its neighbours' by the interpolation, a pixel's is not. Four times as many halved
+/// the noise's share of the Cornell box's image error (2.5 % to 2.0 %) for 0.1 s; sixteen
+/// times gained 0.05 % more for 4 s.
+const PIXEL_RAYS: u32 = 4;
 
 /// Interpolation radius (voxels) of the smooth look: wide enough that a point between
 /// voxel centres always has several neighbours on its surface, narrow enough that light
@@ -122,6 +130,25 @@ pub fn render_image(
         Look::Smooth => Some(Bvh::new(&scene.triangles)),
         Look::Voxels => None,
     };
+    // Where the solve gathered small emitters' light by shadow rays, the smooth look
+    // recomputes it where each camera ray lands: the voxels then give only the rest,
+    // `B - rho H_direct`, which varies slowly, and shadows and the shading of curved
+    // surfaces come out as sharp as the triangles.
+    let exact = bvh
+        .as_ref()
+        .and_then(|_| ExactDirect::new(voxels, solution));
+    let without_direct;
+    let shown = match &exact {
+        Some(_) => {
+            without_direct = Solution {
+                radiosity: reflected_only(voxels, solution),
+                ..Solution::default()
+            };
+            &without_direct
+        }
+        None => solution,
+    };
+    let width_px = width as usize;
     let offsets = subpixel_offsets(options.samples);
     // Pixels across a high-contrast edge (a lamp's rim is a hundred times brighter than
     // the ceiling around it) are resampled more finely.
@@ -132,10 +159,17 @@ pub fn render_image(
     let sample = |x: usize, y: usize, offsets: &[(f64, f64)]| {
         let mut sum = [0.0f32; 3];
         let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
-        for &(dx, dy) in offsets {
+        let rays = (PIXEL_RAYS * solution.shadow_rays)
+            .div_ceil(offsets.len() as u32)
+            .max(1);
+        for (k, &(dx, dy)) in offsets.iter().enumerate() {
             let dir = basis.ray_through(x as f64 + dx, y as f64 + dy);
+            let key = (y * width_px + x) * (REFINED_SAMPLES.max(MAX_SAMPLES) as usize + 1) + k;
             let value = match &bvh {
-                Some(bvh) => shade_smooth(bvh, voxels, solution, origin, dir),
+                Some(bvh) => {
+                    let direct = exact.as_ref().map(|e| (e, key, rays));
+                    shade_smooth(bvh, voxels, shown, direct, origin, dir)
+                }
                 None => shade(voxels, solution, origin, dir),
             };
             for c in 0..3 {
@@ -203,11 +237,32 @@ pub fn render_image(
     }
 }
 
-/// Radiance seen along `origin + t dir` on the triangles, interpolated from the voxels.
+/// Per side, the radiosity less what its reflectance makes of the direct light the shadow
+/// rays gathered: emission plus reflected indirect light.
+fn reflected_only(voxels: &VoxelScene, solution: &Solution) -> Vec<[f32; 3]> {
+    solution
+        .radiosity
+        .iter()
+        .zip(&solution.direct)
+        .enumerate()
+        .map(|(k, (b, h))| {
+            let rho = voxels
+                .side_material(k / 2, k % 2)
+                .map_or([0.0; 3], |m| m.reflectance);
+            [0, 1, 2].map(|c| (b[c] - rho[c] * h[c]).max(0.0))
+        })
+        .collect()
+}
+
+/// Radiance seen along `origin + t dir` on the triangles, interpolated from the voxels,
+/// with, when `direct` is given (`(lights, key, rays)`), the direct light recomputed at
+/// the hit point by `rays` shadow rays jittered by `key` (then `solution` holds the
+/// radiosity without it, see [`reflected_only`]).
 fn shade_smooth(
     bvh: &Bvh,
     voxels: &VoxelScene,
     solution: &Solution,
+    direct: Option<(&ExactDirect, usize, u32)>,
     origin: DVec3,
     dir: DVec3,
 ) -> [f32; 3] {
@@ -224,7 +279,7 @@ fn shade_smooth(
         return [0.0; 3];
     };
     let point = origin + dir * hit.t;
-    surface_radiosity(
+    let Some(mut b) = surface_radiosity(
         voxels,
         solution,
         point,
@@ -232,8 +287,20 @@ fn shade_smooth(
         Some(triangle.material),
         SMOOTH_RADIUS,
         SMOOTH_RADIUS,
-    )
-    .map_or([0.0; 3], |b| b.map(|c| c * std::f32::consts::FRAC_1_PI))
+    ) else {
+        return [0.0; 3];
+    };
+    if let Some((lights, key, rays)) = direct {
+        let rho = voxels
+            .materials
+            .get(triangle.material as usize)
+            .map_or([0.0; 3], |m| m.reflectance);
+        let h = lights.irradiance((point, facing), key, rays);
+        for c in 0..3 {
+            b[c] += rho[c] * h[c];
+        }
+    }
+    b.map(|c| c * std::f32::consts::FRAC_1_PI)
 }
 
 #[cfg(test)]
@@ -371,6 +438,90 @@ mod tests {
     /// Regression: with 4 samples a pixel that a lamp's edge crosses near its border
     /// could miss the lamp entirely (the Cornell box's lamp rim was most of the image's
     /// error against Mitsuba): pixels that disagree with a neighbour are resampled.
+    /// Form factor from a point to a parallel rectangle `[x0, x1] x [y0, y1]` at height `c`
+    /// above it (corner decomposition of the standard corner formula).
+    fn point_to_rectangle(
+        p: (f64, f64),
+        (x0, x1): (f64, f64),
+        (y0, y1): (f64, f64),
+        c: f64,
+    ) -> f64 {
+        let corner = |a: f64, b: f64| {
+            let sign = a.signum() * b.signum();
+            let (a, b) = (a.abs(), b.abs());
+            let (ra, rb) = ((a * a + c * c).sqrt(), (b * b + c * c).sqrt());
+            sign * (a / ra * (b / ra).atan() + b / rb * (a / rb).atan())
+                / (2.0 * std::f64::consts::PI)
+        };
+        let (dx0, dx1, dy0, dy1) = (x0 - p.0, x1 - p.0, y0 - p.1, y1 - p.1);
+        corner(dx1, dy1) - corner(dx0, dy1) - corner(dx1, dy0) + corner(dx0, dy0)
+    }
+
+    #[test]
+    fn direct_light_is_exact_where_the_camera_ray_lands() {
+        // A floor under a small lamp, a wall casting a hard shadow on it; nothing else
+        // reflects, so the floor's radiance is rho E F / pi where the lamp is in view.
+        let mut scene = Scene::new("shadow");
+        let floor = scene.add_material("floor", [0.5; 3], [0.0; 3]);
+        let black = scene.add_material("black", [0.0; 3], [0.0; 3]);
+        let lamp = scene.add_material("lamp", [0.0; 3], [40.0; 3]);
+        let quad = |z: f64, (x0, x1): (f64, f64), up: bool| {
+            let (a, b) = (DVec3::new(x0, x0, z), DVec3::new(x1, x1, z));
+            let (p, q) = (DVec3::new(b.x, a.y, z), DVec3::new(a.x, b.y, z));
+            if up { [a, p, b, q] } else { [a, q, b, p] }
+        };
+        scene.add_quad(quad(0.0, (0.0, 1.0), true), floor, false);
+        let (l0, l1, height) = (0.49, 0.51, 0.6);
+        scene.add_quad(quad(height, (l0, l1), false), lamp, false);
+        scene.add_box(DVec3::new(0.6, 0.0, 0.0), DVec3::new(0.62, 1.0, 0.3), black);
+        let voxels = voxelize(&scene, 32).unwrap();
+        let options = crate::solver::SolveOptions {
+            scheme: crate::solver::Scheme::Direct,
+            ..crate::solver::SolveOptions::new(500, 1)
+        };
+        let solution = crate::solver::solve(&voxels, &options, &crate::solver::NoProgress).unwrap();
+        assert!(solution.shadow_rays > 0 && !solution.direct.is_empty());
+        let camera = Camera {
+            position: DVec3::new(0.5, 0.5, 10.0),
+            look_at: DVec3::new(0.5, 0.5, 0.0),
+            up: DVec3::Y,
+            fov_deg: 2.0 * (0.5f64 / 10.0).atan().to_degrees(),
+            width: 64,
+            height: 64,
+        };
+        let options = ImageOptions {
+            size: RenderOptions::default(),
+            look: Look::Smooth,
+            samples: 1,
+        };
+        let image = render_image(&scene, &voxels, &solution, &camera, &options);
+        let basis = CameraBasis::new(&camera, 64, 64).unwrap();
+        // The wall's far top edge (x = 0.62, z = 0.3) shadows the floor from x = 0.74,
+        // give or take the lamp's half width: 0.73 to 0.75.
+        let mut checked = [0; 2];
+        for px in 0..64 {
+            let dir = basis.ray_through(px as f64 + 0.5, 32.5);
+            let hit = camera.position + dir * (-camera.position.z / dir.z);
+            let pixel = image.pixels[32 * 64 + px][0] as f64;
+            // The lamp's black back hides the floor under it from the camera.
+            let under_lamp = hit.x > l0 - 0.02 && hit.x < l1 + 0.02;
+            let lit = (hit.x < 0.6 || hit.x > 0.76) && !under_lamp;
+            if (0.64..0.72).contains(&hit.x) {
+                assert!(pixel < 1e-6, "umbra at x = {}: {pixel}", hit.x);
+                checked[0] += 1;
+            } else if lit && hit.y > 0.05 {
+                let f = point_to_rectangle((hit.x, hit.y), (l0, l1), (l0, l1), height);
+                let expected = 0.5 * 40.0 * f / std::f64::consts::PI;
+                let error = (pixel - expected).abs() / expected;
+                assert!(error < 0.02, "x = {}: {pixel} for {expected}", hit.x);
+                checked[1] += 1;
+            }
+        }
+        // A voxel is 1/32 wide: the lit pixels from x = 0.76 are within a voxel of the
+        // penumbra, where the voxels' interpolation would mix in the shadow.
+        assert!(checked[0] >= 4 && checked[1] >= 40, "{checked:?}");
+    }
+
     #[test]
     fn high_contrast_edges_are_resampled() {
         let mut scene = Scene::new("lamp edge");

@@ -113,6 +113,10 @@ pub struct Solution {
     /// Shadow rays per side that gathered the small emitters' light ([`Scheme::Direct`]);
     /// 0 when the lines carried all of it.
     pub shadow_rays: u32,
+    /// Per side, the part of `irradiance` those shadow rays gathered straight from the
+    /// small emitters (a renderer can recompute it exactly where its rays land); empty
+    /// when the lines carried all the light, or when a resumed solve had no bounce left.
+    pub direct: Vec<[f32; 3]>,
 }
 
 /// The estimate of the bounces not computed; see [`Solution::remainder`].
@@ -718,9 +722,15 @@ pub fn solve_with(
     if direct {
         prep.direct = direct_light(&prep, scene, options, &report);
     }
-    let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
-    let mut pass = |mode: Mode| sweep.pass(&prep, mode, &report);
-    iterate(&prep, options, dirs.len(), &mut pass, hooks)
+    let solution = {
+        let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
+        let mut pass = |mode: Mode| sweep.pass(&prep, mode, &report);
+        iterate(&prep, options, dirs.len(), &mut pass, hooks)?
+    };
+    Ok(Solution {
+        direct: std::mem::take(&mut prep.direct),
+        ..solution
+    })
 }
 
 /// Whether a solve with `options` gathers `prep`'s emitters by shadow rays.
@@ -1071,6 +1081,8 @@ pub(crate) fn iterate(
         } else {
             0
         },
+        // The solver hands it over: `iterate` only borrows it.
+        direct: Vec::new(),
     })
 }
 
