@@ -11,8 +11,9 @@ Everything after `--` is passed to both `voxrad solve` and `voxrad render` (e.g.
 Runs, one after the other (never concurrently, so that times are fair):
   1. `voxrad render SCENE --width W --height H --exr WORK/voxrad.exr FLAGS`: the
      solve + render wall time, measured around the process;
-  2. `voxrad solve SCENE --npy WORK/npy --stats WORK/solve-stats.json FLAGS`: the
-     radiosity per voxel side, for the probes;
+  2. `voxrad solve SCENE --npy WORK/npy --stats WORK/solve-stats.json --probes
+     WORK/probe-points.json --probes-out WORK/probe-values.json FLAGS`: the radiosity
+     per voxel side, and at each probe's point, for the probes;
   3. unless --no-mitsuba, Mitsuba at each --ladder spp, timed (scene load + render)
      in this process, right after voxrad, so both see the same machine load; with
      --no-mitsuba the ladder's stored renders and times (RESULTS-mitsuba-ladder.json)
@@ -22,7 +23,9 @@ Probe rule: voxrad's B at a probe p with normal n is the unweighted mean of the 
 the voxel sides whose normal is within 25 degrees of n (dot > 0.9), whose centre is
 within 1 voxel of the probe's plane ((c - p).n) and within --radius voxels (default 2)
 of p along the plane. Relative error = voxrad / Mitsuba - 1, on the mean of the three
-channels ("B") and per channel.
+channels ("B") and per channel. "At point" is what `voxrad solve --probes` reads at p:
+the smooth look's reconstruction there (interpolated voxels, and the small emitters'
+direct light by shadow rays at p itself), the value an image shows at p.
 
 Image error: relative RMSE = sqrt(mean over pixels (v - r)^2) / mean(r), on the
 luminance Y = 0.2126 R + 0.7152 G + 0.0722 B, against the reference image; "all" is
@@ -120,8 +123,12 @@ def main() -> None:
         t_render = run([a.voxrad, "render", toml, "--width", str(W), "--height", str(H), "--exr", exr,
                         "-o", os.path.join(a.work, "voxrad.png"), "--stats",
                         os.path.join(a.work, "render-stats.json"), "-q"] + extra)
+        points = os.path.join(a.work, "probe-points.json")
+        with open(points, "w") as f:
+            json.dump([dict(name=pr["name"], point=pr["position"], normal=pr["normal"]) for pr in probes], f)
         t_solve = run([a.voxrad, "solve", toml, "--npy", os.path.join(a.work, "npy"), "-o",
                        os.path.join(a.work, "voxrad.ply"), "--stats", os.path.join(a.work, "solve-stats.json"),
+                       "--probes", points, "--probes-out", os.path.join(a.work, "probe-values.json"),
                        "-q"] + extra)
         with open(times_path, "w") as f:
             json.dump({"render_wall_s": t_render, "solve_wall_s": t_solve, "flags": extra}, f)
@@ -134,12 +141,14 @@ def main() -> None:
     pos = np.load(f"{npy}/positions.npy").astype(np.float64)
     nrm = np.load(f"{npy}/normals.npy").astype(np.float64)
     rad = np.load(f"{npy}/radiosity.npy").astype(np.float64)
+    with open(os.path.join(a.work, "probe-values.json")) as f:
+        at_point = {v["name"]: v["radiosity"] for v in json.load(f)}
 
     print(f"\nvoxrad {' '.join(extra) or '(scene defaults)'}: {st['voxels']} voxels, {st['directions']} directions, "
           f"{st['bounces']} bounces, voxel {voxel:.4g}; render (solve + render) {times['render_wall_s']:.1f} s wall, "
           f"solve alone {st['seconds']['solve']:.1f} s")
     print(f"\nprobes (radius {a.radius} voxels):")
-    print(f"{'probe':34s} {'Mitsuba B':>10s} {'+-':>7s} {'voxrad B':>10s} {'n':>4s} {'err B':>8s} {'err R':>8s} {'err G':>8s} {'err B(lue)':>10s}")
+    print(f"{'probe':34s} {'Mitsuba B':>10s} {'+-':>7s} {'voxrad B':>10s} {'n':>4s} {'err B':>8s} {'err R':>8s} {'err G':>8s} {'err B(lue)':>10s} {'at point':>9s} {'err':>8s}")
     prow = []
     for pr in probes:
         p, n = np.array(pr["position"]), np.array(pr["normal"])
@@ -151,14 +160,24 @@ def main() -> None:
             continue
         e = v.mean() / mB.mean() - 1
         ec = v / mB - 1
+        pt = at_point.get(pr["name"])
+        pe = None if pt is None else float(np.mean(pt) / mB.mean() - 1)
         prow.append(dict(name=pr["name"], mitsuba_B=mB.tolist(), mitsuba_rel_stderr=pr["rel_stderr_mean"],
-                         voxrad_B=v.tolist(), sides=cnt, rel_err_mean=float(e), rel_err_rgb=ec.tolist()))
+                         voxrad_B=v.tolist(), sides=cnt, rel_err_mean=float(e), rel_err_rgb=ec.tolist(),
+                         point_B=pt, point_rel_err_mean=pe))
+        ptxt = "     none" if pt is None else f"{np.mean(pt):9.4f} {pe * 100:+7.2f}%"
         print(f"{pr['name']:34s} {mB.mean():10.4f} {pr['rel_stderr_mean'] * 100:6.2f}% {v.mean():10.4f} {cnt:4d} "
-              f"{e * 100:+7.2f}% {ec[0] * 100:+7.2f}% {ec[1] * 100:+7.2f}% {ec[2] * 100:+9.2f}%")
+              f"{e * 100:+7.2f}% {ec[0] * 100:+7.2f}% {ec[1] * 100:+7.2f}% {ec[2] * 100:+9.2f}% {ptxt}")
     emitters = {p["name"] for p in spec["probes"] if p.get("emitter")}
     errs = [abs(r["rel_err_mean"]) for r in prow if r.get("voxrad_B") is not None and r["name"] not in emitters]
     print(f"non-emitter probes: worst |err B| {max(errs) * 100:.2f} %, mean {np.mean(errs) * 100:.2f} %, "
           f"{sum(e <= 0.02 for e in errs)} of {len(errs)} within 2 %, {sum(e <= 0.03 for e in errs)} within 3 %")
+    perrs = [abs(r["point_rel_err_mean"]) for r in prow
+             if r.get("point_rel_err_mean") is not None and r["name"] not in emitters]
+    if perrs:
+        print(f"at the points (voxrad solve --probes): worst |err B| {max(perrs) * 100:.2f} %, "
+              f"mean {np.mean(perrs) * 100:.2f} %, {sum(e <= 0.02 for e in perrs)} of {len(perrs)} within 2 %, "
+              f"{sum(e <= 0.03 for e in perrs)} within 3 %")
 
     vx = common.read_exr(exr)
     ve = common.image_errors(vx, ref, thr, ref_var, a.mask_grow)

@@ -232,6 +232,13 @@ struct SolveArgs {
     /// positions.npy, normals.npy, radiosity.npy, irradiance.npy, voxel_side.npy.
     #[arg(long, value_name = "DIR")]
     npy: Option<PathBuf>,
+    /// Also read the radiosity and irradiance at the points of FILE (JSON: a list of
+    /// {"name", "point": [x, y, z], "normal": [x, y, z]}) and write them to --probes-out.
+    #[arg(long, value_name = "FILE", requires = "probes_out")]
+    probes: Option<PathBuf>,
+    /// Where --probes writes the values read (JSON).
+    #[arg(long, value_name = "FILE", requires = "probes")]
+    probes_out: Option<PathBuf>,
 }
 
 fn main() -> ExitCode {
@@ -508,11 +515,17 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         }
         None => Vec::new(),
     };
+    // Probes are read before the solve: a bad file must not cost one.
+    let probes = match &args.probes {
+        Some(path) => voxrad::probe::read_probes(path)?,
+        None => Vec::new(),
+    };
     let outputs = [
         Some(&output),
         args.baked_mesh.as_ref(),
         common.stats.as_ref(),
         common.checkpoint.as_ref(),
+        args.probes_out.as_ref(),
     ];
     check_outputs(outputs.into_iter().flatten().chain(&npy_files))?;
     // Beyond the solve: the PLY and the arrays are streamed from the solution; a glTF
@@ -572,6 +585,19 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
             if let Some(dir) = &args.npy {
                 export::write_npy(dir, voxels, solution)?;
                 wrote.push(dir);
+            }
+            if let Some(path) = &args.probes_out {
+                let values = voxrad::probe::probe_values(&solved.scene, voxels, solution, &probes);
+                let missed = values.iter().filter(|v| v.is_none()).count();
+                if missed > 0 && !common.quiet {
+                    eprintln!(
+                        "warning: {}: {missed} of {} probes found no surface facing their normal within a voxel (null)",
+                        path.display(),
+                        probes.len()
+                    );
+                }
+                voxrad::probe::write_probe_values(path, &probes, &values)?;
+                wrote.push(path);
             }
             finish(common, &solved, start, &wrote, None)
         })

@@ -223,6 +223,45 @@ fn bad_export_paths_fail_before_any_work() {
     assert_refused(&["--baked-mesh", "gone/m.ply"], "gone");
     assert_refused(&["--npy", "file"], "not a directory");
     assert_refused(&["--npy", "gone/arrays"], "gone");
+    assert_refused(&["--probes", "file", "--probes-out", "v.json"], "file: expected value");
+    assert_refused(&["--probes", "gone.json", "--probes-out", "v.json"], "gone.json");
+    assert_refused(&["--probes", "file"], "--probes-out");
+}
+
+#[test]
+fn probes_read_the_surfaces_at_their_points() {
+    let dir = TempDir::new().unwrap();
+    // The Cornell box in millimetres: the floor's centre, the tall block's top, a point in
+    // the air, and the floor read from below (its unlit back).
+    let probes = r#"[
+        {"name": "floor", "point": [278, 0, 280], "normal": [0, 1, 0]},
+        {"name": "tall block top", "point": [350, 330, 350], "normal": [0, 1, 0]},
+        {"name": "air", "point": [278, 300, 280], "normal": [0, 1, 0]},
+        {"point": [278, 0, 280], "normal": [0, -1, 0]}
+    ]"#;
+    std::fs::write(dir.path().join("p.json"), probes).unwrap();
+    let mut args = vec!["solve"];
+    args.extend(LOW);
+    args.extend(["--probes", "p.json", "--probes-out", "v.json"]);
+    let out = voxrad(dir.path(), &args);
+    assert_ok(&out);
+    assert!(
+        stderr(&out).contains("v.json: 2 of 4 probes found no surface"),
+        "{}",
+        stderr(&out)
+    );
+    let text = std::fs::read_to_string(dir.path().join("v.json")).unwrap();
+    let values: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows = values.as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    let b = |k: usize| rows[k]["radiosity"].as_array().map(|a| a[0].as_f64().unwrap());
+    let (floor, top) = (b(0).unwrap(), b(1).unwrap());
+    // The block's top is nearer the lamp than the floor and unshadowed.
+    assert!(floor > 0.0 && top > floor, "floor {floor}, block top {top}");
+    assert!(rows[0]["irradiance"][0].as_f64().unwrap() > floor);
+    assert_eq!((b(2), b(3)), (None, None));
+    assert_eq!(rows[1]["name"], "tall block top");
+    assert_eq!(rows[3]["name"], "probe 3");
 }
 
 /// A real scanned mesh (curved, finely cut, noisy normals): every baked vertex finds

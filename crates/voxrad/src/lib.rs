@@ -37,6 +37,7 @@ pub mod input;
 pub mod io;
 pub mod lines;
 pub mod order;
+pub mod probe;
 pub mod reference;
 pub mod render;
 pub mod scene;

@@ -117,7 +117,7 @@ fn trace(
 }
 
 /// The side (`2 * voxel + side`) seen along the ray `origin + t dir`, `t >= 0`.
-fn seen_side(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option<usize> {
+pub(crate) fn seen_side(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option<usize> {
     let i = first_hit(scene, origin, dir)?;
     let (shown, side) = scene.shown_side(i, -dir.as_vec3())?;
     Some(2 * shown + side)

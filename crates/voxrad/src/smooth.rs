@@ -79,7 +79,7 @@ const PIXEL_RAYS: u32 = 4;
 /// Interpolation radius (voxels) of the smooth look: wide enough that a point between
 /// voxel centres always has several neighbours on its surface, narrow enough that light
 /// does not bleed far past shadow edges.
-const SMOOTH_RADIUS: f64 = 2.0;
+pub(crate) const SMOOTH_RADIUS: f64 = 2.0;
 
 /// The sub-pixel sample positions for `samples` per pixel, in `[0, 1)^2`.
 ///
@@ -239,7 +239,7 @@ pub fn render_image(
 
 /// Per side, the radiosity less what its reflectance makes of the direct light the shadow
 /// rays gathered: emission plus reflected indirect light.
-fn reflected_only(voxels: &VoxelScene, solution: &Solution) -> Vec<[f32; 3]> {
+pub(crate) fn reflected_only(voxels: &VoxelScene, solution: &Solution) -> Vec<[f32; 3]> {
     solution
         .radiosity
         .iter()
