@@ -147,7 +147,9 @@ def shapes(path: str) -> tuple[dict, list]:
             shape = {
                 "type": "obj",
                 "filename": mpath,
-                "face_normals": True,  # voxrad voxelises and renders flat triangles
+                # Shading normals interpolated from the vertices, as voxrad shades a mesh
+                # (its direct light at each pixel); primitives stay flat, as in voxrad.
+                "face_normals": False,
                 "to_world": T().translate(t) @ T().scale(s),
             }
         else:

@@ -223,8 +223,14 @@ fn bad_export_paths_fail_before_any_work() {
     assert_refused(&["--baked-mesh", "gone/m.ply"], "gone");
     assert_refused(&["--npy", "file"], "not a directory");
     assert_refused(&["--npy", "gone/arrays"], "gone");
-    assert_refused(&["--probes", "file", "--probes-out", "v.json"], "file: expected value");
-    assert_refused(&["--probes", "gone.json", "--probes-out", "v.json"], "gone.json");
+    assert_refused(
+        &["--probes", "file", "--probes-out", "v.json"],
+        "file: expected value",
+    );
+    assert_refused(
+        &["--probes", "gone.json", "--probes-out", "v.json"],
+        "gone.json",
+    );
     assert_refused(&["--probes", "file"], "--probes-out");
 }
 
@@ -254,7 +260,11 @@ fn probes_read_the_surfaces_at_their_points() {
     let values: serde_json::Value = serde_json::from_str(&text).unwrap();
     let rows = values.as_array().unwrap();
     assert_eq!(rows.len(), 4);
-    let b = |k: usize| rows[k]["radiosity"].as_array().map(|a| a[0].as_f64().unwrap());
+    let b = |k: usize| {
+        rows[k]["radiosity"]
+            .as_array()
+            .map(|a| a[0].as_f64().unwrap())
+    };
     let (floor, top) = (b(0).unwrap(), b(1).unwrap());
     // The block's top is nearer the lamp than the floor and unshadowed.
     assert!(floor > 0.0 && top > floor, "floor {floor}, block top {top}");

@@ -16,6 +16,10 @@ pub(crate) struct TracedTriangle {
     pub material: u32,
 }
 
+/// Cosine of the largest turn between triangles shaded as one smooth surface (40 degrees,
+/// the voxeliser's crease).
+const SMOOTH_CREASE: f64 = 0.766;
+
 /// An axis-aligned box.
 #[derive(Clone, Copy, Debug)]
 struct Aabb {
@@ -122,6 +126,55 @@ impl Bvh {
             order,
             nodes,
         }
+    }
+
+    /// Per triangle (in [`Hit`] order), a normal at each corner for smooth shading: the
+    /// area-weighted mean normal of the triangles sharing that corner (vertices welded by
+    /// position) that turn from this one by less than 40 degrees. A curved mesh then
+    /// shades smoothly, as renderers shade meshes; a box keeps its flat faces.
+    pub(crate) fn corner_normals(&self) -> Vec<[DVec3; 3]> {
+        let key = |v: DVec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
+        let corners = |t: &TracedTriangle| [t.origin, t.origin + t.edge1, t.origin + t.edge2];
+        let mut at: std::collections::HashMap<[u64; 3], Vec<u32>> = Default::default();
+        for (i, t) in self.triangles.iter().enumerate() {
+            for v in corners(t) {
+                at.entry(key(v)).or_default().push(i as u32);
+            }
+        }
+        self.triangles
+            .iter()
+            .map(|t| {
+                corners(t).map(|v| {
+                    let sum: DVec3 = at[&key(v)]
+                        .iter()
+                        .map(|&j| &self.triangles[j as usize])
+                        .filter(|s| s.normal.dot(t.normal) >= SMOOTH_CREASE)
+                        .map(|s| s.edge1.cross(s.edge2))
+                        .sum();
+                    sum.try_normalize().unwrap_or(t.normal)
+                })
+            })
+            .collect()
+    }
+
+    /// The shading normal of triangle `i` (front side) at the point `p` on it, from its
+    /// corner normals ([`Bvh::corner_normals`]) by barycentric weights.
+    pub(crate) fn shading_normal(&self, corners: &[[DVec3; 3]], i: usize, p: DVec3) -> DVec3 {
+        let t = &self.triangles[i];
+        let d = p - t.origin;
+        let (e1, e2) = (t.edge1, t.edge2);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let (d1, d2) = (d.dot(e1), d.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        if det <= 0.0 {
+            return t.normal;
+        }
+        let v = ((d22 * d1 - d12 * d2) / det).clamp(0.0, 1.0);
+        let w = ((d11 * d2 - d12 * d1) / det).clamp(0.0, 1.0 - v);
+        let n = corners[i];
+        (n[0] * (1.0 - v - w) + n[1] * v + n[2] * w)
+            .try_normalize()
+            .unwrap_or(t.normal)
     }
 
     /// Whether any triangle meets the segment `origin + t dir`, `t_min < t < t_max`, either
@@ -279,6 +332,45 @@ fn intersect_within(tri: &TracedTriangle, origin: DVec3, dir: DVec3, slack: f64)
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn tri(vertices: [DVec3; 3]) -> Triangle {
+        Triangle {
+            vertices,
+            material: 0,
+            two_sided: false,
+        }
+    }
+
+    #[test]
+    fn shading_normals_are_smooth_across_gentle_edges_and_flat_across_creases() {
+        // Two triangles folded 20 degrees along the x axis (a gentle edge), and a third
+        // meeting the first at 90 degrees along the edge y = 1 (a crease).
+        let a = 10f64.to_radians();
+        let (o, x) = (DVec3::ZERO, DVec3::X);
+        let left = DVec3::new(0.0, -a.cos(), a.sin());
+        let right = DVec3::new(0.0, a.cos(), a.sin());
+        let bvh = Bvh::new(&[
+            tri([o, x, right]),
+            tri([o, left, x]),
+            tri([right, x, right + DVec3::Z]),
+        ]);
+        let corners = bvh.corner_normals();
+        let up = DVec3::Z;
+        // On the fold the two share the mean normal, straight up.
+        for (i, k) in [(0, 0), (0, 1), (1, 0), (1, 2)] {
+            assert!((corners[i][k] - up).length() < 1e-9, "{i} {k}: {}", corners[i][k]);
+        }
+        // The far corners keep their own triangle's normal; the crease is not smoothed.
+        assert!((corners[0][2] - bvh.triangles[0].normal).length() < 1e-9);
+        assert!((corners[2][0] - bvh.triangles[2].normal).length() < 1e-9);
+        // Between the corners, by barycentric weights: at the fold, straight up; halfway
+        // to the far corner, between the two.
+        let on_fold = bvh.shading_normal(&corners, 0, DVec3::new(0.5, 0.0, 0.0));
+        assert!((on_fold - up).length() < 1e-9);
+        let half = bvh.shading_normal(&corners, 0, (DVec3::new(0.5, 0.0, 0.0) + right) * 0.5);
+        let n0 = bvh.triangles[0].normal;
+        assert!(half.dot(up) > n0.dot(up) && half.dot(n0) > up.dot(n0) - 1e-12, "{half}");
+    }
 
     #[test]
     fn bvh_of_nothing_and_of_degenerate_triangles_hits_nothing() {

@@ -5,7 +5,8 @@
 //! renderer's reconstruction at that point (see [`crate::smooth`]): for a scene of
 //! triangles, the triangle met from just in front of the point along `-normal`, the
 //! voxels of its surface interpolated there, and the small emitters' direct light
-//! recomputed at the point by shadow rays when the solve gathered it that way; for a
+//! recomputed at the point by shadow rays (on the mesh's shading normal) when the solve
+//! gathered it that way; for a
 //! scene of voxel solids, the voxel side met. A probe file is JSON:
 //!
 //! ```json
@@ -114,6 +115,11 @@ pub fn probe_values(
     }
     let bvh = Bvh::new(&scene.triangles);
     let exact = ExactDirect::new(voxels, solution);
+    let corners = if exact.is_some() {
+        bvh.corner_normals()
+    } else {
+        Vec::new()
+    };
     // With the direct light recomputed at the point, the voxels give only the rest.
     let (b, e) = match &exact {
         Some(_) => (
@@ -169,7 +175,13 @@ pub fn probe_values(
                     .materials
                     .get(triangle.material as usize)
                     .map_or([0.0; 3], |m| m.reflectance);
-                let direct = exact.irradiance((at, facing), i, rays);
+                let shading = bvh.shading_normal(&corners, hit.triangle, at);
+                let shading = if facing == triangle.normal {
+                    shading
+                } else {
+                    -shading
+                };
+                let direct = exact.irradiance((at, shading), i, rays);
                 for c in 0..3 {
                     radiosity[c] += rho[c] * direct[c];
                     irradiance[c] += direct[c];

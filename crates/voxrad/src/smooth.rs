@@ -71,9 +71,9 @@ const REFINED_SAMPLES: u32 = 256;
 
 /// A pixel of the smooth look recomputes the direct light with this many times the solve's
 /// shadow rays per side, shared among its samples: a voxel side's estimate is averaged
-/// with its neighbours' by the interpolation, a pixel's is not. Four times as many halved
-/// the noise's share of the Cornell box's image error (2.5 % to 2.0 %) for 0.1 s; sixteen
-/// times gained 0.05 % more for 4 s.
+/// with its neighbours' by the interpolation, a pixel's is not. Four times as many cut the
+/// Cornell box's image error without the lamp from 2.5 % to 2.0 % (the noise's share);
+/// sixteen times gained 0.05 % more for several seconds more.
 const PIXEL_RAYS: u32 = 4;
 
 /// Interpolation radius (voxels) of the smooth look: wide enough that a point between
@@ -134,9 +134,10 @@ pub fn render_image(
     // recomputes it where each camera ray lands: the voxels then give only the rest,
     // `B - rho H_direct`, which varies slowly, and shadows and the shading of curved
     // surfaces come out as sharp as the triangles.
-    let exact = bvh
-        .as_ref()
-        .and_then(|_| ExactDirect::new(voxels, solution));
+    let exact = bvh.as_ref().and_then(|bvh| {
+        let lights = ExactDirect::new(voxels, solution)?;
+        Some((lights, bvh.corner_normals()))
+    });
     let without_direct;
     let shown = match &exact {
         Some(_) => {
@@ -167,7 +168,9 @@ pub fn render_image(
             let key = (y * width_px + x) * (REFINED_SAMPLES.max(MAX_SAMPLES) as usize + 1) + k;
             let value = match &bvh {
                 Some(bvh) => {
-                    let direct = exact.as_ref().map(|e| (e, key, rays));
+                    let direct = exact
+                        .as_ref()
+                        .map(|(e, corners)| (e, &corners[..], key, rays));
                     shade_smooth(bvh, voxels, shown, direct, origin, dir)
                 }
                 None => shade(voxels, solution, origin, dir),
@@ -255,14 +258,15 @@ pub(crate) fn reflected_only(voxels: &VoxelScene, solution: &Solution) -> Vec<[f
 }
 
 /// Radiance seen along `origin + t dir` on the triangles, interpolated from the voxels,
-/// with, when `direct` is given (`(lights, key, rays)`), the direct light recomputed at
-/// the hit point by `rays` shadow rays jittered by `key` (then `solution` holds the
-/// radiosity without it, see [`reflected_only`]).
+/// with, when `direct` is given (`(lights, corner normals, key, rays)`), the direct light
+/// recomputed at the hit point by `rays` shadow rays jittered by `key`, on the triangle's
+/// shading normal (then `solution` holds the radiosity without it, see
+/// [`reflected_only`]).
 fn shade_smooth(
     bvh: &Bvh,
     voxels: &VoxelScene,
     solution: &Solution,
-    direct: Option<(&ExactDirect, usize, u32)>,
+    direct: Option<(&ExactDirect, &[[DVec3; 3]], usize, u32)>,
     origin: DVec3,
     dir: DVec3,
 ) -> [f32; 3] {
@@ -290,12 +294,14 @@ fn shade_smooth(
     ) else {
         return [0.0; 3];
     };
-    if let Some((lights, key, rays)) = direct {
+    if let Some((lights, corners, key, rays)) = direct {
         let rho = voxels
             .materials
             .get(triangle.material as usize)
             .map_or([0.0; 3], |m| m.reflectance);
-        let h = lights.irradiance((point, facing), key, rays);
+        let shading = bvh.shading_normal(corners, hit.triangle, point);
+        let shading = if facing == normal { shading } else { -shading };
+        let h = lights.irradiance((point, shading), key, rays);
         for c in 0..3 {
             b[c] += rho[c] * h[c];
         }
