@@ -209,7 +209,9 @@ impl Bvh {
         false
     }
 
-    /// The nearest triangle the ray `origin + t dir`, `t > 0`, meets (either side).
+    /// The nearest triangle the ray `origin + t dir`, `t > 0`, meets (either side). As
+    /// for [`Bvh::occluded`], a hit within `1e-7` of an edge counts: a ray aimed at a
+    /// quad's centre, on its diagonal, found neither triangle.
     pub fn nearest_hit(&self, origin: DVec3, dir: DVec3) -> Option<Hit> {
         if self.nodes.is_empty() {
             return None;
@@ -227,7 +229,8 @@ impl Bvh {
             if node.count > 0 {
                 let range = node.index as usize..(node.index + node.count) as usize;
                 for &k in &self.order[range] {
-                    if let Some(t) = intersect(&self.triangles[k as usize], origin, dir)
+                    let tri = &self.triangles[k as usize];
+                    if let Some(t) = intersect_within(tri, origin, dir, EDGE_SLACK)
                         && t < t_max
                     {
                         t_max = t;
@@ -302,12 +305,8 @@ fn build(
 /// Barycentric slack of [`Bvh::occluded`].
 const EDGE_SLACK: f64 = 1e-7;
 
-/// Distance along the ray to triangle `tri` (Möller & Trumbore 1997), either side.
-fn intersect(tri: &TracedTriangle, origin: DVec3, dir: DVec3) -> Option<f64> {
-    intersect_within(tri, origin, dir, 0.0)
-}
-
-/// [`intersect`], the triangle grown by `slack` in barycentric terms.
+/// Distance along the ray to triangle `tri` (Möller & Trumbore 1997), either side, the
+/// triangle grown by `slack` in barycentric terms.
 fn intersect_within(tri: &TracedTriangle, origin: DVec3, dir: DVec3, slack: f64) -> Option<f64> {
     let p = dir.cross(tri.edge2);
     let det = tri.edge1.dot(p);
@@ -341,6 +340,31 @@ mod tests {
         }
     }
 
+    /// Regression: a probe at the centre of the Cornell short block's front face, which is
+    /// on the diagonal its quad is cut along, met neither triangle.
+    #[test]
+    fn rays_along_a_quads_diagonal_hit_it() {
+        let [a, b, c, d] = [
+            DVec3::new(130.0, 0.0, 65.0),
+            DVec3::new(130.0, 165.0, 65.0),
+            DVec3::new(290.0, 165.0, 114.0),
+            DVec3::new(290.0, 0.0, 114.0),
+        ];
+        let bvh = Bvh::new(&[tri([a, b, c]), tri([a, c, d])]);
+        let n = (b - a).cross(c - a).normalize();
+        for k in 1..200 {
+            let p = a + (c - a) * (k as f64 / 200.0);
+            for scale in [0.5, 2.9, 4.369] {
+                let normal = n + DVec3::splat(1e-17 * k as f64);
+                let hit = bvh.nearest_hit(p + normal * scale, -normal);
+                assert!(
+                    hit.is_some_and(|h| (h.t - scale).abs() < 1e-6),
+                    "{k} {scale}"
+                );
+            }
+        }
+    }
+
     #[test]
     fn shading_normals_are_smooth_across_gentle_edges_and_flat_across_creases() {
         // Two triangles folded 20 degrees along the x axis (a gentle edge), and a third
@@ -358,7 +382,11 @@ mod tests {
         let up = DVec3::Z;
         // On the fold the two share the mean normal, straight up.
         for (i, k) in [(0, 0), (0, 1), (1, 0), (1, 2)] {
-            assert!((corners[i][k] - up).length() < 1e-9, "{i} {k}: {}", corners[i][k]);
+            assert!(
+                (corners[i][k] - up).length() < 1e-9,
+                "{i} {k}: {}",
+                corners[i][k]
+            );
         }
         // The far corners keep their own triangle's normal; the crease is not smoothed.
         assert!((corners[0][2] - bvh.triangles[0].normal).length() < 1e-9);
@@ -369,7 +397,10 @@ mod tests {
         assert!((on_fold - up).length() < 1e-9);
         let half = bvh.shading_normal(&corners, 0, (DVec3::new(0.5, 0.0, 0.0) + right) * 0.5);
         let n0 = bvh.triangles[0].normal;
-        assert!(half.dot(up) > n0.dot(up) && half.dot(n0) > up.dot(n0) - 1e-12, "{half}");
+        assert!(
+            half.dot(up) > n0.dot(up) && half.dot(n0) > up.dot(n0) - 1e-12,
+            "{half}"
+        );
     }
 
     #[test]
