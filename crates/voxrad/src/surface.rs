@@ -206,6 +206,7 @@ fn estimate(
                 },
                 height: -0.5,
                 back_height: -0.5,
+                smooth: crate::voxelize::NO_SURFACE,
             },
             plane_key: (code, true, (offset * 2.0).round() as i64),
         };
@@ -284,6 +285,7 @@ fn estimate(
             },
             height: height as f32,
             back_height: -height as f32,
+            smooth: crate::voxelize::NO_SURFACE,
         },
         plane_key: (code, false, (offset * 2.0).round() as i64),
     }

@@ -29,7 +29,9 @@ pub const NO_MATERIAL: u32 = u32::MAX;
 
 const NO_PROXY: u32 = u32::MAX;
 /// No curved smooth surface (see [`VoxelScene::smooth_surface`]).
-const NO_SURFACE: u32 = u32::MAX;
+pub(crate) const NO_SURFACE: u32 = u32::MAX;
+/// The smooth surface of solid `k` is `SOLID_SURFACES + k`, past any mesh's.
+const SOLID_SURFACES: u32 = 1 << 31;
 
 /// Largest accepted resolution (voxels along the longest side).
 pub const MAX_RESOLUTION: u32 = 16_384;
@@ -135,6 +137,8 @@ pub(crate) struct SurfaceVoxel {
     pub voxel: Voxel,
     pub height: f32,
     pub back_height: f32,
+    /// The smooth surface it lies on: its solid's (see [`VoxelScene::smooth_surface`]).
+    pub smooth: u32,
 }
 
 /// The common voxel size and a lattice point of the scene's solids, when they share one
@@ -298,7 +302,7 @@ impl VoxelScene {
                 back_height.push(e.back_height);
                 coverage.push(1.0);
                 proxy.push(NO_PROXY);
-                smooth.push(NO_SURFACE);
+                smooth.push(e.smooth);
             } else {
                 let i = next_own.expect("checked");
                 next_own = own.next();
@@ -395,7 +399,8 @@ impl VoxelScene {
     /// of the voxel centre to its plane).
     /// The curved smooth surface voxel `i` lies on, if any: an id shared by the voxels of
     /// one connected piece of a mesh whose neighbouring triangles meet at less than 40
-    /// degrees and are not all in one plane. Edge and backing voxels lie on none.
+    /// degrees and are not all in one plane, or by the surface voxels of one solid. Edge
+    /// and backing voxels lie on none.
     ///
     /// Every triangle of a curved mesh is its own plane, so a grazing line from one of its
     /// voxels meets the surface's next voxels, a voxel thick, and the voxel would shadow
@@ -525,8 +530,18 @@ fn voxelize_surfaces(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
         placed.push(s.placed_on(&grid).map_err(named)?);
     }
     let mut estimated = Vec::new();
-    for (s, offset) in &placed {
-        estimated.extend(crate::surface::extract(s, *offset, grid.voxel_size));
+    for (k, (s, offset)) in placed.iter().enumerate() {
+        // A solid's surface voxels all lie on its one smooth surface: its voxels' normals
+        // are estimated, so a curved solid's planes are as many as a mesh's triangles.
+        let body = SOLID_SURFACES.saturating_add(k as u32);
+        estimated.extend(
+            crate::surface::extract(s, *offset, grid.voxel_size)
+                .into_iter()
+                .map(|mut e| {
+                    e.voxel.smooth = body;
+                    e
+                }),
+        );
     }
     let mut surface = crate::surface::assign_planes(estimated);
     surface.sort_by_key(|v| v.voxel.pos);

@@ -47,6 +47,48 @@ fn convex_mesh_in_a_furnace_sees_only_the_room() {
     assert!(min > 0.85, "least irradiance {min}");
 }
 
+#[test]
+fn solid_sphere_in_a_furnace_sees_only_the_room() {
+    // The same with voxel data (a labelled volume, as CT scans come): a ball of radius 16
+    // cells in a hollow cube whose walls, two cells thick, are black and emit 1. Its
+    // surface voxels' normals are estimated, so their planes are as many as a mesh's
+    // triangles; before they lay on one smooth surface the ball's sides gathered 0.82 of
+    // the light on average, 0.47 at worst (and its zero-area inner row next to nothing).
+    let mut s = Scene::new("solid sphere in a furnace");
+    let wall = s.add_material("wall", [0.0; 3], [1.0; 3]);
+    let grey = s.add_material("grey", [0.5; 3], [0.0; 3]);
+    let n = 64u32;
+    let c = (n as f64 - 1.0) / 2.0;
+    let mut labels = Vec::new();
+    for z in 0..n {
+        for y in 0..n {
+            for x in 0..n {
+                let p = DVec3::new(x as f64, y as f64, z as f64) - c;
+                let border = [x, y, z].iter().any(|&k| k < 2 || k >= n - 2);
+                labels.push(if border {
+                    2
+                } else {
+                    u16::from(p.length() <= 16.0)
+                });
+            }
+        }
+    }
+    s.solids.push(voxrad::solid::Solid {
+        origin: DVec3::ZERO,
+        voxel_size: 1.0,
+        dims: [n; 3],
+        labels,
+        materials: vec![u32::MAX, grey, wall],
+    });
+    let (vs, sol) = common::run(&s, n, 2000, 1);
+    let h = irradiances(&vs, &sol, grey);
+    assert!(h.len() > 2000, "{} sides", h.len());
+    let mean = h.iter().map(|&x| x as f64).sum::<f64>() / h.len() as f64;
+    let min = h.iter().copied().fold(f32::INFINITY, f32::min);
+    assert!((mean - 1.0).abs() < 0.02, "mean irradiance {mean}");
+    assert!(min > 0.85, "least irradiance {min}");
+}
+
 /// A sphere whose wall is two voxels thick (an outer surface lit outside, an inner one lit
 /// inside), with the room's light outside it.
 fn hollow_sphere(scheme: Scheme) -> (Scene, u32, SolveOptions) {
