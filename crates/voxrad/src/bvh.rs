@@ -82,6 +82,8 @@ pub struct Hit {
 /// along the longest axis of each node.
 pub struct Bvh {
     pub(crate) triangles: Vec<TracedTriangle>,
+    /// Per kept triangle, its index in the triangles the hierarchy was built over.
+    source: Vec<u32>,
     /// Triangle indices in leaf order.
     order: Vec<u32>,
     nodes: Vec<Node>,
@@ -91,21 +93,23 @@ impl Bvh {
     /// Build over `triangles`; degenerate ones (no area, non-finite) are left out, so a
     /// [`Hit`] names an index into the kept ones, which keep their relative order.
     pub fn new(triangles: &[Triangle]) -> Bvh {
-        let traced: Vec<TracedTriangle> = triangles
+        let (traced, source): (Vec<TracedTriangle>, Vec<u32>) = triangles
             .iter()
-            .filter_map(|t| {
+            .enumerate()
+            .filter_map(|(i, t)| {
                 let normal = t.cross().try_normalize()?;
                 let [a, b, c] = t.vertices;
-                Some(TracedTriangle {
+                let traced = TracedTriangle {
                     origin: a,
                     edge1: b - a,
                     edge2: c - a,
                     normal,
                     two_sided: t.two_sided,
                     material: t.material,
-                })
+                };
+                Some((traced, i as u32))
             })
-            .collect();
+            .unzip();
         let boxes: Vec<Aabb> = traced
             .iter()
             .map(|t| {
@@ -123,6 +127,7 @@ impl Bvh {
         }
         Bvh {
             triangles: traced,
+            source,
             order,
             nodes,
         }
@@ -132,19 +137,22 @@ impl Bvh {
     /// area-weighted mean normal of the triangles sharing that corner (vertices welded by
     /// position) that turn from this one by less than 40 degrees. A curved mesh then
     /// shades smoothly, as renderers shade meshes; a box keeps its flat faces.
-    pub(crate) fn corner_normals(&self) -> Vec<[DVec3; 3]> {
+    /// `triangles` are those the hierarchy was built over: their own vertices are welded
+    /// (a corner rebuilt as `origin + edge` is not always the same number).
+    pub(crate) fn corner_normals(&self, triangles: &[Triangle]) -> Vec<[DVec3; 3]> {
         let key = |v: DVec3| [v.x.to_bits(), v.y.to_bits(), v.z.to_bits()];
-        let corners = |t: &TracedTriangle| [t.origin, t.origin + t.edge1, t.origin + t.edge2];
+        let corners = |i: usize| triangles[self.source[i] as usize].vertices;
         let mut at: std::collections::HashMap<[u64; 3], Vec<u32>> = Default::default();
-        for (i, t) in self.triangles.iter().enumerate() {
-            for v in corners(t) {
+        for i in 0..self.triangles.len() {
+            for v in corners(i) {
                 at.entry(key(v)).or_default().push(i as u32);
             }
         }
         self.triangles
             .iter()
-            .map(|t| {
-                corners(t).map(|v| {
+            .enumerate()
+            .map(|(i, t)| {
+                corners(i).map(|v| {
                     let sum: DVec3 = at[&key(v)]
                         .iter()
                         .map(|&j| &self.triangles[j as usize])
@@ -368,39 +376,50 @@ mod tests {
     #[test]
     fn shading_normals_are_smooth_across_gentle_edges_and_flat_across_creases() {
         // Two triangles folded 20 degrees along the x axis (a gentle edge), and a third
-        // meeting the first at 90 degrees along the edge y = 1 (a crease).
+        // meeting the first at 90 degrees along its far edge (a crease); at the origin,
+        // and moved and scaled to where a vertex rebuilt as `origin + edge` is not the
+        // same number (regression: those corners were not welded, and showed facets).
         let a = 10f64.to_radians();
-        let (o, x) = (DVec3::ZERO, DVec3::X);
-        let left = DVec3::new(0.0, -a.cos(), a.sin());
-        let right = DVec3::new(0.0, a.cos(), a.sin());
-        let bvh = Bvh::new(&[
-            tri([o, x, right]),
-            tri([o, left, x]),
-            tri([right, x, right + DVec3::Z]),
-        ]);
-        let corners = bvh.corner_normals();
-        let up = DVec3::Z;
-        // On the fold the two share the mean normal, straight up.
-        for (i, k) in [(0, 0), (0, 1), (1, 0), (1, 2)] {
+        for (shift, scale) in [
+            (DVec3::ZERO, 1.0),
+            (DVec3::new(0.123_456_7, 3.7, 25.4), 0.0254),
+        ] {
+            let at = |p: DVec3| shift + p * scale;
+            let (o, x) = (at(DVec3::ZERO), at(DVec3::X));
+            let left = at(DVec3::new(0.0, -a.cos(), a.sin()));
+            let right = at(DVec3::new(0.0, a.cos(), a.sin()));
+            let up_right = right + DVec3::Z * scale;
+            let triangles = [
+                tri([o, x, right]),
+                tri([o, left, x]),
+                tri([right, x, up_right]),
+            ];
+            let bvh = Bvh::new(&triangles);
+            let corners = bvh.corner_normals(&triangles);
+            let up = DVec3::Z;
+            // On the fold the two share the mean normal, straight up.
+            for (i, k) in [(0, 0), (0, 1), (1, 0), (1, 2)] {
+                assert!(
+                    (corners[i][k] - up).length() < 1e-9,
+                    "{i} {k}: {}",
+                    corners[i][k]
+                );
+            }
+            // The far corners keep their own triangle's normal: no smoothing over a crease.
+            assert!((corners[0][2] - bvh.triangles[0].normal).length() < 1e-9);
+            assert!((corners[2][0] - bvh.triangles[2].normal).length() < 1e-9);
+            // Between the corners, by barycentric weights: on the fold, straight up;
+            // halfway to the far corner, between the two.
+            let mid = (o + x) * 0.5;
+            let on_fold = bvh.shading_normal(&corners, 0, mid);
+            assert!((on_fold - up).length() < 1e-9);
+            let half = bvh.shading_normal(&corners, 0, (mid + right) * 0.5);
+            let n0 = bvh.triangles[0].normal;
             assert!(
-                (corners[i][k] - up).length() < 1e-9,
-                "{i} {k}: {}",
-                corners[i][k]
+                half.dot(up) > n0.dot(up) && half.dot(n0) > up.dot(n0) - 1e-12,
+                "{half}"
             );
         }
-        // The far corners keep their own triangle's normal; the crease is not smoothed.
-        assert!((corners[0][2] - bvh.triangles[0].normal).length() < 1e-9);
-        assert!((corners[2][0] - bvh.triangles[2].normal).length() < 1e-9);
-        // Between the corners, by barycentric weights: at the fold, straight up; halfway
-        // to the far corner, between the two.
-        let on_fold = bvh.shading_normal(&corners, 0, DVec3::new(0.5, 0.0, 0.0));
-        assert!((on_fold - up).length() < 1e-9);
-        let half = bvh.shading_normal(&corners, 0, (DVec3::new(0.5, 0.0, 0.0) + right) * 0.5);
-        let n0 = bvh.triangles[0].normal;
-        assert!(
-            half.dot(up) > n0.dot(up) && half.dot(n0) > up.dot(n0) - 1e-12,
-            "{half}"
-        );
     }
 
     #[test]

@@ -18,7 +18,9 @@
 //! voxels, which stand up to a voxel proud of every surface and widen every shadow. Where
 //! the scene has voxel solids, the voxels are the geometry and the ray walks the grid with
 //! the lines' rules: it passes through voxels of the receiver's and of the emitter's own
-//! plane and stops at any other voxel it enters. It visits every cell it crosses (a
+//! plane, and through the receiver's smooth surface while each voxel it meets neighbours
+//! the last one passed with a normal turned by under 30 degrees, and stops at any other
+//! voxel it enters. It visits every cell it crosses (a
 //! 6-connected path), so a surface that stops 26-connected discrete lines stops rays too:
 //! no leak.
 //!
@@ -285,6 +287,10 @@ fn visible(
         }
     }
     let (own, theirs) = (prep.plane[from], prep.plane[to]);
+    // The last voxel passed: the ray goes on through the receiver's smooth surface while
+    // each voxel it meets neighbours the one before and turns its normal by little, as a
+    // line does (see `crate::solver::smooth_link`).
+    let mut previous = from;
     // The start cell is the receiver's own (or its surface point's neighbour): skipped.
     loop {
         if cell == end {
@@ -313,6 +319,18 @@ fn visible(
             return true;
         }
         if j == from || prep.plane[j] == own || prep.plane[j] == theirs {
+            previous = j;
+            continue;
+        }
+        let (a, b) = (prep.pos[previous], prep.pos[j]);
+        let neighbours = (0..3).all(|k| a[k].abs_diff(b[k]) <= 1);
+        let turn = prep.normal[previous].dot(prep.normal[j]);
+        if neighbours
+            && prep.smooth[j] != NONE
+            && prep.smooth[j] == prep.smooth[previous]
+            && turn >= crate::solver::SMOOTH_LINK_COS
+        {
+            previous = j;
             continue;
         }
         return false;

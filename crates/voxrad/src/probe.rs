@@ -106,6 +106,12 @@ pub fn probe_values(
             .iter()
             .map(|p| {
                 let k = crate::render::seen_side(voxels, p.point + p.normal * h, -p.normal)?;
+                // The first voxel met may be anywhere below: only one at the point reads.
+                let cell = DVec3::from(voxels.voxels[k / 2].pos.map(f64::from)) + 0.5;
+                let centre = voxels.grid.origin + cell * h;
+                if (centre - p.point).length() > 2.0 * h {
+                    return None;
+                }
                 Some(ProbeValue {
                     radiosity: solution.radiosity[k],
                     irradiance: solution.irradiance[k],
@@ -116,7 +122,7 @@ pub fn probe_values(
     let bvh = Bvh::new(&scene.triangles);
     let exact = ExactDirect::new(voxels, solution);
     let corners = if exact.is_some() {
-        bvh.corner_normals()
+        bvh.corner_normals(&scene.triangles)
     } else {
         Vec::new()
     };
@@ -320,6 +326,39 @@ mod tests {
             probe_values(&scene, &voxels, &solution, &off),
             vec![None, None]
         );
+    }
+
+    #[test]
+    fn probes_of_voxel_solids_read_the_voxel_at_the_point() {
+        // A solid slab, 4 cells thick, lit from above; a probe on its top reads it, one
+        // in the air above it reads nothing (regression: it read the slab below).
+        let mut scene = Scene::new("slab");
+        let grey = scene.add_material("grey", [0.5; 3], [0.0; 3]);
+        let (n, t) = (8u32, 4u32);
+        let labels = (0..n * n * n).map(|i| u16::from((i / n) % n < t)).collect();
+        scene.solids.push(crate::solid::Solid {
+            origin: DVec3::ZERO,
+            voxel_size: 1.0,
+            dims: [n; 3],
+            labels,
+            materials: vec![u32::MAX, grey],
+        });
+        scene.sky = Some(crate::scene::Sky {
+            zenith: [1.0; 3],
+            horizon: [1.0; 3],
+            up: DVec3::Y,
+        });
+        let voxels = voxelize(&scene, n).unwrap();
+        let solution = solve(&voxels, &SolveOptions::new(200, 1), &NoProgress).unwrap();
+        let probe = |y: f64| Probe {
+            name: format!("y = {y}"),
+            point: DVec3::new(4.0, y, 4.0),
+            normal: DVec3::Y,
+        };
+        let values = probe_values(&scene, &voxels, &solution, &[probe(4.0), probe(6.5)]);
+        let top = values[0].expect("the slab's top");
+        assert!(top.irradiance[0] > 0.5, "{top:?}");
+        assert_eq!(values[1], None);
     }
 
     #[test]

@@ -136,7 +136,7 @@ pub fn render_image(
     // surfaces come out as sharp as the triangles.
     let exact = bvh.as_ref().and_then(|bvh| {
         let lights = ExactDirect::new(voxels, solution)?;
-        Some((lights, bvh.corner_normals()))
+        Some((lights, bvh.corner_normals(&scene.triangles)))
     });
     let without_direct;
     let shown = match &exact {
@@ -160,7 +160,8 @@ pub fn render_image(
     let sample = |x: usize, y: usize, offsets: &[(f64, f64)]| {
         let mut sum = [0.0f32; 3];
         let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
-        let rays = (PIXEL_RAYS * solution.shadow_rays)
+        let rays = PIXEL_RAYS
+            .saturating_mul(solution.shadow_rays)
             .div_ceil(offsets.len() as u32)
             .max(1);
         for (k, &(dx, dy)) in offsets.iter().enumerate() {
@@ -441,9 +442,6 @@ mod tests {
         }
     }
 
-    /// Regression: with 4 samples a pixel that a lamp's edge crosses near its border
-    /// could miss the lamp entirely (the Cornell box's lamp rim was most of the image's
-    /// error against Mitsuba): pixels that disagree with a neighbour are resampled.
     /// Form factor from a point to a parallel rectangle `[x0, x1] x [y0, y1]` at height `c`
     /// above it (corner decomposition of the standard corner formula).
     fn point_to_rectangle(
@@ -528,6 +526,9 @@ mod tests {
         assert!(checked[0] >= 4 && checked[1] >= 40, "{checked:?}");
     }
 
+    /// Regression: with 4 samples a pixel that a lamp's edge crosses near its border
+    /// could miss the lamp entirely (the Cornell box's lamp rim was most of the image's
+    /// error against Mitsuba): pixels that disagree with a neighbour are resampled.
     #[test]
     fn high_contrast_edges_are_resampled() {
         let mut scene = Scene::new("lamp edge");

@@ -115,7 +115,7 @@ pub struct Solution {
     pub shadow_rays: u32,
     /// Per side, the part of `irradiance` those shadow rays gathered straight from the
     /// small emitters (a renderer can recompute it exactly where its rays land); empty
-    /// when the lines carried all the light, or when a resumed solve had no bounce left.
+    /// when the lines carried all the light.
     pub direct: Vec<[f32; 3]>,
 }
 
@@ -230,7 +230,7 @@ pub(crate) fn smooth_link(a: (u32, u32, Vec3), b: (u32, u32, Vec3)) -> bool {
 }
 
 /// Cosine of the largest turn of the normal between linked neighbours (30 degrees).
-const SMOOTH_LINK_COS: f32 = 0.866;
+pub(crate) const SMOOTH_LINK_COS: f32 = 0.866;
 
 /// The per-voxel data both solvers read, laid out for the sweep.
 pub(crate) struct Prepared {
@@ -701,8 +701,9 @@ pub fn solve_with(
     } else {
         0
     };
-    // Nothing to compute it for when a resumed solve has no bounce left.
-    let direct = done_bounces < options.bounces && uses_direct(&prep, options);
+    // Even when a resumed solve has no bounce left: the solution hands it on, and a
+    // renderer recomputing the direct light at its pixels subtracts it.
+    let direct = uses_direct(&prep, options);
     let total_work = ((options.bounces - done_bounces) as u64 + balance_passes)
         * dirs.pairs.len() as u64
         + if direct {

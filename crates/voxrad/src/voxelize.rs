@@ -395,8 +395,6 @@ impl VoxelScene {
         }
     }
 
-    /// For a voxel where non-parallel surfaces meet, each surface's (normal, signed distance
-    /// of the voxel centre to its plane).
     /// The curved smooth surface voxel `i` lies on, if any: an id shared by the voxels of
     /// one connected piece of a mesh whose neighbouring triangles meet at less than 40
     /// degrees and are not all in one plane, or by the surface voxels of one solid. Edge
@@ -411,6 +409,8 @@ impl VoxelScene {
         (s != NO_SURFACE).then_some(s)
     }
 
+    /// For a voxel where non-parallel surfaces meet, each surface's (normal, signed distance
+    /// of the voxel centre to its plane).
     pub fn edge_surfaces(&self, i: usize) -> Option<&[EdgeSurface]> {
         self.edges.get(&(i as u32)).map(Vec::as_slice)
     }

@@ -89,6 +89,77 @@ fn solid_sphere_in_a_furnace_sees_only_the_room() {
     assert!(min > 0.85, "least irradiance {min}");
 }
 
+#[test]
+fn solid_sphere_under_a_small_lamp_is_lit_up_to_its_terminator() {
+    // A labelled ball of radius 16 cells under a 4 x 4 lamp, nothing else: its direct
+    // light is E F, F the point-to-disc form factor towards the lamp, up to where the
+    // lamp sets below the tangent plane. The shadow rays walk the voxels; before they
+    // passed through the ball's own smooth surface, the band whose normal is 60 to 78
+    // degrees from the lamp got 0.61 of its light (now 0.73). The side facing the lamp
+    // gets about 10 % too much, before and after: the voxel emitters (not explained).
+    let mut s = Scene::new("ball under a lamp");
+    let grey = s.add_material("grey", [0.5; 3], [0.0; 3]);
+    let lamp = s.add_material("lamp", [0.0; 3], [100.0; 3]);
+    let (n, c) = (48u32, 23.5);
+    let labels = (0..n * n * n)
+        .map(|i| {
+            let p = DVec3::new((i % n) as f64, (i / n % n) as f64, (i / n / n) as f64);
+            u16::from((p - c).length() <= 16.0)
+        })
+        .collect();
+    s.solids.push(voxrad::solid::Solid {
+        origin: DVec3::ZERO,
+        voxel_size: 1.0,
+        dims: [n; 3],
+        labels,
+        materials: vec![u32::MAX, grey],
+    });
+    let light = DVec3::new(24.0, 60.0, 24.0);
+    s.add_quad(common::square(light, -DVec3::Y, 4.0), lamp, false);
+    let options = SolveOptions {
+        scheme: Scheme::Direct,
+        ..SolveOptions::new(500, 1)
+    };
+    let (vs, sol) = common::run_with(&s, n, options);
+    assert!(sol.shadow_rays > 0);
+    // Per band of the true normal's cosine towards the lamp: (gathered, expected).
+    let mut bands = [(0.0, 0.0); 3];
+    let mut underside = 0.0f32;
+    for (i, v) in vs.voxels.iter().enumerate() {
+        if v.material[0] != grey || v.area[0] <= 0.0 {
+            continue;
+        }
+        let p = vs.grid.origin + (DVec3::from(v.pos.map(f64::from)) + 0.5) * vs.grid.voxel_size;
+        // The ball's surface near the voxel: the cells' outer faces, half a cell past
+        // the radius their centres are within.
+        let normal = (p - c).normalize();
+        let d = light - (DVec3::splat(c) + normal * 16.5);
+        let cos = normal.dot(d.normalize());
+        let form = 16.0 * cos.max(0.0) * (d.y / d.length())
+            / (std::f64::consts::PI * d.length_squared() + 16.0);
+        let h = sol.irradiance[2 * i][0] as f64;
+        let band = if cos > 0.5 {
+            0
+        } else if cos > 0.2 {
+            1
+        } else if cos > 0.05 {
+            2
+        } else {
+            if cos < -0.2 {
+                underside = underside.max(h as f32);
+            }
+            continue;
+        };
+        bands[band].0 += h;
+        bands[band].1 += 100.0 * form;
+    }
+    let ratio = bands.map(|(h, e)| h / e);
+    assert!((ratio[0] - 1.0).abs() < 0.15, "facing the lamp: {ratio:?}");
+    assert!(ratio[1] > 0.7, "60 to 78 degrees: {ratio:?}");
+    assert!(ratio[2] > 0.3, "near the terminator: {ratio:?}");
+    assert_eq!(underside, 0.0, "the underside sees no lamp");
+}
+
 /// A sphere whose wall is two voxels thick (an outer surface lit outside, an inner one lit
 /// inside), with the room's light outside it.
 fn hollow_sphere(scheme: Scheme) -> (Scene, u32, SolveOptions) {

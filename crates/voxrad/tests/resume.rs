@@ -38,6 +38,8 @@ fn assert_same(a: &Solution, b: &Solution) {
     assert_eq!((a.directions, a.bounces), (b.directions, b.bounces));
     // Regression: a resume with no bounce left reported 0 shadow rays.
     assert_eq!(a.shadow_rays, b.shadow_rays);
+    // Regression: ... and handed on no direct light, so its render interpolated it.
+    assert_eq!(a.direct, b.direct);
 }
 
 /// Solve, keeping every state reported.
