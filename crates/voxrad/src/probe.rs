@@ -20,6 +20,7 @@
 use std::path::Path;
 
 use glam::DVec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bvh::Bvh;
@@ -147,8 +148,9 @@ pub fn probe_values(
     let rays = RAYS_PER_SIDE_RAY
         .saturating_mul(solution.shadow_rays)
         .min(crate::direct::MAX_SAMPLES);
+    // Each probe's rays are seeded by its index: the values do not depend on the threads.
     probes
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, p)| {
             let origin = p.point + p.normal * h;
