@@ -16,10 +16,6 @@ pub(crate) struct TracedTriangle {
     pub material: u32,
 }
 
-/// Cosine of the largest turn between triangles shaded as one smooth surface (40 degrees,
-/// the voxeliser's crease).
-const SMOOTH_CREASE: f64 = 0.766;
-
 /// An axis-aligned box.
 #[derive(Clone, Copy, Debug)]
 struct Aabb {
@@ -156,7 +152,7 @@ impl Bvh {
                     let sum: DVec3 = at[&key(v)]
                         .iter()
                         .map(|&j| &self.triangles[j as usize])
-                        .filter(|s| s.normal.dot(t.normal) >= SMOOTH_CREASE)
+                        .filter(|s| s.normal.dot(t.normal) >= crate::voxelize::CREASE)
                         .map(|s| s.edge1.cross(s.edge2))
                         .sum();
                     sum.try_normalize().unwrap_or(t.normal)

@@ -324,12 +324,11 @@ fn visible(
         }
         let (a, b) = (prep.pos[previous], prep.pos[j]);
         let neighbours = (0..3).all(|k| a[k].abs_diff(b[k]) <= 1);
-        let turn = prep.normal[previous].dot(prep.normal[j]);
-        if neighbours
-            && prep.smooth[j] != NONE
-            && prep.smooth[j] == prep.smooth[previous]
-            && turn >= crate::solver::SMOOTH_LINK_COS
-        {
+        let alike = crate::solver::smooth_alike(
+            (prep.smooth[previous], prep.normal[previous]),
+            (prep.smooth[j], prep.normal[j]),
+        );
+        if neighbours && alike {
             previous = j;
             continue;
         }

@@ -26,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use crate::bvh::Bvh;
 use crate::direct::ExactDirect;
 use crate::scene::Scene;
-use crate::smooth::{Look, SMOOTH_RADIUS, reflected_only};
+use crate::smooth::{Look, direct_at, interpolated, reflected_only, surface_hit};
 use crate::solver::Solution;
 use crate::voxelize::VoxelScene;
 use crate::{Error, Result};
@@ -153,43 +153,12 @@ pub fn probe_values(
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            let origin = p.point + p.normal * h;
-            let hit = bvh
-                .nearest_hit(origin, -p.normal)
+            let hit = surface_hit(&bvh, p.point + p.normal * h, -p.normal)
                 .filter(|hit| hit.t <= 2.0 * h)?;
-            let triangle = &bvh.triangles[hit.triangle];
-            let facing = if triangle.normal.dot(p.normal) > 0.0 {
-                triangle.normal
-            } else if triangle.two_sided {
-                -triangle.normal
-            } else {
-                return None;
-            };
-            let at = origin - p.normal * hit.t;
-            let read = |shown: &Solution| {
-                crate::export::surface_radiosity(
-                    voxels,
-                    shown,
-                    at,
-                    facing.as_vec3(),
-                    Some(triangle.material),
-                    SMOOTH_RADIUS,
-                    SMOOTH_RADIUS,
-                )
-            };
-            let (mut radiosity, mut irradiance) = (read(&shown_b)?, read(&shown_h)?);
+            let mut radiosity = interpolated(voxels, &shown_b, &bvh, &hit)?;
+            let mut irradiance = interpolated(voxels, &shown_h, &bvh, &hit)?;
             if let Some(exact) = &exact {
-                let rho = voxels
-                    .materials
-                    .get(triangle.material as usize)
-                    .map_or([0.0; 3], |m| m.reflectance);
-                let shading = bvh.shading_normal(&corners, hit.triangle, at);
-                let shading = if facing == triangle.normal {
-                    shading
-                } else {
-                    -shading
-                };
-                let direct = exact.irradiance((at, shading), i, rays);
+                let (direct, rho) = direct_at(&bvh, voxels, (exact, &corners), &hit, (i, rays));
                 for c in 0..3 {
                     radiosity[c] += rho[c] * direct[c];
                     irradiance[c] += direct[c];

@@ -79,7 +79,7 @@ const PIXEL_RAYS: u32 = 4;
 /// Interpolation radius (voxels) of the smooth look: wide enough that a point between
 /// voxel centres always has several neighbours on its surface, narrow enough that light
 /// does not bleed far past shadow edges.
-pub(crate) const SMOOTH_RADIUS: f64 = 2.0;
+const SMOOTH_RADIUS: f64 = 2.0;
 
 /// The sub-pixel sample positions for `samples` per pixel, in `[0, 1)^2`.
 ///
@@ -258,6 +258,78 @@ pub(crate) fn reflected_only(voxels: &VoxelScene, solution: &Solution) -> Vec<[f
         .collect()
 }
 
+/// Where a ray meets the scene's triangles: the triangle, the point, and the normal of the
+/// side the ray sees.
+pub(crate) struct SurfaceHit {
+    pub triangle: usize,
+    pub t: f64,
+    pub point: DVec3,
+    pub facing: DVec3,
+}
+
+/// The nearest triangle along `origin + t dir` and the side it shows; `None` for a miss
+/// or the black back of a one-sided triangle.
+pub(crate) fn surface_hit(bvh: &Bvh, origin: DVec3, dir: DVec3) -> Option<SurfaceHit> {
+    let hit = bvh.nearest_hit(origin, dir)?;
+    let triangle = &bvh.triangles[hit.triangle];
+    let facing = if triangle.normal.dot(dir) < 0.0 {
+        triangle.normal
+    } else if triangle.two_sided {
+        -triangle.normal
+    } else {
+        return None;
+    };
+    Some(SurfaceHit {
+        triangle: hit.triangle,
+        t: hit.t,
+        point: origin + dir * hit.t,
+        facing,
+    })
+}
+
+/// The small emitters' direct irradiance at `hit`, by `rays` shadow rays jittered by
+/// `key`, on the triangle's shading normal (`corners` from [`Bvh::corner_normals`]), and
+/// the reflectance of the triangle's material.
+pub(crate) fn direct_at(
+    bvh: &Bvh,
+    voxels: &VoxelScene,
+    (lights, corners): (&ExactDirect, &[[DVec3; 3]]),
+    hit: &SurfaceHit,
+    (key, rays): (usize, u32),
+) -> ([f32; 3], [f32; 3]) {
+    let triangle = &bvh.triangles[hit.triangle];
+    let rho = voxels
+        .materials
+        .get(triangle.material as usize)
+        .map_or([0.0; 3], |m| m.reflectance);
+    let shading = bvh.shading_normal(corners, hit.triangle, hit.point);
+    let shading = if hit.facing == triangle.normal {
+        shading
+    } else {
+        -shading
+    };
+    (lights.irradiance((hit.point, shading), key, rays), rho)
+}
+
+/// The radiosity (or, given irradiances, the irradiance) of `solution`'s voxels
+/// interpolated at `hit`, on the hit triangle's surface.
+pub(crate) fn interpolated(
+    voxels: &VoxelScene,
+    solution: &Solution,
+    bvh: &Bvh,
+    hit: &SurfaceHit,
+) -> Option<[f32; 3]> {
+    surface_radiosity(
+        voxels,
+        solution,
+        hit.point,
+        hit.facing.as_vec3(),
+        Some(bvh.triangles[hit.triangle].material),
+        SMOOTH_RADIUS,
+        SMOOTH_RADIUS,
+    )
+}
+
 /// Radiance seen along `origin + t dir` on the triangles, interpolated from the voxels,
 /// with, when `direct` is given (`(lights, corner normals, key, rays)`), the direct light
 /// recomputed at the hit point by `rays` shadow rays jittered by `key`, on the triangle's
@@ -271,38 +343,14 @@ fn shade_smooth(
     origin: DVec3,
     dir: DVec3,
 ) -> [f32; 3] {
-    let Some(hit) = bvh.nearest_hit(origin, dir) else {
+    let Some(hit) = surface_hit(bvh, origin, dir) else {
         return [0.0; 3];
     };
-    let triangle = &bvh.triangles[hit.triangle];
-    let normal = triangle.normal;
-    let facing = if normal.dot(dir) < 0.0 {
-        normal
-    } else if triangle.two_sided {
-        -normal
-    } else {
-        return [0.0; 3];
-    };
-    let point = origin + dir * hit.t;
-    let Some(mut b) = surface_radiosity(
-        voxels,
-        solution,
-        point,
-        facing.as_vec3(),
-        Some(triangle.material),
-        SMOOTH_RADIUS,
-        SMOOTH_RADIUS,
-    ) else {
+    let Some(mut b) = interpolated(voxels, solution, bvh, &hit) else {
         return [0.0; 3];
     };
     if let Some((lights, corners, key, rays)) = direct {
-        let rho = voxels
-            .materials
-            .get(triangle.material as usize)
-            .map_or([0.0; 3], |m| m.reflectance);
-        let shading = bvh.shading_normal(corners, hit.triangle, point);
-        let shading = if facing == normal { shading } else { -shading };
-        let h = lights.irradiance((point, shading), key, rays);
+        let (h, rho) = direct_at(bvh, voxels, (lights, corners), &hit, (key, rays));
         for c in 0..3 {
             b[c] += rho[c] * h[c];
         }

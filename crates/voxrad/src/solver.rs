@@ -226,11 +226,19 @@ pub(crate) const NONE: u32 = u32::MAX;
 /// voxel or a normal turned away (the other face of a thin part), which stop it too.
 #[inline]
 pub(crate) fn smooth_link(a: (u32, u32, Vec3), b: (u32, u32, Vec3)) -> bool {
-    a.0 == b.0 && a.0 != NONE && a.1.abs_diff(b.1) == 1 && a.2.dot(b.2) >= SMOOTH_LINK_COS
+    a.1.abs_diff(b.1) == 1 && smooth_alike((a.0, a.2), (b.0, b.2))
+}
+
+/// Whether two voxels, each `(smooth surface, normal)`, lie on one curved smooth surface
+/// with normals within 30 degrees: what makes neighbours linked, for the lines, the
+/// shadow rays that walk the grid and the backings' proxies.
+#[inline]
+pub(crate) fn smooth_alike(a: (u32, Vec3), b: (u32, Vec3)) -> bool {
+    a.0 == b.0 && a.0 != NONE && a.1.dot(b.1) >= SMOOTH_LINK_COS
 }
 
 /// Cosine of the largest turn of the normal between linked neighbours (30 degrees).
-pub(crate) const SMOOTH_LINK_COS: f32 = 0.866;
+const SMOOTH_LINK_COS: f32 = 0.866;
 
 /// The per-voxel data both solvers read, laid out for the sweep.
 pub(crate) struct Prepared {

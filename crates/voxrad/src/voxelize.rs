@@ -765,7 +765,7 @@ fn on_an_edge(group: &[(u64, Claim)], tris: &[GridTriangle]) -> bool {
 /// smooth surface there, not an edge: the triangles of a finely tessellated curved mesh
 /// each make their own plane, and treating every voxel of a bunny as an edge between
 /// planes left most of it showing no surface at all.
-const CREASE: f64 = 0.766;
+pub(crate) const CREASE: f64 = 0.766;
 
 /// Whether a voxel of another plane lies within two voxels of voxel `i`.
 fn near_other_surface(vs: &VoxelScene, i: usize, planes: &[u32]) -> bool {
@@ -806,9 +806,11 @@ fn nearest_surface_voxel(
                     };
                     // Same plane and same orientation: the two faces of a slab thinner
                     // than a voxel share a plane but not a front.
-                    let n = vs.voxels[j].normal.dot(normal);
-                    let same = (planes[j] == plane && n > 0.0)
-                        || (smooth != NO_SURFACE && smooths[j] == smooth && n >= 0.866);
+                    let same = (planes[j] == plane && vs.voxels[j].normal.dot(normal) > 0.0)
+                        || crate::solver::smooth_alike(
+                            (smooth, normal),
+                            (smooths[j], vs.voxels[j].normal),
+                        );
                     if needs_proxy[j] || !same {
                         continue;
                     }

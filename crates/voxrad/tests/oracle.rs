@@ -83,6 +83,14 @@ fn scene() -> impl Strategy<Value = Scene> {
         })
 }
 
+/// The three transports: plain gathers, plain with conserve (scatter passes), and the
+/// direct scheme's shadow rays with gathers.
+const MODES: [(bool, Scheme); 3] = [
+    (false, Scheme::Plain),
+    (true, Scheme::Plain),
+    (false, Scheme::Direct),
+];
+
 fn assert_close(
     vs: &VoxelScene,
     a: &Solution,
@@ -161,11 +169,7 @@ fn curved_meshes_agree_with_reference() {
         .filter(|&i| vs.smooth_surface(i).is_some())
         .count();
     assert!(smooth > 1000, "{smooth} voxels on smooth surfaces");
-    for (conserve, scheme) in [
-        (false, Scheme::Plain),
-        (true, Scheme::Plain),
-        (false, Scheme::Direct),
-    ] {
+    for (conserve, scheme) in MODES {
         let opts = SolveOptions {
             conserve,
             scheme,
@@ -185,11 +189,7 @@ fn thread_count_does_not_change_the_result() {
     let vs = voxelize(&scene, 40).unwrap();
     // Gathers split lines into blocks, scatters (conserve) split directions into chunks:
     // both must add every sum in an order independent of the threads.
-    for (conserve, scheme) in [
-        (false, Scheme::Plain),
-        (true, Scheme::Plain),
-        (false, Scheme::Direct),
-    ] {
+    for (conserve, scheme) in MODES {
         let opts = SolveOptions {
             conserve,
             scheme,
