@@ -373,13 +373,11 @@ mod tests {
     fn shading_normals_are_smooth_across_gentle_edges_and_flat_across_creases() {
         // Two triangles folded 20 degrees along the x axis (a gentle edge), and a third
         // meeting the first at 90 degrees along its far edge (a crease); at the origin,
-        // and moved and scaled to where a vertex rebuilt as `origin + edge` is not the
-        // same number (regression: those corners were not welded, and showed facets).
+        // and moved and scaled to where a vertex rebuilt as `origin + edge` from another
+        // corner is not the same number (regression: those corners were not welded, and
+        // showed facets).
         let a = 10f64.to_radians();
-        for (shift, scale) in [
-            (DVec3::ZERO, 1.0),
-            (DVec3::new(0.123_456_7, 3.7, 25.4), 0.0254),
-        ] {
+        for (shift, scale) in [(DVec3::ZERO, 1.0), (DVec3::new(5.74, 0.18, 29.768), 4.3837)] {
             let at = |p: DVec3| shift + p * scale;
             let (o, x) = (at(DVec3::ZERO), at(DVec3::X));
             let left = at(DVec3::new(0.0, -a.cos(), a.sin()));
@@ -387,14 +385,14 @@ mod tests {
             let up_right = right + DVec3::Z * scale;
             let triangles = [
                 tri([o, x, right]),
-                tri([o, left, x]),
+                tri([left, x, o]),
                 tri([right, x, up_right]),
             ];
             let bvh = Bvh::new(&triangles);
             let corners = bvh.corner_normals(&triangles);
             let up = DVec3::Z;
             // On the fold the two share the mean normal, straight up.
-            for (i, k) in [(0, 0), (0, 1), (1, 0), (1, 2)] {
+            for (i, k) in [(0, 0), (0, 1), (1, 2), (1, 1)] {
                 assert!(
                     (corners[i][k] - up).length() < 1e-9,
                     "{i} {k}: {}",
