@@ -34,8 +34,9 @@ use crate::{Error, Result};
 
 const MAGIC: &[u8; 8] = b"VOXRADCK";
 /// 2: the fingerprint covers the directions scheme. 3: lines pass through curved smooth
-/// surfaces, and the fingerprint covers each voxel's one. Older checkpoints are refused.
-const VERSION: u32 = 3;
+/// surfaces, and the fingerprint covers each voxel's one. 4: lines see past the part of a
+/// convex edge voxel they do not meet. Older checkpoints are refused.
+const VERSION: u32 = 4;
 /// Bytes before the arrays: magic, version, fingerprint, voxels, directions, two flags, bounces.
 const HEADER_BYTES: u64 = 8 + 4 + 8 + 8 + 4 + 1 + 1 + 4;
 
@@ -122,6 +123,8 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
                 h.f32(s.height);
                 h.f32(s.area);
                 h.u32(s.proxy);
+                s.leaves_along.to_array().iter().for_each(|&c| h.f32(c));
+                h.u32(s.plane);
             }
         }
     }

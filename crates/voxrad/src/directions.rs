@@ -112,6 +112,18 @@ pub fn dominant_axis(v: [i32; 3]) -> usize {
     }
 }
 
+/// [`dominant_axis`] of a real direction (ties broken the same way).
+pub fn dominant_axis_f32(v: glam::Vec3) -> usize {
+    let a = v.abs();
+    if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    }
+}
+
 impl DirectionSet {
     /// The discrete sphere with the smallest radius giving at least `n` directions.
     pub fn with_at_least(n: u32) -> DirectionSet {

@@ -23,15 +23,20 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
     let dirs = DirectionSet::with_at_least(options.directions);
     let mut prep = Prepared::new(scene, &dirs);
     if let Some(sun) = &scene.sun {
-        // The sun's line from every voxel, walked to the end: lit when nothing is met.
+        // The sun's line from every voxel, walked to the end: lit when nothing is met,
+        // and as far as it passes a convex edge's outline with nothing past it.
         let line = sun_line(sun.direction);
         let towards = line.unit.as_vec3();
         let open: Vec<f32> = (0..2 * scene.voxels.len())
             .map(|k| match prep.receiving(k / 2, towards) {
-                Some((side, cos)) if side == k % 2 => {
-                    let seen = first_seen(scene, &prep, k / 2, line.v);
-                    if seen.is_none() { cos } else { 0.0 }
-                }
+                Some((side, cos)) if side == k % 2 => match seen_along(scene, &prep, k / 2, line.v)
+                {
+                    (None, _) => cos,
+                    (Some(q), None) => prep
+                        .seen(q, -towards, k / 2, side)
+                        .map_or(0.0, |shown| cos * shown.past),
+                    _ => 0.0,
+                },
                 _ => 0.0,
             })
             .collect();
@@ -57,13 +62,27 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                             continue;
                         };
                         let w = cos * (d.factor / std::f64::consts::PI) as f32;
-                        let seen =
-                            first_seen(scene, &prep, i, d.v).map(|q| prep.seen(q, -view, i, side));
-                        if let (None, Some(sky)) = (seen, &prep.sky) {
-                            let l = sky.radiance(d.unit).map(|c| c * std::f32::consts::PI);
-                            sums.add_sky(2 * i + side, 2 * n, l, w);
+                        let (near, past) = seen_along(scene, &prep, i, d.v);
+                        let shown = |q: Option<usize>| q.map(|q| prep.seen(q, -view, i, side));
+                        let sky = |sums: &mut PassSums, w: f32| {
+                            if let Some(sky) = &prep.sky {
+                                let l = sky.radiance(d.unit).map(|c| c * std::f32::consts::PI);
+                                sums.add_sky(2 * i + side, 2 * n, l, w);
+                            }
+                        };
+                        let seen = shown(near);
+                        if seen.is_none() {
+                            sky(&mut sums, w);
                         }
-                        sums.add(2 * i + side, seen, w, mode);
+                        let w_past = sums.add_near(2 * i + side, seen, w, mode);
+                        if w_past > 0.0 {
+                            // What the line sees past a voxel it meets only in part.
+                            let beyond = shown(past);
+                            if beyond.is_none() {
+                                sky(&mut sums, w_past);
+                            }
+                            sums.add(2 * i + side, beyond, w_past, mode);
+                        }
                     }
                     sums
                 },
@@ -84,9 +103,22 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
 }
 
 /// The first voxel met from voxel `i` along the discrete line of direction `sigma`, not
-/// counting the voxels of `i`'s run: each met voxel [`linked`](Prepared::linked) to the
-/// one met before it (`i` first) is passed through.
-fn first_seen(scene: &VoxelScene, prep: &Prepared, i: usize, sigma: [i32; 3]) -> Option<usize> {
+/// counting the voxels of `i`'s run (each met voxel [`linked`](Prepared::linked) to the
+/// one met before it, `i` first, is passed through), and the first met past that voxel's
+/// own run: what the part of the line it leaves uncovered sees.
+fn seen_along(
+    scene: &VoxelScene,
+    prep: &Prepared,
+    i: usize,
+    sigma: [i32; 3],
+) -> (Option<usize>, Option<usize>) {
+    let near = next_run(scene, prep, i, sigma);
+    (near, near.and_then(|q| next_run(scene, prep, q, sigma)))
+}
+
+/// The first voxel from voxel `i` along `sigma` that does not continue the run of the
+/// voxel met before it (`i` first).
+fn next_run(scene: &VoxelScene, prep: &Prepared, i: usize, sigma: [i32; 3]) -> Option<usize> {
     let frame = LineFrame::new(sigma);
     let p = prep.pos[i].map(|c| c as i64);
     let key = frame.key(p);

@@ -264,6 +264,8 @@ pub(crate) struct Prepared {
     /// Per voxel: index into `edge_surfaces`, or `NONE` for a voxel on one plane.
     pub edge: Vec<u32>,
     pub edge_surfaces: Vec<Vec<crate::voxelize::EdgeSurface>>,
+    /// Per edge index: the convex edge's outline, for lines that pass it.
+    pub silhouettes: Vec<Option<Silhouette>>,
     /// Per side: the area it receives on (a black back receives on the front's area), with
     /// the areas of the voxels that show it (edge voxels) added to it as a sender.
     pub area: Vec<f32>,
@@ -298,10 +300,12 @@ impl Prepared {
         let inv_hemisphere = inverse_hemisphere_sums(&normal, dirs);
         let mut edge = vec![NONE; n];
         let mut edge_surfaces = Vec::new();
+        let mut silhouettes = Vec::new();
         for (i, e) in edge.iter_mut().enumerate() {
             if let Some(surfaces) = scene.edge_surfaces(i) {
                 *e = edge_surfaces.len() as u32;
                 edge_surfaces.push(surfaces.to_vec());
+                silhouettes.push(Silhouette::new(surfaces));
             }
         }
         Prepared {
@@ -324,6 +328,7 @@ impl Prepared {
                 .collect(),
             edge,
             edge_surfaces,
+            silhouettes,
             area: Vec::new(),
             sky: scene.sky,
             sun: Vec::new(),
@@ -346,7 +351,8 @@ impl Prepared {
     }
 
     /// Whether voxels `a` and `b`, consecutive on a line whose slices lie along `axis`,
-    /// belong to one run that the line passes through: of one plane, or [`smooth_link`]ed.
+    /// belong to one run that the line passes through: of one plane, [`smooth_link`]ed,
+    /// or [`edge_linked`](Self::edge_linked).
     #[inline]
     pub fn linked(&self, a: usize, b: usize, axis: usize) -> bool {
         self.plane[a] == self.plane[b]
@@ -354,6 +360,32 @@ impl Prepared {
                 (self.smooth[a], self.pos[a][axis], self.normal[a]),
                 (self.smooth[b], self.pos[b][axis], self.normal[b]),
             )
+            || self.edge_linked(a, b)
+    }
+
+    /// The convex edge's outline through voxel `i`, if it is on one.
+    #[inline]
+    pub fn silhouette(&self, i: usize) -> Option<&Silhouette> {
+        match self.edge[i] {
+            NONE => None,
+            e => self.silhouettes[e as usize].as_ref(),
+        }
+    }
+
+    /// Whether a convex edge voxel and a voxel of one of its two faces (or another voxel
+    /// of the same edge) make one run. A line that passes the edge's outline runs on
+    /// along the face turned away from it, inside that face's conservative voxels though
+    /// outside the body: it must see past them as past the edge, not the face's black
+    /// back. Lines along a face pass the edge voxel the same way, as they pass the face's
+    /// own voxels. Concave edges are not linked: a line into one meets a face there.
+    #[inline]
+    pub fn edge_linked(&self, a: usize, b: usize) -> bool {
+        let planes = |i: usize| self.silhouette(i).map_or([self.plane[i]; 2], |s| s.planes);
+        if self.silhouette(a).is_none() && self.silhouette(b).is_none() {
+            return false;
+        }
+        let (pa, pb) = (planes(a), planes(b));
+        pa.iter().any(|p| pb.contains(p))
     }
 
     /// The side of voxel `i` that receives light from view direction `view` (pointing from
@@ -375,17 +407,16 @@ impl Prepared {
         }
     }
 
-    /// What receiver side `(p, p_side)` sees on voxel `q`, light travelling along `light`:
-    /// the side whose radiosity reaches it (an index into per-side arrays; for a backing or
-    /// edge voxel, a side of the surface voxel it shows) and the fraction of the line `q`
-    /// covers. `None` when `p` sees the back of a one-sided voxel (black).
+    /// What receiver side `(p, p_side)` sees on voxel `q`, light travelling along `light`
+    /// ([`Shown`]). `None` when `p` sees the back of a one-sided voxel (black).
     ///
     /// The side is the one of `q`'s plane that the receiving side's surface point (its
     /// voxel centre moved onto its plane) stands on; only when that point is exactly on the
     /// plane does the direction of travel decide. Where surfaces meet in `q`, the receiver
-    /// sees the surface it stands most in front of.
+    /// sees the surface it stands most in front of; on a convex edge it sees each face it
+    /// stands in front of as far as the line falls on that face's side of the edge.
     #[inline]
-    pub fn seen(&self, q: usize, light: Vec3, p: usize, p_side: usize) -> Option<(usize, f32)> {
+    pub fn seen(&self, q: usize, light: Vec3, p: usize, p_side: usize) -> Option<Shown> {
         let (a, b) = (self.pos[p], self.pos[q]);
         let n_p = if p_side == 0 {
             self.normal[p]
@@ -408,15 +439,47 @@ impl Prepared {
             return None;
         }
         if self.edge[q] != NONE {
+            let surfaces = &self.edge_surfaces[self.edge[q] as usize];
+            if let Some(outline) = &self.silhouettes[self.edge[q] as usize] {
+                let f = [0, 1].map(|k| facing(surfaces[k].normal, surfaces[k].height));
+                let src = [0, 1].map(|k| 2 * surfaces[k].proxy as usize);
+                let nearest = usize::from(f[1] > f[0]);
+                let Some((lies, share)) = outline.split(light) else {
+                    // Along the edge: the face the receiver stands most in front of.
+                    return (f[nearest] >= 0.0).then(|| Shown::passing(src[nearest], 1.0));
+                };
+                // Seen as the body's outline (both faces on one side of the projected
+                // edge, or one edge-on), the body covers that side's part.
+                let outline_cover = share[0].max(share[1]);
+                return match [f[0] >= 0.0, f[1] >= 0.0] {
+                    // Both faces towards the receiver, on either side of the edge: each
+                    // covers the line's part on its side.
+                    [true, true] if lies[0] * lies[1] < 0.0 => Some(Shown {
+                        blend: Some((src[1], share[1])),
+                        ..Shown::passing(src[0], 1.0)
+                    }),
+                    // Both towards it but one seen edge-on: the other covers its side.
+                    [true, true] if lies[0] * lies[1] == 0.0 => {
+                        let k = usize::from(share[1] > share[0]);
+                        Some(Shown::passing(src[k], share[k]))
+                    }
+                    [true, true] => Some(Shown::passing(src[nearest], outline_cover)),
+                    // One face towards it: the edge is the body's outline there, and the
+                    // rest of the line passes it.
+                    [true, false] => Some(Shown::passing(src[0], outline_cover)),
+                    [false, true] => Some(Shown::passing(src[1], outline_cover)),
+                    [false, false] => None,
+                };
+            }
             // With no voxel of a facing surface to show (the rim of a slab thinner than a
             // voxel, lit on the other side), the edge is black: never a path for light.
-            return self.edge_surfaces[self.edge[q] as usize]
+            return surfaces
                 .iter()
                 .filter(|s| s.proxy != NONE)
                 .map(|s| (facing(s.normal, s.height), s.proxy as usize))
                 .max_by(|x, y| x.0.total_cmp(&y.0))
                 .filter(|b| b.0 >= 0.0)
-                .map(|(_, proxy)| (2 * proxy, self.coverage[q]));
+                .map(|(_, proxy)| Shown::one(2 * proxy, self.coverage[q]));
         }
         let side = if facing(self.normal[q], self.side_height[2 * q]) >= 0.0 {
             0
@@ -430,7 +493,14 @@ impl Prepared {
         } else {
             self.proxy[q] as usize
         };
-        Some((2 * owner + side, self.coverage[q]))
+        Some(Shown::one(2 * owner + side, self.coverage[q]))
+    }
+
+    /// Whether some line may pass part of voxel `q` and see what lies past it: a convex
+    /// edge's (see [`Shown::passing`]).
+    #[inline]
+    pub fn partial(&self, q: usize) -> bool {
+        self.silhouette(q).is_some()
     }
 
     /// The next Jacobi iterate from gathered light `acc`, the sky's light `sky` (empty for
@@ -474,6 +544,148 @@ impl Prepared {
             *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
         }
         h
+    }
+}
+
+/// What a receiver sees of a voxel on its line: the sender side whose radiosity reaches
+/// it (an index into per-side arrays; for a backing or edge voxel, a side of the surface
+/// voxel it shows), blended with a second side `(side, its share)` where the line falls on
+/// both faces of a convex edge; the fraction of the line the voxel covers, and of the
+/// rest, what sees past it (a convex edge's outline) rather than counting as dark.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Shown {
+    pub src: usize,
+    pub cover: f32,
+    pub past: f32,
+    pub blend: Option<(usize, f32)>,
+}
+
+impl Shown {
+    /// A voxel covering `cover` of the line, the rest dark. The uncovered part of a free
+    /// rim or of a plane's slanted layer is not known to be open: a diagonal wall's
+    /// voxels each cover part of a line, and together all of it, so a line must not see
+    /// past the first.
+    #[inline]
+    pub fn one(src: usize, cover: f32) -> Shown {
+        Shown {
+            src,
+            cover,
+            past: 0.0,
+            blend: None,
+        }
+    }
+
+    /// A convex edge voxel covering `cover` of the line: the rest lies outside the body's
+    /// outline and sees past it.
+    #[inline]
+    pub fn passing(src: usize, cover: f32) -> Shown {
+        Shown {
+            past: 1.0 - cover,
+            ..Shown::one(src, cover)
+        }
+    }
+
+    /// The radiosity shown, from per-side `values`.
+    #[inline]
+    pub fn radiosity(&self, values: &[[f32; 3]]) -> [f32; 3] {
+        let v = values[self.src];
+        match self.blend {
+            None => v,
+            Some((other, t)) => {
+                let o = values[other];
+                [0, 1, 2].map(|c| v[c] * (1.0 - t) + o[c] * t)
+            }
+        }
+    }
+}
+
+/// A convex edge of a body as a voxel on it sees it: the edge's direction, the direction
+/// in which each face leaves it, the faces' planes, and the voxel centre's offset from
+/// the edge line (voxels, square to it).
+///
+/// The conservative voxels of a convex edge stand up to a voxel proud of the body, and
+/// each showed one face. Covering every line through them, they made a box look about a
+/// voxel larger each way: the Cornell box's ceiling saw the blocks' bright tops 3 % too
+/// large, and a floor under a glowing cube got 6 % too much of its light. Seen along a
+/// line, the edge splits the line's cross-section: each face covers the part on its side
+/// of the projected edge, and where a face is turned away (the edge is the body's
+/// outline), that part of the line passes the body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Silhouette {
+    /// The two faces' planes: a line passes from the edge voxel into their voxels as
+    /// into its own run (see [`Prepared::linked`]).
+    pub planes: [u32; 2],
+    axis: Vec3,
+    leaves: [Vec3; 2],
+    offset: Vec3,
+}
+
+impl Silhouette {
+    /// The outline of an edge voxel's two surfaces, when the voxeliser found them convex
+    /// and each has a voxel to show.
+    fn new(surfaces: &[crate::voxelize::EdgeSurface]) -> Option<Silhouette> {
+        let [a, b] = surfaces else {
+            return None;
+        };
+        if a.leaves_along == Vec3::ZERO || b.leaves_along == Vec3::ZERO {
+            return None;
+        }
+        if a.proxy == NONE || b.proxy == NONE {
+            return None;
+        }
+        // The centre's offset from the edge: the vector across it whose components along
+        // the two normals are the centre's heights over the two planes.
+        let k = a.normal.dot(b.normal);
+        let det = 1.0 - k * k;
+        let alpha = (a.height - k * b.height) / det;
+        let beta = (b.height - k * a.height) / det;
+        Some(Silhouette {
+            planes: [a.plane, b.plane],
+            axis: a.normal.cross(b.normal).normalize(),
+            leaves: [a.leaves_along, b.leaves_along],
+            offset: alpha * a.normal + beta * b.normal,
+        })
+    }
+
+    /// How the edge splits the line of direction `d` through the voxel: per face, the
+    /// side of the projected edge it lies on (+1 or -1; 0 seen edge-on) and the part of
+    /// the line's cross-section on that side (0 edge-on). `None` along the edge.
+    ///
+    /// The discrete line through the voxel stands for the real lines that cross the
+    /// voxel's square in its slice (square to `d`'s dominant axis): their cross-section is
+    /// that square's shadow, centred on the centre's projection, so a side's part rises
+    /// linearly across the square's width along the projected edge's normal. A line
+    /// straight down past a box's top edge at `x = a` of a voxel `[0, 1]` wide falls on
+    /// the top `a`, the part of the voxel over the box.
+    #[inline]
+    pub fn split(&self, d: Vec3) -> Option<([f32; 2], [f32; 2])> {
+        let across = self.axis.cross(d);
+        let len = across.length();
+        if len < 1e-6 {
+            return None;
+        }
+        let across = across / len;
+        let dominant = crate::directions::dominant_axis_f32(d);
+        let width = (0..3)
+            .filter(|&k| k != dominant)
+            .map(|k| across[k].abs())
+            .sum::<f32>();
+        if width < 1e-6 {
+            return None;
+        }
+        let side = self.offset.dot(across) / width;
+        let lies = self.leaves.map(|u| {
+            let c = u.dot(across);
+            if c.abs() < 1e-6 { 0.0 } else { c.signum() }
+        });
+        let share = lies.map(|l| {
+            if l == 0.0 {
+                0.0
+            } else {
+                (0.5 + l * side).clamp(0.0, 1.0)
+            }
+        });
+        Some((lies, share))
     }
 }
 
@@ -1196,26 +1408,50 @@ impl PassSums {
 
     /// Account for receiver side `k` looking along a line with weight `w`: it meets
     /// nothing (`None`), a black back (`Some(None)`), or sender side `src` covering `cover`.
+    /// The uncovered part of the line is dark here: this is what is seen past a voxel
+    /// that does not cover the line ([`add_near`](Self::add_near)), and no further look
+    /// is taken.
     #[inline]
-    pub fn add(&mut self, k: usize, seen: Option<Option<(usize, f32)>>, w: f32, mode: Mode) {
+    pub fn add(&mut self, k: usize, seen: Option<Option<Shown>>, w: f32, mode: Mode) {
+        let past = self.add_near(k, seen, w, mode);
+        self.dark[k] += past;
+    }
+
+    /// As [`add`](Self::add), for the first voxel met on the line: returns the weight of
+    /// the part of the line the sender leaves uncovered, which sees past it (the caller
+    /// adds what it meets there, or counts it as escaping).
+    #[inline]
+    pub fn add_near(&mut self, k: usize, seen: Option<Option<Shown>>, w: f32, mode: Mode) -> f32 {
         match seen {
-            None => self.escape[k] += w,
-            Some(None) => self.dark[k] += w,
-            Some(Some((src, cover))) => {
-                // The uncovered part of the line sees past a free edge: unknown, so dark,
-                // not spread over the rest of the hemisphere.
-                self.dark[k] += w * (1.0 - cover);
-                let w = w * cover;
+            None => {
+                self.escape[k] += w;
+                0.0
+            }
+            Some(None) => {
+                self.dark[k] += w;
+                0.0
+            }
+            Some(Some(shown)) => {
+                let past = w * shown.past;
+                self.dark[k] += w * (1.0 - shown.cover - shown.past).max(0.0);
+                let w = w * shown.cover;
                 match mode {
                     Mode::Gather(values) => {
-                        let v = values[src];
+                        let v = shown.radiosity(values);
                         let a = &mut self.acc[k];
                         a[0] += v[0] * w;
                         a[1] += v[1] * w;
                         a[2] += v[2] * w;
                     }
-                    Mode::Scatter(weights) => self.col[src] += weights[k] * w,
+                    Mode::Scatter(weights) => match shown.blend {
+                        None => self.col[shown.src] += weights[k] * w,
+                        Some((other, t)) => {
+                            self.col[shown.src] += weights[k] * w * (1.0 - t);
+                            self.col[other] += weights[k] * w * t;
+                        }
+                    },
                 }
+                past
             }
         }
     }
@@ -1227,4 +1463,58 @@ fn add_into(acc: &mut [[f32; 3]], x: &[[f32; 3]]) {
         a[1] += x[1];
         a[2] += x[2];
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::voxelize::EdgeSurface;
+
+    /// The top edge of a box in a voxel `[0, 1]^2` (z along the edge): the body is
+    /// `x < 0.3, y < 0.8`; the voxel centre is at (0.5, 0.5).
+    fn box_top_edge() -> Silhouette {
+        let face = |normal: Vec3, height: f32, leaves_along: Vec3, plane: u32| EdgeSurface {
+            normal,
+            height,
+            area: 1.0,
+            proxy: 0,
+            leaves_along,
+            plane,
+        };
+        Silhouette::new(&[
+            face(Vec3::Y, 0.5 - 0.8, -Vec3::X, 1),
+            face(Vec3::X, 0.5 - 0.3, -Vec3::Y, 2),
+        ])
+        .expect("convex")
+    }
+
+    #[test]
+    fn a_convex_edge_splits_each_line_as_the_real_lines_through_the_voxel() {
+        let edge = box_top_edge();
+        let close =
+            |a: [f32; 2], b: [f32; 2]| (a[0] - b[0]).abs() < 1e-5 && (a[1] - b[1]).abs() < 1e-5;
+        // Straight down: the part of the voxel over the box, 0.3; the side is seen edge-on.
+        let (lies, share) = edge.split(-Vec3::Y).unwrap();
+        assert_eq!(lies, [1.0, 0.0]);
+        assert!(close(share, [0.3, 0.0]), "{share:?}");
+        // Down and away from the side: the outline. The real lines crossing the voxel's
+        // slice (x = 0.5, y in [0, 1]) have x + y in [0.5, 1.5]; the body has x + y <= 1.1.
+        let (lies, share) = edge.split(Vec3::new(1.0, -1.0, 0.0).normalize()).unwrap();
+        assert_eq!(lies, [1.0, 1.0]);
+        assert!(close(share, [0.6, 0.6]), "{share:?}");
+        // Down and towards the side: both faces seen, on either side of the edge. Those
+        // lines have x - y in [-0.5, 0.5], all on the side's part (x - y > -0.5).
+        let (lies, share) = edge.split(Vec3::new(-1.0, -1.0, 0.0).normalize()).unwrap();
+        assert_eq!(lies[0] * lies[1], -1.0);
+        assert!(close(share, [0.0, 1.0]), "{share:?}");
+        // Level: the top is seen edge-on and covers nothing; the side covers y < 0.8.
+        let (lies, share) = edge.split(Vec3::X).unwrap();
+        assert_eq!(lies, [0.0, 1.0]);
+        assert!(close(share, [0.0, 0.8]), "{share:?}");
+        // Along the edge: no split.
+        assert!(edge.split(Vec3::Z).is_none());
+        // Either way along a line splits it the same.
+        let d = Vec3::new(0.3, -1.0, 0.2).normalize();
+        assert!(close(edge.split(d).unwrap().1, edge.split(-d).unwrap().1));
+    }
 }

@@ -298,6 +298,10 @@ const TWO_SIDED: u16 = 1;
 const BACKING: u16 = 2;
 /// Where surfaces meet: what it shows depends on the viewer, see [`Prepared::seen`].
 const EDGE: u16 = 4;
+/// Some lines pass part of it and see what lies past ([`Prepared::partial`]).
+const PARTIAL: u16 = 8;
+/// On a convex edge: runs join it to its faces' voxels ([`Prepared::edge_linked`]).
+const CONVEX: u16 = 16;
 
 /// Everything a gather reads about a voxel, in one cache line.
 #[derive(Clone, Copy, Default)]
@@ -329,6 +333,12 @@ fn records(prep: &Prepared) -> Vec<Record> {
             }
             if prep.edge[i] != NONE {
                 flags |= EDGE;
+            }
+            if prep.partial(i) {
+                flags |= PARTIAL;
+            }
+            if prep.silhouette(i).is_some() {
+                flags |= CONVEX;
             }
             Record {
                 // Grid sides are at most MAX_RESOLUTION plus margins: they fit 16 bits.
@@ -428,7 +438,7 @@ impl PairSweep<'_> {
     fn block<const MEASURE: bool>(&self, lines: (i64, i64), stamp: u32) {
         let slices = self.order.slices();
         let stride = self.dims_e as usize + 1;
-        let (back, ahead) = (-self.unit, self.unit);
+        let back = -self.unit;
         for t in 0..slices {
             let (shift, shift_f) = self.offsets[t];
             let lo = (lines.0 + shift).clamp(0, self.dims_e) as usize;
@@ -455,43 +465,35 @@ impl PairSweep<'_> {
                 };
                 *link = NONE;
                 if entry.stamp != stamp {
-                    *entry = Entry {
-                        stamp,
-                        plane: r.plane,
-                        last: i,
-                        before: NONE,
-                    };
-                    self.look::<MEASURE>(i, back, NONE);
+                    *entry = entry.after(stamp, r.plane, i);
+                    self.look::<MEASURE>(i, back, NONE, 1.0, false);
                 } else if entry.plane == r.plane
                     || (r.smooth != NONE && self.smooth_linked(entry.last, r))
+                    || self.edge_linked(entry.last, i)
                 {
                     // A grazing line crossing its own plane again, or its own curved
                     // surface's next voxel: passed through.
                     *link = entry.last;
                     entry.last = i;
                     entry.plane = r.plane;
-                    self.look::<MEASURE>(i, back, entry.before);
+                    self.look_through::<MEASURE>(i, back, entry.before, entry.past);
                 } else {
-                    let mut k = entry.last;
-                    while k != NONE {
-                        self.look::<MEASURE>(k, ahead, i);
-                        // SAFETY: `k` lies on this block's line.
-                        k = unsafe { self.sides.at(k as usize).link };
-                    }
-                    self.look::<MEASURE>(i, back, entry.last);
-                    *entry = Entry {
-                        stamp,
-                        plane: r.plane,
-                        last: i,
-                        before: entry.last,
-                    };
+                    // The run met last looks ahead at `i`; what it leaves uncovered of
+                    // the line is seen past it when the next run comes.
+                    self.run_looks::<MEASURE>(entry.last, i, 1.0, None);
+                    // The run before it saw this run's first voxel: where that voxel
+                    // leaves the line uncovered, it sees `i`.
+                    self.run_looks::<MEASURE>(entry.before, i, 0.0, Some(entry.first));
+                    self.look_through::<MEASURE>(i, back, entry.last, entry.before);
+                    *entry = entry.after(stamp, r.plane, i);
                 }
             }
         }
         if !MEASURE {
             return;
         }
-        // The last run of each line looks ahead at nothing.
+        // The last run of each line looks ahead at nothing, and so does what the run
+        // before it sees past it.
         for ke in lines.0 as usize..lines.1 as usize {
             for kf in 0..self.width {
                 // SAFETY: this block's rows of the table.
@@ -499,13 +501,62 @@ impl PairSweep<'_> {
                 if entry.stamp != stamp {
                     continue;
                 }
-                let mut k = entry.last;
-                while k != NONE {
-                    self.look::<MEASURE>(k, ahead, NONE);
-                    // SAFETY: `k` lies on this block's line.
-                    k = unsafe { self.sides.at(k as usize).link };
+                self.run_looks::<MEASURE>(entry.last, NONE, 1.0, None);
+                self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some(entry.first));
+            }
+        }
+    }
+
+    /// Every voxel of the run that ends at `last` (none for `NONE`) looks ahead at `seen`:
+    /// with weight `through` when `through_voxel` is `None` (the look's uncovered part
+    /// waits for the next run), else with the part of its line that voxel, the next run's
+    /// first, left uncovered (and what `seen` leaves uncovered is dark).
+    #[inline(always)]
+    fn run_looks<const MEASURE: bool>(
+        &self,
+        last: u32,
+        seen: u32,
+        through: f32,
+        through_voxel: Option<u32>,
+    ) {
+        if let Some(q) = through_voxel {
+            if q == NONE || self.records[q as usize].flags & PARTIAL == 0 {
+                return;
+            }
+        }
+        let ahead = self.unit;
+        let mut k = last;
+        while k != NONE {
+            match through_voxel {
+                None => {
+                    self.look::<MEASURE>(k, ahead, seen, through, true);
+                }
+                Some(q) => {
+                    let t = self.uncovered(k, ahead, q);
+                    if t > 0.0 {
+                        self.look::<MEASURE>(k, ahead, seen, t, false);
+                    }
                 }
             }
+            // SAFETY: `k` lies on this block's line.
+            k = unsafe { self.sides.at(k as usize).link };
+        }
+    }
+
+    /// [`Prepared::edge_linked`], asked only where a convex edge voxel is involved.
+    #[inline(always)]
+    fn edge_linked(&self, last: u32, i: u32) -> bool {
+        let flags = self.records[last as usize].flags | self.records[i as usize].flags;
+        flags & CONVEX != 0 && self.prep.edge_linked(last as usize, i as usize)
+    }
+
+    /// Voxel `i` looks along `view` at `seen` and, through the part of the line `seen`
+    /// leaves uncovered, at `past`.
+    #[inline(always)]
+    fn look_through<const MEASURE: bool>(&self, i: u32, view: Vec3, seen: u32, past: u32) {
+        let t = self.look::<MEASURE>(i, view, seen, 1.0, true);
+        if t > 0.0 {
+            self.look::<MEASURE>(i, view, past, t, false);
         }
     }
 
@@ -521,13 +572,21 @@ impl PairSweep<'_> {
         )
     }
 
-    /// Voxel `i`, on one of this block's lines, gathers along `view` from voxel `seen`
-    /// (`NONE`: nothing is seen, the light escapes).
+    /// What receiver `i` sees of voxel `seen` (not `NONE`) along `view`: its receiving
+    /// side and cosine, and the radiosity, coverage and part seeing past that `seen`
+    /// shows it (`None`: black). `None` when `i` does not receive (a backing voxel, or
+    /// `view` in its plane).
     #[inline(always)]
-    fn look<const MEASURE: bool>(&self, i: u32, view: Vec3, seen: u32) {
+    #[allow(clippy::type_complexity)]
+    fn sight(
+        &self,
+        i: u32,
+        view: Vec3,
+        seen: u32,
+    ) -> Option<(usize, f32, Option<([f32; 3], f32, f32)>)> {
         let r = &self.records[i as usize];
         if r.flags & BACKING != 0 {
-            return; // a backing voxel takes its surface's light
+            return None; // a backing voxel takes its surface's light
         }
         let c = r.normal.dot(view);
         let (side, cos) = if c > 0.0 {
@@ -535,9 +594,49 @@ impl PairSweep<'_> {
         } else if c < 0.0 {
             (1, -c)
         } else {
-            return;
+            return None;
         };
-        let w = cos * self.weight;
+        if seen == NONE {
+            return Some((side, cos, None));
+        }
+        let q = &self.records[seen as usize];
+        let light = -view;
+        let shown = if q.flags & EDGE != 0 {
+            self.prep
+                .seen(seen as usize, light, i as usize, side)
+                .map(|shown| (shown.radiosity(self.values), shown.cover, shown.past))
+        } else {
+            seen_plain(r, side, q, light).map(|(v, cover)| (v, cover, 0.0))
+        };
+        Some((side, cos, shown))
+    }
+
+    /// The part of receiver `i`'s line along `view` that voxel `q` leaves uncovered.
+    #[inline]
+    fn uncovered(&self, i: u32, view: Vec3, q: u32) -> f32 {
+        match self.sight(i, view, q) {
+            Some((_, _, Some((_, _, past)))) => past,
+            _ => 0.0,
+        }
+    }
+
+    /// Voxel `i`, on one of this block's lines, gathers along `view` from voxel `seen`
+    /// (`NONE`: nothing is seen, the light escapes), with `through` of the line's weight.
+    /// Returns the weight of the part of the line that `seen` leaves uncovered when
+    /// `passes` (the caller looks past it), else counts that part dark and returns 0.
+    #[inline(always)]
+    fn look<const MEASURE: bool>(
+        &self,
+        i: u32,
+        view: Vec3,
+        seen: u32,
+        through: f32,
+        passes: bool,
+    ) -> f32 {
+        let Some((side, cos, shown)) = self.sight(i, view, seen) else {
+            return 0.0;
+        };
+        let w = cos * self.weight * through;
         // SAFETY: voxel `i` lies on a line of this block.
         let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
         // SAFETY: as `sums`; only dereferenced while measuring, when it is allocated.
@@ -558,33 +657,27 @@ impl PairSweep<'_> {
                     }
                 }
             }
-            return;
+            return 0.0;
         }
-        let q = &self.records[seen as usize];
-        let light = -view;
-        let shown = if q.flags & EDGE != 0 {
-            self.prep
-                .seen(seen as usize, light, i as usize, side)
-                .map(|(src, cover)| (self.values[src], cover))
-        } else {
-            seen_plain(r, side, q, light)
-        };
         match shown {
             None => {
                 if MEASURE {
                     geometry().dark[side] += w;
                 }
+                0.0
             }
-            Some((v, cover)) => {
-                // As in `PassSums::add`: the uncovered part is dark.
-                if MEASURE {
-                    geometry().dark[side] += w * (1.0 - cover);
-                }
-                let w = w * cover;
+            Some((v, cover, past)) => {
+                // As in `PassSums::add_near`: of the uncovered part, `past` sees past
+                // `seen` and the rest is dark.
                 let a = &mut sums.light[side];
-                a[0] += v[0] * w;
-                a[1] += v[1] * w;
-                a[2] += v[2] * w;
+                a[0] += v[0] * w * cover;
+                a[1] += v[1] * w * cover;
+                a[2] += v[2] * w * cover;
+                let passed = if passes { past } else { 0.0 };
+                if MEASURE {
+                    geometry().dark[side] += w * (1.0 - cover - passed).max(0.0);
+                }
+                through * passed
             }
         }
     }
@@ -654,46 +747,67 @@ fn seen_plain(p: &Record, p_side: usize, q: &Record, light: Vec3) -> Option<([f3
     Some((q.sent[side], q.coverage))
 }
 
-/// One line-table entry: the last voxel met on the line and, for receivers coplanar with
-/// it, the last voxel before the current run of that plane.
+/// One line-table entry: the first and last voxels of the run met last on the line, the
+/// last voxel before that run (what the run sees back), and the last voxel before the
+/// run that one ends (what is seen past it, where it leaves part of the line uncovered).
 #[derive(Clone, Copy)]
 struct Entry {
     stamp: u32,
     plane: u32,
+    first: u32,
     last: u32,
     before: u32,
+    past: u32,
 }
 
 impl Entry {
     const EMPTY: Entry = Entry {
         stamp: 0,
         plane: 0,
+        first: NONE,
         last: NONE,
         before: NONE,
+        past: NONE,
     };
 
-    /// Meet voxel `i` of plane `plane` on this line in sweep `stamp`: returns the voxel it
-    /// sees back along the line (the last one before its run), or `NONE`. `linked(last)`
-    /// tells whether `i` continues the run of the line's last voxel though of another plane.
+    /// A line's entry once voxel `i` of plane `plane` starts a run on it, after the run
+    /// of this entry (none when `self` is from another sweep).
     #[inline]
-    fn step(&mut self, stamp: u32, plane: u32, i: u32, linked: impl FnOnce(u32) -> bool) -> u32 {
-        if self.stamp != stamp {
-            *self = Entry {
-                stamp,
-                plane,
-                last: i,
-                before: NONE,
-            };
-            return NONE;
+    fn after(&self, stamp: u32, plane: u32, i: u32) -> Entry {
+        let (before, past) = if self.stamp == stamp {
+            (self.last, self.before)
+        } else {
+            (NONE, NONE)
+        };
+        Entry {
+            stamp,
+            plane,
+            first: i,
+            last: i,
+            before,
+            past,
         }
-        let continues = self.plane == plane || linked(self.last);
-        let seen = if continues { self.before } else { self.last };
-        if !continues {
-            self.before = self.last;
+    }
+
+    /// Meet voxel `i` of plane `plane` on this line in sweep `stamp`: returns the voxel it
+    /// sees back along the line (the last one before its run) and the one seen past that,
+    /// either `NONE`. `linked(last)` tells whether `i` continues the run of the line's last
+    /// voxel though of another plane.
+    #[inline]
+    fn step(
+        &mut self,
+        stamp: u32,
+        plane: u32,
+        i: u32,
+        linked: impl FnOnce(u32) -> bool,
+    ) -> (u32, u32) {
+        if self.stamp == stamp && (self.plane == plane || linked(self.last)) {
+            self.plane = plane;
+            self.last = i;
+            return (self.before, self.past);
         }
-        self.plane = plane;
-        self.last = i;
-        seen
+        *self = self.after(stamp, plane, i);
+        (self.before, self.past)
     }
 }
 
@@ -765,14 +879,19 @@ impl Sweeper {
                 let p = prep.pos[i];
                 let ke = (p[frame.e] as i64 - oe - e0) as usize;
                 let kf = (p[frame.f] as i64 - of - f0) as usize;
-                let linked =
-                    |last: u32| prep.smooth[i] != NONE && prep.linked(last as usize, i, frame.d);
-                let seen = self.table[ke * width + kf].step(stamp, prep.plane[i], i as u32, linked);
+                let linked = |last: u32| prep.linked(last as usize, i, frame.d);
+                let (seen, past) =
+                    self.table[ke * width + kf].step(stamp, prep.plane[i], i as u32, linked);
                 let Some((side, cos)) = prep.receiving(i, view) else {
                     continue;
                 };
-                let seen = (seen != NONE).then(|| prep.seen(seen as usize, light, i, side));
-                self.sums.add(2 * i + side, seen, cos * weight, mode);
+                let shown = |q: u32| (q != NONE).then(|| prep.seen(q as usize, light, i, side));
+                let w_past = self
+                    .sums
+                    .add_near(2 * i + side, shown(seen), cos * weight, mode);
+                if w_past > 0.0 {
+                    self.sums.add(2 * i + side, shown(past), w_past, mode);
+                }
             }
         }
     }

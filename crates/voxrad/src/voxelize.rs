@@ -128,6 +128,12 @@ pub struct EdgeSurface {
     /// when the surface has no voxel of its own nearby, as on the rim of a thin slab: it
     /// is then never shown).
     pub proxy: u32,
+    /// On a convex edge of two one-sided surfaces (a box's): the unit direction in this
+    /// surface's plane, square to the edge, in which the surface leaves it. Zero elsewhere
+    /// (concave edges, corners, crossings), where the voxel covers every line through it.
+    pub leaves_along: Vec3,
+    /// The surface's plane (the `plane` of its own voxels).
+    pub plane: u32,
 }
 
 /// A surface voxel with the heights of its sides, as a solid's surface extraction makes
@@ -644,7 +650,7 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
     let mut owner_smooth = Vec::new();
     // Edge voxels: (voxel, [(normal, height, plane)] of each surface through it).
     type EdgeClaims = Vec<(Vec3, f32, u32, f32)>;
-    let mut edges: Vec<(u32, EdgeClaims)> = Vec::new();
+    let mut edges: Vec<(u32, EdgeClaims, Option<[Vec3; 2]>)> = Vec::new();
     for group in claims.chunk_by(|a, b| a.0 == b.0) {
         let pos = unkey(group[0].0, &grid);
         let (voxel, owner) = resolve(pos, group, &tris, &planes);
@@ -694,7 +700,8 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
                     )),
                 }
             }
-            edges.push((voxels.len() as u32, sides));
+            let leaves = convex_edge(group, &tris, &planes, &sides);
+            edges.push((voxels.len() as u32, sides, leaves));
         }
         voxels.push(voxel);
     }
@@ -706,18 +713,21 @@ fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene> {
     let owner_planes: Vec<u32> = vs.voxels.iter().map(|v| v.plane).collect();
     // An edge voxel belongs to no single plane: nobody passes through it as their own.
     let first_free = planes.iter().max().map_or(0, |m| m + 1);
-    for (plane, (i, _)) in (first_free..).zip(&edges) {
+    for (plane, (i, _, _)) in (first_free..).zip(&edges) {
         vs.voxels[*i as usize].plane = plane;
     }
     vs.edges = edges
         .into_iter()
-        .map(|(i, sides)| {
+        .map(|(i, sides, leaves)| {
             let surfaces = sides
                 .into_iter()
-                .map(|(normal, height, plane, area)| EdgeSurface {
+                .enumerate()
+                .map(|(k, (normal, height, plane, area))| EdgeSurface {
                     normal,
                     height,
                     area,
+                    leaves_along: leaves.map_or(Vec3::ZERO, |l| l[k]),
+                    plane,
                     proxy: nearest_surface_voxel(
                         &vs,
                         i as usize,
@@ -759,6 +769,57 @@ fn on_an_edge(group: &[(u64, Claim)], tris: &[GridTriangle]) -> bool {
     };
     let n = tris[first.1.tri as usize].normal;
     surface.any(|c| tris[c.1.tri as usize].normal.dot(n).abs() < CREASE)
+}
+
+/// For an edge voxel whose two surfaces (`sides`, by plane) meet in a convex edge, each
+/// one lying wholly behind the other's plane: the direction in which each leaves the edge.
+/// `None` for concave edges, where a line through the voxel always meets one surface or
+/// the other, and for crossings, corners and two-sided sheets, which keep full coverage.
+fn convex_edge(
+    group: &[(u64, Claim)],
+    tris: &[GridTriangle],
+    planes: &[u32],
+    sides: &[(Vec3, f32, u32, f32)],
+) -> Option<[Vec3; 2]> {
+    // A vertex this close to the other plane (voxels) counts as on the edge.
+    const ON_EDGE: f64 = 1e-6;
+    let [a, b] = sides else {
+        return None;
+    };
+    let claims = |plane: u32| {
+        group
+            .iter()
+            .filter(move |c| !c.1.backing && planes[c.1.tri as usize] == plane)
+            .map(|c| &tris[c.1.tri as usize])
+    };
+    let plane_of = |plane: u32| claims(plane).next().map(|t| (t.normal, t.offset));
+    let (na, oa) = plane_of(a.2)?;
+    let (nb, ob) = plane_of(b.2)?;
+    let behind = |plane: u32, (n, o): (DVec3, f64)| {
+        let mut deepest = 0.0f64;
+        for t in claims(plane) {
+            if t.two_sided {
+                return false;
+            }
+            for v in t.v {
+                let g = n.dot(v) - o;
+                if g > ON_EDGE {
+                    return false;
+                }
+                deepest = deepest.min(g);
+            }
+        }
+        deepest < -ON_EDGE
+    };
+    if !behind(a.2, (nb, ob)) || !behind(b.2, (na, oa)) {
+        return None;
+    }
+    let axis = na.cross(nb).normalize();
+    let leaving = |n: DVec3, other: DVec3| {
+        let u = axis.cross(n).normalize();
+        if other.dot(u) < 0.0 { u } else { -u }
+    };
+    Some([leaving(na, nb).as_vec3(), leaving(nb, na).as_vec3()])
 }
 
 /// Surfaces meeting at a smaller angle than this (cosine of 40 degrees) in a voxel are one
@@ -1347,6 +1408,78 @@ mod tests {
         let m = s.add_material("white", [0.5; 3], [0.0; 3]);
         s.add_quad(v, m, two_sided);
         s
+    }
+
+    #[test]
+    fn convex_edges_know_where_their_faces_go_and_concave_ones_do_not() {
+        // A box's edges are convex: each face leaves the edge square to it, away from the
+        // other face. The inside corners of a room (inward quads) are concave.
+        let mut s = Scene::new("t");
+        let m = s.add_material("white", [0.5; 3], [0.0; 3]);
+        s.add_box(
+            DVec3::new(0.31, 0.27, 0.33),
+            DVec3::new(0.69, 0.71, 0.66),
+            m,
+        );
+        let vs = voxelize(&s, 32).unwrap();
+        let mut convex = 0;
+        for i in 0..vs.voxels.len() {
+            let Some(surfaces) = vs.edge_surfaces(i) else {
+                continue;
+            };
+            if surfaces.len() != 2 {
+                assert!(surfaces.iter().all(|s| s.leaves_along == Vec3::ZERO));
+                continue; // a corner
+            }
+            convex += 1;
+            let [a, b] = [surfaces[0], surfaces[1]];
+            for (s, other) in [(a, b), (b, a)] {
+                assert!((s.leaves_along.length() - 1.0).abs() < 1e-5, "{s:?}");
+                assert!(s.leaves_along.dot(s.normal).abs() < 1e-5);
+                assert!(s.leaves_along.dot(other.normal) < -0.99, "{s:?} {other:?}");
+                assert_ne!(s.plane, other.plane);
+            }
+        }
+        assert!(convex > 12 * 8, "only {convex} convex edge voxels");
+
+        let room = {
+            let mut s = Scene::new("room");
+            let m = s.add_material("white", [0.5; 3], [0.0; 3]);
+            let (lo, hi) = (DVec3::splat(0.0), DVec3::splat(1.0));
+            for axis in 0..3 {
+                let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                for (at, inward) in [(lo[axis], 1.0), (hi[axis], -1.0)] {
+                    let corner = |a: f64, b: f64| {
+                        let mut c = DVec3::ZERO;
+                        c[axis] = at;
+                        c[u] = a;
+                        c[v] = b;
+                        c
+                    };
+                    let mut q = [
+                        corner(0.0, 0.0),
+                        corner(1.0, 0.0),
+                        corner(1.0, 1.0),
+                        corner(0.0, 1.0),
+                    ];
+                    let n = (q[1] - q[0]).cross(q[3] - q[0]);
+                    if n[axis] * inward < 0.0 {
+                        q.reverse();
+                    }
+                    s.add_quad(q, m, false);
+                }
+            }
+            s
+        };
+        let vs = voxelize(&room, 24).unwrap();
+        let mut edges = 0;
+        for i in 0..vs.voxels.len() {
+            if let Some(surfaces) = vs.edge_surfaces(i) {
+                edges += 1;
+                assert!(surfaces.iter().all(|s| s.leaves_along == Vec3::ZERO));
+            }
+        }
+        assert!(edges > 12 * 20, "only {edges} edge voxels in the room");
     }
 
     #[test]

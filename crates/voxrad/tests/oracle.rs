@@ -183,6 +183,62 @@ fn curved_meshes_agree_with_reference() {
     }
 }
 
+/// Boxes, upright and turned, in a lit room with a sun through an open side: their convex
+/// edges split lines between faces and let the rest pass, and runs join them to their
+/// faces. The sweep's deferred looks past an edge against the reference's walk.
+#[test]
+fn convex_edges_agree_with_reference() {
+    let mut s = Scene::new("boxes");
+    let white = s.add_material("white", [0.7; 3], [0.0; 3]);
+    let red = s.add_material("red", [0.6, 0.1, 0.1], [0.0; 3]);
+    let lamp = s.add_material("lamp", [0.5; 3], [20.0; 3]);
+    common::add_closed_cube(&mut s, |n| if n.x > 0.5 { red } else { white });
+    s.triangles
+        .retain(|t| t.vertices.iter().any(|v| v.z < 0.999)); // open at z = 1
+    let under_ceiling = common::square(DVec3::new(0.5, 0.9, 0.5), -DVec3::Y, 0.2);
+    s.add_quad(under_ceiling, lamp, false);
+    s.add_box(
+        DVec3::new(0.17, 0.0, 0.21),
+        DVec3::new(0.43, 0.33, 0.52),
+        white,
+    );
+    let turn = glam::DQuat::from_rotation_y(0.4);
+    let mut tall = Scene::new("tall");
+    let m = tall.add_material("white", [0.7; 3], [0.0; 3]);
+    tall.add_box(
+        DVec3::new(-0.13, 0.0, -0.12),
+        DVec3::new(0.13, 0.61, 0.12),
+        m,
+    );
+    for t in &tall.triangles {
+        let v = t.vertices.map(|v| turn * v + DVec3::new(0.68, 0.0, 0.62));
+        s.add_triangle(v, red, false);
+    }
+    s.sun = Some(voxrad::scene::Sun {
+        direction: DVec3::new(0.3, 0.5, 0.81).normalize(),
+        irradiance: [0.5; 3],
+    });
+    let vs = voxelize(&s, 30).unwrap();
+    let convex = (0..vs.voxels.len())
+        .filter(|&i| {
+            vs.edge_surfaces(i)
+                .is_some_and(|e| e.iter().all(|s| s.leaves_along != glam::Vec3::ZERO))
+        })
+        .count();
+    assert!(convex > 150, "{convex} convex edge voxels");
+    for (conserve, scheme) in MODES {
+        let opts = SolveOptions {
+            conserve,
+            scheme,
+            ..SolveOptions::new(300, 2)
+        };
+        let fast = solve(&vs, &opts, &NoProgress).unwrap();
+        let slow = solve_reference(&vs, &opts).unwrap();
+        let tol = if conserve { 3e-4 } else { 1e-5 };
+        assert_close(&vs, &fast, &slow, tol).unwrap();
+    }
+}
+
 #[test]
 fn thread_count_does_not_change_the_result() {
     let scene = Scene::builtin("cornell").expect("built-in cornell");

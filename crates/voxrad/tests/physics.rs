@@ -94,6 +94,66 @@ fn form_factor_error_shrinks_with_resolution_and_directions() {
 }
 
 #[test]
+fn a_glowing_box_lights_the_floor_as_its_true_size() {
+    // A box glowing with radiosity 1 over a black floor: the floor's irradiance at each
+    // point is the sum of the exact form factors to the faces it sees. The conservative
+    // voxels of the box's convex edges stand proud of it; covering every line through
+    // them made the box light the floor as a box a voxel larger (10 % too much light at
+    // this resolution). The box sits off the grid's lattice on every axis.
+    let (lo, hi) = (DVec3::new(-0.41, 0.23, -0.37), DVec3::new(0.39, 1.03, 0.43));
+    // The contour integral against the closed form for a point under a square's centre
+    // (four corner pieces, Howell B-3 with A = B = 1): 0.5541.
+    let square =
+        [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(x, z)| DVec3::new(x, 1.0, z));
+    let corner = |a: f64, b: f64| {
+        let (sa, sb) = ((1.0 + a * a).sqrt(), (1.0 + b * b).sqrt());
+        (a / sa * (b / sa).atan() + b / sb * (a / sb).atan()) / (2.0 * std::f64::consts::PI)
+    };
+    let f = point_to_polygon(DVec3::ZERO, DVec3::Y, &square);
+    assert!(
+        (f - 4.0 * corner(1.0, 1.0)).abs() < 1e-12 && (f - 0.5541).abs() < 1e-4,
+        "{f}"
+    );
+    let mut s = Scene::new("glowing box");
+    let floor = s.add_material("floor", [0.0; 3], [0.0; 3]);
+    let glow = s.add_material("glow", [0.0; 3], [1.0; 3]);
+    s.add_quad(
+        [
+            DVec3::new(2.0, 0.0, -2.0),
+            DVec3::new(-2.0, 0.0, -2.0),
+            DVec3::new(-2.0, 0.0, 2.0),
+            DVec3::new(2.0, 0.0, 2.0),
+        ],
+        floor,
+        false,
+    );
+    s.add_box(lo, hi, glow);
+    let (vs, sol) = run(&s, 64, 2000, 1);
+    let (mut got, mut exact) = (0.0, 0.0);
+    for (i, v) in vs.voxels.iter().enumerate() {
+        if v.material[0] != floor || v.area[0] <= 0.0 {
+            continue;
+        }
+        let mut p = vs.grid.center(v.pos);
+        p.y = 0.0;
+        if p.x.abs() > 1.9 || p.z.abs() > 1.9 {
+            continue; // the floor's own rim
+        }
+        let f: f64 = visible_box_faces(lo, hi, p)
+            .iter()
+            .map(|face| point_to_polygon(p, DVec3::Y, face))
+            .sum();
+        got += v.area[0] as f64 * sol.irradiance[2 * i][0] as f64;
+        exact += v.area[0] as f64 * f;
+    }
+    let ratio = got / exact;
+    assert!(
+        (ratio - 1.0).abs() < 0.05,
+        "the floor gets {ratio} times the box's exact light"
+    );
+}
+
+#[test]
 fn perpendicular_squares_sharing_an_edge() {
     // Howell C-14 with equal sides: F = 0.2000.
     let mut s = Scene::new("perpendicular");

@@ -243,3 +243,51 @@ pub fn add_icosphere(
         scene.add_triangle(tri, material, false);
     }
 }
+
+/// Form factor from a differential area at `p` with unit normal `n` to the planar polygon
+/// `verts`, wholly in front of it (Lambert's contour integral, exact): the irradiance
+/// there from the polygon glowing with radiosity 1.
+pub fn point_to_polygon(p: DVec3, n: DVec3, verts: &[DVec3]) -> f64 {
+    let mut sum = 0.0;
+    for k in 0..verts.len() {
+        let a = (verts[k] - p).normalize();
+        let b = (verts[(k + 1) % verts.len()] - p).normalize();
+        let c = a.cross(b);
+        let len = c.length();
+        if len > 1e-15 {
+            sum += len.atan2(a.dot(b)) * n.dot(c / len);
+        }
+    }
+    sum.abs() / (2.0 * std::f64::consts::PI)
+}
+
+/// The faces of the box `[lo, hi]` that a point `p` outside it sees (those whose plane it
+/// stands in front of), each as its four corners.
+pub fn visible_box_faces(lo: DVec3, hi: DVec3, p: DVec3) -> Vec<[DVec3; 4]> {
+    let mut faces = Vec::new();
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for (at, seen) in [
+            (lo[axis], p[axis] < lo[axis]),
+            (hi[axis], p[axis] > hi[axis]),
+        ] {
+            if !seen {
+                continue;
+            }
+            let corner = |a: f64, b: f64| {
+                let mut c = DVec3::ZERO;
+                c[axis] = at;
+                c[u] = a;
+                c[v] = b;
+                c
+            };
+            faces.push([
+                corner(lo[u], lo[v]),
+                corner(hi[u], lo[v]),
+                corner(hi[u], hi[v]),
+                corner(lo[u], hi[v]),
+            ]);
+        }
+    }
+    faces
+}
