@@ -1057,7 +1057,7 @@ pub(crate) fn lit_sides(
 /// (93, the direct scheme's irradiance included), the sweep's records, sums and geometry (112) and slice orders (12), and for a
 /// bounce B, H, the escape weights, the scales, the pass's sums and, with `--conserve`,
 /// a scaled copy of B (136). One line table
-/// of 16 bytes a line for the direction with the most lines (at most
+/// of 28 bytes a line for the direction with the most lines (at most
 /// `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). With `--conserve`, each worker thread
 /// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
 /// they are counted whatever the options, so this is an upper bound for plain solves. The
@@ -1091,7 +1091,7 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threa
     let occupancy = x * y * z / 8;
     voxels
         .saturating_mul(per_voxel + workers * scatter_sums)
-        .saturating_add((workers + 1).saturating_mul(lines * 16))
+        .saturating_add((workers + 1).saturating_mul(lines * crate::sweep::BYTES_PER_LINE as u64))
         .saturating_add(direction_bytes)
         .saturating_add(occupancy)
 }

@@ -289,6 +289,9 @@ fn slice_rows(
     rows
 }
 
+/// Per line of the largest direction's partition, what a line table holds.
+pub(crate) const BYTES_PER_LINE: usize = std::mem::size_of::<Entry>();
+
 /// Per voxel, what a gather pass holds: a record, sums, and the geometry weights.
 pub(crate) const BYTES_PER_VOXEL: usize =
     std::mem::size_of::<Record>() + std::mem::size_of::<Sides>() + std::mem::size_of::<Geometry>();
@@ -465,16 +468,18 @@ impl PairSweep<'_> {
                 };
                 *link = NONE;
                 if entry.stamp != stamp {
-                    *entry = entry.after(stamp, r.plane, i);
+                    *entry = entry.after(stamp, r.plane, i, r.flags);
                     self.look::<MEASURE>(i, back, NONE, 1.0, false);
                 } else if entry.plane == r.plane
                     || (r.smooth != NONE && self.smooth_linked(entry.last, r))
-                    || self.edge_linked(entry.last, i)
+                    || ((r.flags & CONVEX != 0 || entry.last_convex)
+                        && self.prep.edge_linked(entry.last as usize, i as usize))
                 {
                     // A grazing line crossing its own plane again, or its own curved
                     // surface's next voxel: passed through.
                     *link = entry.last;
                     entry.last = i;
+                    entry.last_convex = r.flags & CONVEX != 0;
                     entry.plane = r.plane;
                     self.look_through::<MEASURE>(i, back, entry.before, entry.past);
                 } else {
@@ -485,7 +490,7 @@ impl PairSweep<'_> {
                     // leaves the line uncovered, it sees `i`.
                     self.run_looks::<MEASURE>(entry.before, i, 0.0, Some(entry.first));
                     self.look_through::<MEASURE>(i, back, entry.last, entry.before);
-                    *entry = entry.after(stamp, r.plane, i);
+                    *entry = entry.after(stamp, r.plane, i, r.flags);
                 }
             }
         }
@@ -510,7 +515,8 @@ impl PairSweep<'_> {
     /// Every voxel of the run that ends at `last` (none for `NONE`) looks ahead at `seen`:
     /// with weight `through` when `through_voxel` is `None` (the look's uncovered part
     /// waits for the next run), else with the part of its line that voxel, the next run's
-    /// first, left uncovered (and what `seen` leaves uncovered is dark).
+    /// first, left uncovered (and what `seen` leaves uncovered is dark); `Some(NONE)`
+    /// when that first voxel covers every line through it, and nothing is looked at.
     #[inline(always)]
     fn run_looks<const MEASURE: bool>(
         &self,
@@ -519,10 +525,8 @@ impl PairSweep<'_> {
         through: f32,
         through_voxel: Option<u32>,
     ) {
-        if let Some(q) = through_voxel {
-            if q == NONE || self.records[q as usize].flags & PARTIAL == 0 {
-                return;
-            }
+        if through_voxel == Some(NONE) {
+            return; // the first voxel covers every line through it
         }
         let ahead = self.unit;
         let mut k = last;
@@ -541,13 +545,6 @@ impl PairSweep<'_> {
             // SAFETY: `k` lies on this block's line.
             k = unsafe { self.sides.at(k as usize).link };
         }
-    }
-
-    /// [`Prepared::edge_linked`], asked only where a convex edge voxel is involved.
-    #[inline(always)]
-    fn edge_linked(&self, last: u32, i: u32) -> bool {
-        let flags = self.records[last as usize].flags | self.records[i as usize].flags;
-        flags & CONVEX != 0 && self.prep.edge_linked(last as usize, i as usize)
     }
 
     /// Voxel `i` looks along `view` at `seen` and, through the part of the line `seen`
@@ -747,9 +744,11 @@ fn seen_plain(p: &Record, p_side: usize, q: &Record, light: Vec3) -> Option<([f3
     Some((q.sent[side], q.coverage))
 }
 
-/// One line-table entry: the first and last voxels of the run met last on the line, the
-/// last voxel before that run (what the run sees back), and the last voxel before the
-/// run that one ends (what is seen past it, where it leaves part of the line uncovered).
+/// One line-table entry: the last voxel of the run met last on the line, the last voxel
+/// before that run (what the run sees back), the last voxel before the run that one ends
+/// (what is seen past it, where it leaves part of the line uncovered), and the run's first
+/// voxel where lines may pass part of it (`NONE` otherwise: the common case needs no read
+/// of its record). Whether the last voxel is on a convex edge saves another.
 #[derive(Clone, Copy)]
 struct Entry {
     stamp: u32,
@@ -758,6 +757,7 @@ struct Entry {
     last: u32,
     before: u32,
     past: u32,
+    last_convex: bool,
 }
 
 impl Entry {
@@ -768,12 +768,13 @@ impl Entry {
         last: NONE,
         before: NONE,
         past: NONE,
+        last_convex: false,
     };
 
-    /// A line's entry once voxel `i` of plane `plane` starts a run on it, after the run
-    /// of this entry (none when `self` is from another sweep).
+    /// A line's entry once voxel `i` of plane `plane` and record flags `flags` starts a
+    /// run on it, after the run of this entry (none when `self` is from another sweep).
     #[inline]
-    fn after(&self, stamp: u32, plane: u32, i: u32) -> Entry {
+    fn after(&self, stamp: u32, plane: u32, i: u32, flags: u16) -> Entry {
         let (before, past) = if self.stamp == stamp {
             (self.last, self.before)
         } else {
@@ -782,10 +783,11 @@ impl Entry {
         Entry {
             stamp,
             plane,
-            first: i,
+            first: if flags & PARTIAL != 0 { i } else { NONE },
             last: i,
             before,
             past,
+            last_convex: flags & CONVEX != 0,
         }
     }
 
@@ -806,7 +808,7 @@ impl Entry {
             self.last = i;
             return (self.before, self.past);
         }
-        *self = self.after(stamp, plane, i);
+        *self = self.after(stamp, plane, i, 0);
         (self.before, self.past)
     }
 }
