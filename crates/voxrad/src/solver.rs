@@ -360,7 +360,7 @@ impl Prepared {
                 (self.smooth[a], self.pos[a][axis], self.normal[a]),
                 (self.smooth[b], self.pos[b][axis], self.normal[b]),
             )
-            || self.edge_linked(a, b)
+            || self.edge_linked(a, b, axis)
     }
 
     /// The convex edge's outline through voxel `i`, if it is on one.
@@ -372,18 +372,29 @@ impl Prepared {
         }
     }
 
-    /// Whether a convex edge voxel and a voxel of one of its two faces (or another voxel
-    /// of the same edge) make one run. A line that passes the edge's outline runs on
-    /// along the face turned away from it, inside that face's conservative voxels though
-    /// outside the body: it must see past them as past the edge, not the face's black
-    /// back. Lines along a face pass the edge voxel the same way, as they pass the face's
-    /// own voxels. Concave edges are not linked: a line into one meets a face there.
+    /// Whether voxels `a` and `b`, consecutive on a line whose slices lie along `axis`,
+    /// make one run because one is on a convex edge and the other, in the next slice, is a
+    /// surface voxel of one of its two faces' planes (or another convex edge sharing one).
+    /// A line that passes the edge's outline runs on along the face turned away from it,
+    /// inside that face's conservative voxels though outside the body: it must see past
+    /// them as past the edge, not the face's black back. Lines along a face pass the edge
+    /// voxel the same way, as they pass the face's own voxels. Only neighbours link: a
+    /// line that crosses empty cells (to a coplanar face of another body) meets what is
+    /// there; and never a backing voxel, which lies inside the body. Concave edges are
+    /// not linked: a line into one meets a face there.
     #[inline]
-    pub fn edge_linked(&self, a: usize, b: usize) -> bool {
-        let planes = |i: usize| self.silhouette(i).map_or([self.plane[i]; 2], |s| s.planes);
+    pub fn edge_linked(&self, a: usize, b: usize, axis: usize) -> bool {
         if self.silhouette(a).is_none() && self.silhouette(b).is_none() {
             return false;
         }
+        if self.pos[a][axis].abs_diff(self.pos[b][axis]) != 1 {
+            return false;
+        }
+        let backing = |i: usize| self.proxy[i] != NONE && self.edge[i] == NONE;
+        if backing(a) || backing(b) {
+            return false;
+        }
+        let planes = |i: usize| self.silhouette(i).map_or([self.plane[i]; 2], |s| s.planes);
         let (pa, pb) = (planes(a), planes(b));
         pa.iter().any(|p| pb.contains(p))
     }
@@ -428,6 +439,14 @@ impl Prepared {
             a[1] as f32 - b[1] as f32,
             a[2] as f32 - b[2] as f32,
         ) - n_p * self.side_height[2 * p + p_side];
+        self.seen_from(q, light, d, p_side == 1 && !self.two_sided[p])
+    }
+
+    /// [`seen`](Self::seen) for a receiver whose surface point lies `d` (voxels) from
+    /// voxel `q`'s centre, `black_back` when it receives on the black back of a one-sided
+    /// voxel: what the sweep asks with the receiver's own record at hand.
+    #[inline]
+    pub fn seen_from(&self, q: usize, light: Vec3, d: Vec3, black_back: bool) -> Option<Shown> {
         let facing = |n: Vec3, h: f32| {
             let c = n.dot(d) + h;
             if c == 0.0 { n.dot(light) } else { c }
@@ -435,41 +454,14 @@ impl Prepared {
         // A black back gathers only to account for what it absorbs. Backing and edge
         // voxels stand for the front of their surfaces and are never lit from behind, so
         // to a black back (looking out of a closed room) they are dark.
-        if p_side == 1 && !self.two_sided[p] && (self.proxy[q] != NONE || self.edge[q] != NONE) {
+        if black_back && (self.proxy[q] != NONE || self.edge[q] != NONE) {
             return None;
         }
         if self.edge[q] != NONE {
             let surfaces = &self.edge_surfaces[self.edge[q] as usize];
             if let Some(outline) = &self.silhouettes[self.edge[q] as usize] {
-                let f = [0, 1].map(|k| facing(surfaces[k].normal, surfaces[k].height));
                 let src = [0, 1].map(|k| 2 * surfaces[k].proxy as usize);
-                let nearest = usize::from(f[1] > f[0]);
-                let Some((lies, share)) = outline.split(light) else {
-                    // Along the edge: the face the receiver stands most in front of.
-                    return (f[nearest] >= 0.0).then(|| Shown::passing(src[nearest], 1.0));
-                };
-                // Seen as the body's outline (both faces on one side of the projected
-                // edge, or one edge-on), the body covers that side's part.
-                let outline_cover = share[0].max(share[1]);
-                return match [f[0] >= 0.0, f[1] >= 0.0] {
-                    // Both faces towards the receiver, on either side of the edge: each
-                    // covers the line's part on its side.
-                    [true, true] if lies[0] * lies[1] < 0.0 => Some(Shown {
-                        blend: Some((src[1], share[1])),
-                        ..Shown::passing(src[0], 1.0)
-                    }),
-                    // Both towards it but one seen edge-on: the other covers its side.
-                    [true, true] if lies[0] * lies[1] == 0.0 => {
-                        let k = usize::from(share[1] > share[0]);
-                        Some(Shown::passing(src[k], share[k]))
-                    }
-                    [true, true] => Some(Shown::passing(src[nearest], outline_cover)),
-                    // One face towards it: the edge is the body's outline there, and the
-                    // rest of the line passes it.
-                    [true, false] => Some(Shown::passing(src[0], outline_cover)),
-                    [false, true] => Some(Shown::passing(src[1], outline_cover)),
-                    [false, false] => None,
-                };
+                return outline.shown(outline.offset, src, light, facing);
             }
             // With no voxel of a facing surface to show (the rim of a slab thinner than a
             // voxel, lit on the other side), the edge is black: never a path for light.
@@ -606,7 +598,8 @@ impl Shown {
 /// The conservative voxels of a convex edge stand up to a voxel proud of the body, and
 /// each showed one face. Covering every line through them, they made a box look about a
 /// voxel larger each way: the Cornell box's ceiling saw the blocks' bright tops 3 % too
-/// large, and a floor under a glowing cube got 6 % too much of its light. Seen along a
+/// large, and a floor under a glowing box got 10 % too much of its light at resolution
+/// 64 (6 % at 128). Seen along a
 /// line, the edge splits the line's cross-section: each face covers the part on its side
 /// of the projected edge, and where a face is turned away (the edge is the body's
 /// outline), that part of the line passes the body.
@@ -615,12 +608,54 @@ pub(crate) struct Silhouette {
     /// The two faces' planes: a line passes from the edge voxel into their voxels as
     /// into its own run (see [`Prepared::linked`]).
     pub planes: [u32; 2],
+    normals: [Vec3; 2],
     axis: Vec3,
     leaves: [Vec3; 2],
     offset: Vec3,
 }
 
 impl Silhouette {
+    /// What a receiver sees of a voxel `offset` from the edge line, of which face `k`
+    /// shows side `src[k]`: each face it stands in front of (`facing(normal, height)` not
+    /// negative) covers the line's part on its side of the projected edge; where it
+    /// stands in front of one face only, the edge is the body's outline and the rest of
+    /// the line passes.
+    #[inline]
+    fn shown(
+        &self,
+        offset: Vec3,
+        src: [usize; 2],
+        light: Vec3,
+        facing: impl Fn(Vec3, f32) -> f32,
+    ) -> Option<Shown> {
+        let f = [0, 1].map(|k| facing(self.normals[k], self.normals[k].dot(offset)));
+        let nearest = usize::from(f[1] > f[0]);
+        let Some((lies, share)) = self.split_at(offset, light) else {
+            // Along the edge: the face the receiver stands most in front of.
+            return (f[nearest] >= 0.0).then(|| Shown::passing(src[nearest], 1.0));
+        };
+        // Seen as the body's outline (both faces on one side of the projected edge, or
+        // one edge-on), the body covers that side's part.
+        let outline_cover = share[0].max(share[1]);
+        match [f[0] >= 0.0, f[1] >= 0.0] {
+            // Both faces towards the receiver, on either side of the edge: each covers
+            // the line's part on its side.
+            [true, true] if lies[0] * lies[1] < 0.0 => Some(Shown {
+                blend: Some((src[1], share[1])),
+                ..Shown::passing(src[0], 1.0)
+            }),
+            // Both towards it but one seen edge-on: the other covers its side.
+            [true, true] if lies[0] * lies[1] == 0.0 => {
+                let k = usize::from(share[1] > share[0]);
+                Some(Shown::passing(src[k], share[k]))
+            }
+            [true, true] => Some(Shown::passing(src[nearest], outline_cover)),
+            [true, false] => Some(Shown::passing(src[0], outline_cover)),
+            [false, true] => Some(Shown::passing(src[1], outline_cover)),
+            [false, false] => None,
+        }
+    }
+
     /// The outline of an edge voxel's two surfaces, when the voxeliser found them convex
     /// and each has a voxel to show.
     fn new(surfaces: &[crate::voxelize::EdgeSurface]) -> Option<Silhouette> {
@@ -641,6 +676,7 @@ impl Silhouette {
         let beta = (b.height - k * a.height) / det;
         Some(Silhouette {
             planes: [a.plane, b.plane],
+            normals: [a.normal, b.normal],
             axis: a.normal.cross(b.normal).normalize(),
             leaves: [a.leaves_along, b.leaves_along],
             offset: alpha * a.normal + beta * b.normal,
@@ -653,12 +689,22 @@ impl Silhouette {
     ///
     /// The discrete line through the voxel stands for the real lines that cross the
     /// voxel's square in its slice (square to `d`'s dominant axis): their cross-section is
-    /// that square's shadow, centred on the centre's projection, so a side's part rises
-    /// linearly across the square's width along the projected edge's normal. A line
-    /// straight down past a box's top edge at `x = a` of a voxel `[0, 1]` wide falls on
-    /// the top `a`, the part of the voxel over the box.
+    /// that square's shadow, centred on the centre's projection. A side's part is taken
+    /// to rise linearly across the shadow's width along the projected edge's normal:
+    /// exact when the edge's normal in the view runs along one side of the square, as
+    /// for a box's edges seen square to one axis; otherwise the shadow is a trapezoid and
+    /// the linear share is off by up to 1/8 of the line, as much too high as too low. A
+    /// line straight down past a box's top edge at `x = a` of a voxel `[0, 1]` wide falls
+    /// on the top `a`, the part of the voxel over the box.
+    #[cfg(test)]
+    fn split(&self, d: Vec3) -> Option<([f32; 2], [f32; 2])> {
+        self.split_at(self.offset, d)
+    }
+
+    /// [`split`](Self::split) for the line through a voxel whose centre lies `offset`
+    /// from the edge line (square to it).
     #[inline]
-    pub fn split(&self, d: Vec3) -> Option<([f32; 2], [f32; 2])> {
+    pub fn split_at(&self, offset: Vec3, d: Vec3) -> Option<([f32; 2], [f32; 2])> {
         let across = self.axis.cross(d);
         let len = across.length();
         if len < 1e-6 {
@@ -673,7 +719,7 @@ impl Silhouette {
         if width < 1e-6 {
             return None;
         }
-        let side = self.offset.dot(across) / width;
+        let side = offset.dot(across) / width;
         let lies = self.leaves.map(|u| {
             let c = u.dot(across);
             if c.abs() < 1e-6 { 0.0 } else { c.signum() }
@@ -1469,6 +1515,7 @@ fn add_into(acc: &mut [[f32; 3]], x: &[[f32; 3]]) {
 mod tests {
     use super::*;
     use crate::voxelize::EdgeSurface;
+    use glam::DVec3;
 
     /// The top edge of a box in a voxel `[0, 1]^2` (z along the edge): the body is
     /// `x < 0.3, y < 0.8`; the voxel centre is at (0.5, 0.5).
@@ -1486,6 +1533,45 @@ mod tests {
             face(Vec3::X, 0.5 - 0.3, -Vec3::Y, 2),
         ])
         .expect("convex")
+    }
+
+    #[test]
+    fn convex_edges_join_runs_with_their_neighbours_only() {
+        // Two boxes with coplanar tops, four voxels apart: one plane id for both tops. An
+        // edge voxel of one joins the next slice's voxels of its faces, never the other
+        // box's top across the gap, nor a backing voxel inside its own box.
+        let mut scene = crate::scene::Scene::new("two boxes");
+        let m = scene.add_material("white", [0.5; 3], [0.0; 3]);
+        scene.add_box(DVec3::new(0.1, 0.1, 0.1), DVec3::new(0.4, 0.5, 0.9), m);
+        scene.add_box(DVec3::new(0.55, 0.1, 0.1), DVec3::new(0.9, 0.5, 0.9), m);
+        let vs = crate::voxelize::voxelize(&scene, 24).unwrap();
+        let dirs = DirectionSet::with_at_least(50);
+        let prep = Prepared::new(&vs, &dirs);
+        let (mut near, mut far) = (0, 0);
+        for a in (0..vs.voxels.len()).filter(|&a| prep.silhouette(a).is_some()) {
+            for b in 0..vs.voxels.len() {
+                let planes = prep.silhouette(a).unwrap().planes;
+                if a == b || prep.edge[b] != NONE || !planes.contains(&prep.plane[b]) {
+                    continue;
+                }
+                let (pa, pb) = (prep.pos[a], prep.pos[b]);
+                for axis in 0..3 {
+                    let gap = pa[axis].abs_diff(pb[axis]);
+                    let linked = prep.edge_linked(a, b, axis);
+                    assert_eq!(linked, linked && gap == 1, "{pa:?} {pb:?} along {axis}");
+                    if gap > 2 && pa[0].abs_diff(pb[0]) > 2 {
+                        far += 1;
+                        assert!(!linked);
+                    } else if gap == 1 && prep.proxy[b] == NONE {
+                        near += 1;
+                        assert!(linked, "{pa:?} {pb:?} along {axis}");
+                    } else if prep.proxy[b] != NONE {
+                        assert!(!linked, "a backing voxel joined: {pb:?}");
+                    }
+                }
+            }
+        }
+        assert!(near > 100 && far > 100, "{near} near, {far} far pairs");
     }
 
     #[test]

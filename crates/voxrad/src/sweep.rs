@@ -435,9 +435,13 @@ struct PairSweep<'a> {
 
 impl PairSweep<'_> {
     /// Sweep the lines whose first key lies in `lines`, slices ascending: every voxel looks
-    /// back (along `-sigma`) at the last voxel not of its plane, and the voxels it closes a
-    /// run of one plane after look ahead (along `+sigma`) at it. One walk serves both
-    /// members of the pair, as in the seed: consecutive voxels of a line exchange light.
+    /// back (along `-sigma`) at the last voxel before its run (of one plane, or
+    /// [linked](Prepared::linked) through a curved surface or a convex edge), and the
+    /// voxels of the run it ends look ahead (along `+sigma`) at it. Where the voxel seen
+    /// leaves part of the line passing a convex edge's outline, that part looks on: back
+    /// at the voxel before the seen one's run, ahead (deferred until the next run comes)
+    /// at the next run. One walk serves both members of the pair, as in the seed:
+    /// consecutive voxels of a line exchange light.
     fn block<const MEASURE: bool>(&self, lines: (i64, i64), stamp: u32) {
         let slices = self.order.slices();
         let stride = self.dims_e as usize + 1;
@@ -473,10 +477,13 @@ impl PairSweep<'_> {
                 } else if entry.plane == r.plane
                     || (r.smooth != NONE && self.smooth_linked(entry.last, r))
                     || ((r.flags & CONVEX != 0 || entry.last_convex)
-                        && self.prep.edge_linked(entry.last as usize, i as usize))
+                        && self
+                            .prep
+                            .edge_linked(entry.last as usize, i as usize, self.frame.d))
                 {
-                    // A grazing line crossing its own plane again, or its own curved
-                    // surface's next voxel: passed through.
+                    // A grazing line crossing its own plane again, its own curved
+                    // surface's next voxel, or a convex edge and its faces' voxels:
+                    // passed through.
                     *link = entry.last;
                     entry.last = i;
                     entry.last_convex = r.flags & CONVEX != 0;
@@ -599,8 +606,16 @@ impl PairSweep<'_> {
         let q = &self.records[seen as usize];
         let light = -view;
         let shown = if q.flags & EDGE != 0 {
+            // The receiver's surface point from its own record, as `seen_plain` takes it.
+            let n_p = if side == 0 { r.normal } else { -r.normal };
+            let d = Vec3::new(
+                r.pos[0] as f32 - q.pos[0] as f32,
+                r.pos[1] as f32 - q.pos[1] as f32,
+                r.pos[2] as f32 - q.pos[2] as f32,
+            ) - n_p * r.height[side];
+            let black_back = side == 1 && r.flags & TWO_SIDED == 0;
             self.prep
-                .seen(seen as usize, light, i as usize, side)
+                .seen_from(seen as usize, light, d, black_back)
                 .map(|shown| (shown.radiosity(self.values), shown.cover, shown.past))
         } else {
             seen_plain(r, side, q, light).map(|(v, cover)| (v, cover, 0.0))

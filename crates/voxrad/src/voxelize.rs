@@ -792,7 +792,14 @@ fn convex_edge(
             .filter(move |c| !c.1.backing && planes[c.1.tri as usize] == plane)
             .map(|c| &tris[c.1.tri as usize])
     };
-    let plane_of = |plane: u32| claims(plane).next().map(|t| (t.normal, t.offset));
+    // A plane id stands for both orientations of a plane: a side whose claims face
+    // both ways (a box resting on another's top) is no face of one body.
+    let plane_of = |plane: u32| {
+        let first = claims(plane).next()?;
+        claims(plane)
+            .all(|t| t.normal.dot(first.normal) > 0.99)
+            .then_some((first.normal, first.offset))
+    };
     let (na, oa) = plane_of(a.2)?;
     let (nb, ob) = plane_of(b.2)?;
     let behind = |plane: u32, (n, o): (DVec3, f64)| {

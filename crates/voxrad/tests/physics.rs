@@ -148,7 +148,7 @@ fn a_glowing_box_lights_the_floor_as_its_true_size() {
     }
     let ratio = got / exact;
     assert!(
-        (ratio - 1.0).abs() < 0.05,
+        (ratio - 1.0).abs() < 0.045,
         "the floor gets {ratio} times the box's exact light"
     );
 }
