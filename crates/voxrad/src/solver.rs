@@ -488,13 +488,6 @@ impl Prepared {
         Some(Shown::one(2 * owner + side, self.coverage[q]))
     }
 
-    /// Whether some line may pass part of voxel `q` and see what lies past it: a convex
-    /// edge's (see [`Shown::passing`]).
-    #[inline]
-    pub fn partial(&self, q: usize) -> bool {
-        self.silhouette(q).is_some()
-    }
-
     /// The next Jacobi iterate from gathered light `acc`, the sky's light `sky` (empty for
     /// none) and the receivers' scales `row`, the sun's and the direct light added: writes B into `b`
     /// and returns H (made in place from `acc`: a bounce allocates nothing per voxel beyond

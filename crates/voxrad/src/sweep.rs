@@ -301,10 +301,11 @@ const TWO_SIDED: u16 = 1;
 const BACKING: u16 = 2;
 /// Where surfaces meet: what it shows depends on the viewer, see [`Prepared::seen`].
 const EDGE: u16 = 4;
-/// Some lines pass part of it and see what lies past ([`Prepared::partial`]).
-const PARTIAL: u16 = 8;
-/// On a convex edge: runs join it to its faces' voxels ([`Prepared::edge_linked`]).
-const CONVEX: u16 = 16;
+/// On a convex edge: runs join it to its faces' voxels ([`Prepared::edge_linked`]), and
+/// lines may pass part of it and see what lies past ([`Shown::passing`]).
+///
+/// [`Shown::passing`]: crate::solver::Shown::passing
+const CONVEX: u16 = 8;
 
 /// Everything a gather reads about a voxel, in one cache line.
 #[derive(Clone, Copy, Default)]
@@ -336,9 +337,6 @@ fn records(prep: &Prepared) -> Vec<Record> {
             }
             if prep.edge[i] != NONE {
                 flags |= EDGE;
-            }
-            if prep.partial(i) {
-                flags |= PARTIAL;
             }
             if prep.silhouette(i).is_some() {
                 flags |= CONVEX;
@@ -606,16 +604,9 @@ impl PairSweep<'_> {
         let q = &self.records[seen as usize];
         let light = -view;
         let shown = if q.flags & EDGE != 0 {
-            // The receiver's surface point from its own record, as `seen_plain` takes it.
-            let n_p = if side == 0 { r.normal } else { -r.normal };
-            let d = Vec3::new(
-                r.pos[0] as f32 - q.pos[0] as f32,
-                r.pos[1] as f32 - q.pos[1] as f32,
-                r.pos[2] as f32 - q.pos[2] as f32,
-            ) - n_p * r.height[side];
             let black_back = side == 1 && r.flags & TWO_SIDED == 0;
             self.prep
-                .seen_from(seen as usize, light, d, black_back)
+                .seen_from(seen as usize, light, surface_point(r, side, q), black_back)
                 .map(|shown| (shown.radiosity(self.values), shown.cover, shown.past))
         } else {
             seen_plain(r, side, q, light).map(|(v, cover)| (v, cover, 0.0))
@@ -733,6 +724,18 @@ fn prefetch<T>(p: *const T) {
     let _ = p;
 }
 
+/// Where receiver side `(p, p_side)` stands (its centre moved onto its plane) relative to
+/// voxel `q`'s centre, voxels: what decides the side of `q` it sees.
+#[inline]
+fn surface_point(p: &Record, p_side: usize, q: &Record) -> Vec3 {
+    let n_p = if p_side == 0 { p.normal } else { -p.normal };
+    Vec3::new(
+        p.pos[0] as f32 - q.pos[0] as f32,
+        p.pos[1] as f32 - q.pos[1] as f32,
+        p.pos[2] as f32 - q.pos[2] as f32,
+    ) - n_p * p.height[p_side]
+}
+
 /// [`Prepared::seen`] for a voxel `q` on one plane, from its record: the radiosity it shows
 /// receiver side `(p, p_side)` and its coverage; `None` for a black back.
 #[inline]
@@ -741,13 +744,7 @@ fn seen_plain(p: &Record, p_side: usize, q: &Record, light: Vec3) -> Option<([f3
     if p_side == 1 && !two_sided && q.flags & BACKING != 0 {
         return None;
     }
-    let n_p = if p_side == 0 { p.normal } else { -p.normal };
-    let d = Vec3::new(
-        p.pos[0] as f32 - q.pos[0] as f32,
-        p.pos[1] as f32 - q.pos[1] as f32,
-        p.pos[2] as f32 - q.pos[2] as f32,
-    ) - n_p * p.height[p_side];
-    let c = q.normal.dot(d) + q.height[0];
+    let c = q.normal.dot(surface_point(p, p_side, q)) + q.height[0];
     let facing = if c == 0.0 { q.normal.dot(light) } else { c };
     let side = if facing >= 0.0 {
         0
@@ -798,7 +795,7 @@ impl Entry {
         Entry {
             stamp,
             plane,
-            first: if flags & PARTIAL != 0 { i } else { NONE },
+            first: if flags & CONVEX != 0 { i } else { NONE },
             last: i,
             before,
             past,

@@ -169,18 +169,7 @@ fn curved_meshes_agree_with_reference() {
         .filter(|&i| vs.smooth_surface(i).is_some())
         .count();
     assert!(smooth > 1000, "{smooth} voxels on smooth surfaces");
-    for (conserve, scheme) in MODES {
-        let opts = SolveOptions {
-            conserve,
-            scheme,
-            ..SolveOptions::new(200, 2)
-        };
-        let fast = solve(&vs, &opts, &NoProgress).unwrap();
-        let slow = solve_reference(&vs, &opts).unwrap();
-        assert_eq!(fast.shadow_rays > 0, scheme == Scheme::Direct);
-        let tol = if conserve { 3e-4 } else { 1e-5 };
-        assert_close(&vs, &fast, &slow, tol).unwrap();
-    }
+    agrees_with_reference(&vs, 200);
 }
 
 /// Boxes, upright and turned, in a lit room with a sun through an open side: their convex
@@ -226,16 +215,24 @@ fn convex_edges_agree_with_reference() {
         })
         .count();
     assert!(convex > 150, "{convex} convex edge voxels");
+    agrees_with_reference(&vs, 300);
+}
+
+/// The fast solver against the reference on `vs`, in each of the [`MODES`], at
+/// `directions` and two bounces (the direct scheme shooting shadow rays at the scene's
+/// small lamp).
+fn agrees_with_reference(vs: &VoxelScene, directions: u32) {
     for (conserve, scheme) in MODES {
         let opts = SolveOptions {
             conserve,
             scheme,
-            ..SolveOptions::new(300, 2)
+            ..SolveOptions::new(directions, 2)
         };
-        let fast = solve(&vs, &opts, &NoProgress).unwrap();
-        let slow = solve_reference(&vs, &opts).unwrap();
+        let fast = solve(vs, &opts, &NoProgress).unwrap();
+        let slow = solve_reference(vs, &opts).unwrap();
+        assert_eq!(fast.shadow_rays > 0, scheme == Scheme::Direct);
         let tol = if conserve { 3e-4 } else { 1e-5 };
-        assert_close(&vs, &fast, &slow, tol).unwrap();
+        assert_close(vs, &fast, &slow, tol).unwrap();
     }
 }
 
