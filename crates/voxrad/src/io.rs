@@ -256,8 +256,11 @@ pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
         (r, g, b)
     });
     let mut exr = Cursor::new(Vec::new());
+    // Compressed on one thread: parallel blocks land in the file in whatever order they
+    // finish, so two runs would write different bytes for the same image.
     ExrImage::from_channels((w, h), channels)
         .write()
+        .non_parallel()
         .to_buffered(&mut exr)
         .map_err(|e| Error::Other(format!("{}: EXR encoding failed: {e}", path.display())))?;
     write_atomic(path, |w| w.write_all(exr.get_ref()))
@@ -725,6 +728,28 @@ mod tests {
         let size = back.layer_data.size;
         assert_eq!((size.width(), size.height()), (5, 3));
         assert_eq!(back.layer_data.channel_data.pixels, img.pixels);
+    }
+
+    #[test]
+    fn exr_bytes_do_not_depend_on_the_threads() {
+        // Many blocks of scanlines: compressed in parallel, they came out in any order.
+        let (width, height) = (64u32, 512u32);
+        let image = Image {
+            width,
+            height,
+            pixels: (0..width * height)
+                .map(|i| [i as f32, (i % 7) as f32, (i % 13) as f32 * 0.5])
+                .collect(),
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let first = dir.path().join("first.exr");
+        write_exr(&first, &image).unwrap();
+        let expected = std::fs::read(&first).unwrap();
+        for k in 0..8 {
+            let again = dir.path().join(format!("again{k}.exr"));
+            write_exr(&again, &image).unwrap();
+            assert!(std::fs::read(&again).unwrap() == expected, "write {k} differs");
+        }
     }
 
     #[test]
