@@ -6,7 +6,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Err(e) = voxrad::input::gltf::parse(data, None, "fuzz.glb") {
+    if let Err(e) = voxrad::scene::input::gltf::parse(data, None, "fuzz.glb") {
         assert!(e.is_input(), "{e:?}");
         assert!(!e.to_string().contains('\n'), "{e}");
     }

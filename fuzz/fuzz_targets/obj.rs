@@ -6,7 +6,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Err(e) = voxrad::input::obj::parse(data, "fuzz.obj") {
+    if let Err(e) = voxrad::scene::input::obj::parse(data, "fuzz.obj") {
         assert!(e.is_input(), "{e:?}");
         assert!(!e.to_string().contains('\n'), "{e}");
     }

@@ -6,7 +6,7 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    if let Err(e) = voxrad::input::ply::parse(data, "fuzz.ply") {
+    if let Err(e) = voxrad::scene::input::ply::parse(data, "fuzz.ply") {
         assert!(e.is_input(), "{e:?}");
         assert!(!e.to_string().contains('\n'), "{e}");
     }

@@ -2,7 +2,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use voxrad::input::volume::{Dtype, parse_npy, parse_raw};
+use voxrad::scene::input::volume::{Dtype, parse_npy, parse_raw};
 
 fuzz_target!(|data: &[u8]| {
     let _ = parse_npy(data, "fuzz.npy");

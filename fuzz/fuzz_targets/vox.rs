@@ -4,5 +4,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = voxrad::input::vox::parse(data, "fuzz.vox");
+    let _ = voxrad::scene::input::vox::parse(data, "fuzz.vox");
 });

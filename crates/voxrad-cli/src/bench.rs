@@ -15,7 +15,7 @@ use anyhow::{Context as _, bail};
 use clap::Args;
 use serde_json::{Value, json};
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, SolveOptions};
+use voxrad::transport::solver::{NoProgress, SolveOptions};
 
 /// The seed paper's run (2005): 2e6 voxels, 15 000 directions, 6 bounces in 27 hours.
 const SEED_VOXELS: f64 = 2e6;
@@ -96,13 +96,13 @@ pub fn run_row(args: &RowArgs) -> anyhow::Result<()> {
     let options = SolveOptions::new(args.directions, args.bounces);
     let (voxels, voxelize, solution, solve) = crate::with_threads(Some(args.threads), || {
         let t = Instant::now();
-        let voxels = voxrad::voxelize::voxelize(&scene, args.resolution)?;
+        let voxels = voxrad::voxels::voxelize::voxelize(&scene, args.resolution)?;
         let voxelize = t.elapsed().as_secs_f64();
         let t = Instant::now();
         let solution = if args.reference {
-            voxrad::reference::solve_reference(&voxels, &options)?
+            voxrad::transport::reference::solve_reference(&voxels, &options)?
         } else {
-            voxrad::solver::solve(&voxels, &options, &NoProgress)?
+            voxrad::transport::solver::solve(&voxels, &options, &NoProgress)?
         };
         Ok((voxels, voxelize, solution, t.elapsed().as_secs_f64()))
     })?;
@@ -113,7 +113,7 @@ pub fn run_row(args: &RowArgs) -> anyhow::Result<()> {
         "threads": args.threads,
         "voxelize_seconds": voxelize,
         "solve_seconds": solve,
-        "peak_rss_bytes": voxrad::io::peak_rss_bytes(),
+        "peak_rss_bytes": voxrad::output::io::peak_rss_bytes(),
     });
     println!("{row}");
     Ok(())

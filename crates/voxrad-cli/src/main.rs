@@ -15,16 +15,16 @@ use std::time::Instant;
 use anyhow::Context as _;
 use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use voxrad::display::{Display, ToneCurve};
-use voxrad::falsecolour::FalseColourOptions;
-use voxrad::io::{Seconds, Stats};
-use voxrad::render::RenderOptions;
+use voxrad::output::display::{Display, ToneCurve};
+use voxrad::output::falsecolour::FalseColourOptions;
+use voxrad::output::io::{Seconds, Stats};
+use voxrad::output::render::RenderOptions;
+use voxrad::output::smooth::{ImageOptions, Look};
 use voxrad::scene::Scene;
-use voxrad::smooth::{ImageOptions, Look};
-use voxrad::solver::{
+use voxrad::transport::solver::{
     NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState,
 };
-use voxrad::voxelize::{Grid, VoxelScene};
+use voxrad::voxels::voxelize::{Grid, VoxelScene};
 
 use crate::progress::Bar;
 
@@ -74,8 +74,8 @@ struct Common {
     directions_scheme: DirectionsScheme,
     /// With `--directions-scheme direct`: shadow rays from each voxel side towards the
     /// emitters (more: less noise in soft shadows, cost linear in it).
-    #[arg(long, value_name = "N", default_value_t = voxrad::direct::DEFAULT_SAMPLES,
-          value_parser = clap::value_parser!(u32).range(1..=voxrad::direct::MAX_SAMPLES as i64))]
+    #[arg(long, value_name = "N", default_value_t = voxrad::transport::direct_light::DEFAULT_SAMPLES,
+          value_parser = clap::value_parser!(u32).range(1..=voxrad::transport::direct_light::MAX_SAMPLES as i64))]
     shadow_rays: u32,
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "T")]
@@ -174,8 +174,8 @@ struct RenderArgs {
     #[arg(
         long,
         value_name = "N",
-        default_value_t = voxrad::smooth::DEFAULT_SAMPLES,
-        value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::smooth::MAX_SAMPLES))
+        default_value_t = voxrad::output::smooth::DEFAULT_SAMPLES,
+        value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::output::smooth::MAX_SAMPLES))
     )]
     samples: u32,
 }
@@ -341,7 +341,7 @@ fn stop_on_signals() {
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
             STOPPING.store(true, std::sync::atomic::Ordering::SeqCst);
-            voxrad::io::abandon_writes();
+            voxrad::output::io::abandon_writes();
             bench::stop_child();
             let name = if signal == SIGINT {
                 "SIGINT"
@@ -446,25 +446,25 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         let solved = solve_scene(common, start, &image_bytes)?;
         let (voxels, solution, camera) = (&solved.voxels, &solved.solution, &solved.scene.camera);
         // All outputs or none: a failing second file must not leave the first.
-        voxrad::io::write_group(|| {
+        voxrad::output::io::write_group(|| {
             let mut scale = None;
             let image = if args.false_color {
                 let (irradiance, hit) =
-                    voxrad::render::render_irradiance(voxels, solution, camera, &options);
+                    voxrad::output::render::render_irradiance(voxels, solution, camera, &options);
                 let fc_options = FalseColourOptions {
                     scale_max: args.scale_max,
                     log: args.log_scale,
                 };
-                let fc = voxrad::falsecolour::false_colour(&irradiance, &hit, &fc_options);
-                voxrad::io::write_png_rgb8(&output, fc.width, fc.height, &fc.rgb)?;
-                scale = Some(voxrad::io::FalseColourScale {
+                let fc = voxrad::output::falsecolour::false_colour(&irradiance, &hit, &fc_options);
+                voxrad::output::io::write_png_rgb8(&output, fc.width, fc.height, &fc.rgb)?;
+                scale = Some(voxrad::output::io::FalseColourScale {
                     min: fc.scale_min,
                     max: fc.scale_max,
                     scale: if fc.log { "log" } else { "linear" },
                 });
                 irradiance
             } else {
-                let image = voxrad::smooth::render_image(
+                let image = voxrad::output::smooth::render_image(
                     &solved.scene,
                     voxels,
                     solution,
@@ -475,12 +475,12 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
                         samples: args.samples,
                     },
                 );
-                voxrad::io::write_png(&output, &image, &display(common))?;
+                voxrad::output::io::write_png(&output, &image, &display(common))?;
                 image
             };
             let mut wrote = vec![&output];
             if let Some(exr) = &args.exr {
-                voxrad::io::write_exr(exr, &image)?;
+                voxrad::output::io::write_exr(exr, &image)?;
                 wrote.push(exr);
             }
             finish(common, &solved, start, &wrote, scale)
@@ -489,7 +489,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
 }
 
 fn solve(args: &SolveArgs) -> anyhow::Result<()> {
-    use voxrad::export::{self, GltfKind, MeshFormat, VoxelFormat};
+    use voxrad::output::export::{self, GltfKind, MeshFormat, VoxelFormat};
     let common = &args.common;
     validate_common(common)?;
     let output = args
@@ -517,7 +517,7 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     };
     // Probes are read before the solve: a bad file must not cost one.
     let probes = match &args.probes {
-        Some(path) => voxrad::probe::read_probes(path)?,
+        Some(path) => voxrad::output::probe::read_probes(path)?,
         None => Vec::new(),
     };
     let outputs = [
@@ -545,7 +545,7 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         if per_voxel == 0 {
             return Ok(0);
         }
-        let voxels = voxrad::voxelize::estimate_voxels(scene, scene.settings.resolution)?;
+        let voxels = voxrad::voxels::voxelize::estimate_voxels(scene, scene.settings.resolution)?;
         Ok(voxels.saturating_mul(per_voxel))
     };
 
@@ -554,11 +554,11 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         let solved = solve_scene(common, start, &extra_bytes)?;
         let (voxels, solution) = (&solved.voxels, &solved.solution);
         // All outputs or none: a failing third file must not leave the first two.
-        voxrad::io::write_group(|| {
+        voxrad::output::io::write_group(|| {
             let display = display(common);
             match format {
                 VoxelFormat::Ply => {
-                    voxrad::io::write_ply(&output, voxels, solution, args.ascii, &display)?
+                    voxrad::output::io::write_ply(&output, voxels, solution, args.ascii, &display)?
                 }
                 VoxelFormat::Vox => export::write_vox(&output, voxels, solution, &display)?,
                 VoxelFormat::Glb => {
@@ -587,7 +587,8 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
                 wrote.push(dir);
             }
             if let Some(path) = &args.probes_out {
-                let values = voxrad::probe::probe_values(&solved.scene, voxels, solution, &probes);
+                let values =
+                    voxrad::output::probe::probe_values(&solved.scene, voxels, solution, &probes);
                 let missed = values.iter().filter(|v| v.is_none()).count();
                 if missed > 0 && !common.quiet {
                     eprintln!(
@@ -596,7 +597,7 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
                         probes.len()
                     );
                 }
-                voxrad::probe::write_probe_values(path, &probes, &values)?;
+                voxrad::output::probe::write_probe_values(path, &probes, &values)?;
                 wrote.push(path);
             }
             finish(common, &solved, start, &wrote, None)
@@ -653,15 +654,16 @@ fn solve_scene(
     // Before voxelising: the voxeliser's and the solver's allocations follow the count.
     let limit = memory_limit(common.max_memory);
     let threads = rayon::current_num_threads();
-    let guess = voxrad::voxelize::estimate_voxels(&scene, settings.resolution)?;
+    let guess = voxrad::voxels::voxelize::estimate_voxels(&scene, settings.resolution)?;
     // The voxeliser's own grid: a solid's lattice when the scene has solids.
     let grid = Grid::for_scene(&scene, settings.resolution)?;
     let extra = extra_bytes(&scene)?;
     let needed = |voxels: u64, dims| {
-        voxrad::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
+        voxrad::transport::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
             .saturating_add(extra)
             .saturating_add(
-                (scene.triangles.len() as u64).saturating_mul(voxrad::direct::BYTES_PER_TRIANGLE),
+                (scene.triangles.len() as u64)
+                    .saturating_mul(voxrad::transport::direct_light::BYTES_PER_TRIANGLE),
             )
     };
     let what = |voxels: String| {
@@ -687,7 +689,7 @@ fn solve_scene(
     )?;
 
     let t = Instant::now();
-    let voxels = voxrad::voxelize::voxelize(&scene, settings.resolution)?;
+    let voxels = voxrad::voxels::voxelize::voxelize(&scene, settings.resolution)?;
     let voxelize = t.elapsed().as_secs_f64();
     let count = voxels.voxels.len() as u64;
     too_many(count, "voxelised to")?;
@@ -710,14 +712,14 @@ fn solve_scene(
         shadow_rays: common.shadow_rays,
     };
     let fingerprint = (common.checkpoint.is_some() || common.resume.is_some())
-        .then(|| voxrad::checkpoint::fingerprint(&voxels, &options));
+        .then(|| voxrad::transport::checkpoint::fingerprint(&voxels, &options));
     let resume = match (&common.resume, &fingerprint) {
-        (Some(path), Some(fp)) => Some(voxrad::checkpoint::read(path, fp, &options)?),
+        (Some(path), Some(fp)) => Some(voxrad::transport::checkpoint::read(path, fp, &options)?),
         _ => None,
     };
     let resumed_at = resume.as_ref().map(|s| s.bounces);
     let mut save = |state: &SolverState| match (&common.checkpoint, &fingerprint) {
-        (Some(path), Some(fp)) => voxrad::checkpoint::write(path, fp, state),
+        (Some(path), Some(fp)) => voxrad::transport::checkpoint::write(path, fp, state),
         _ => Ok(()),
     };
     let hooks = SolveHooks {
@@ -729,7 +731,7 @@ fn solve_scene(
         Some(bar) => bar,
         None => &NoProgress,
     };
-    let solution = voxrad::solver::solve_with(&voxels, &options, progress, hooks);
+    let solution = voxrad::transport::solver::solve_with(&voxels, &options, progress, hooks);
     if let Some(bar) = &bar {
         bar.finish();
     }
@@ -875,7 +877,7 @@ fn finish(
     solved: &Solved,
     start: Instant,
     wrote: &[&PathBuf],
-    false_colour: Option<voxrad::io::FalseColourScale>,
+    false_colour: Option<voxrad::output::io::FalseColourScale>,
 ) -> anyhow::Result<()> {
     let seconds = Seconds {
         total: start.elapsed().as_secs_f64(),
@@ -890,7 +892,7 @@ fn finish(
             resolution: solved.resolution,
             voxel_size: solved.voxels.grid.voxel_size,
             seconds,
-            peak_rss_bytes: voxrad::io::peak_rss_bytes(),
+            peak_rss_bytes: voxrad::output::io::peak_rss_bytes(),
             estimated_bytes: solved.estimated_bytes,
             bounce_flux: solved.solution.bounce_flux.clone(),
             bounce_residual: solved.solution.bounce_residuals(),
@@ -898,7 +900,7 @@ fn finish(
             power: Some(solved.solution.power_balance(&solved.voxels)),
             false_colour,
         };
-        voxrad::io::write_stats(path, &stats)?;
+        voxrad::output::io::write_stats(path, &stats)?;
     }
     if !common.quiet {
         let files = wrote
@@ -994,7 +996,7 @@ fn check_outputs<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> anyhow::Re
         } else {
             path.as_path()
         };
-        voxrad::io::check_writable(probe)?;
+        voxrad::output::io::check_writable(probe)?;
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),

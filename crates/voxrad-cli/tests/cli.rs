@@ -814,7 +814,10 @@ fn directions_scheme_and_shadow_rays() {
             serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
         stats["shadow_rays"].as_u64().unwrap()
     };
-    assert_eq!(shot(&[]), voxrad::direct::DEFAULT_SAMPLES as u64);
+    assert_eq!(
+        shot(&[]),
+        voxrad::transport::direct_light::DEFAULT_SAMPLES as u64
+    );
     assert_eq!(shot(&["--shadow-rays", "16"]), 16);
     assert_eq!(shot(&["--directions-scheme", "plain"]), 0);
     for (flag, value) in [

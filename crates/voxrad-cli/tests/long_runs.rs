@@ -341,8 +341,11 @@ fn max_memory_refuses_before_the_work() {
 fn max_voxels_refuses_oversized_voxelisations() {
     let dir = TempDir::new().unwrap();
     let scene = voxrad::scene::Scene::builtin("cornell").unwrap();
-    let guess = voxrad::voxelize::estimate_voxels(&scene, 16).unwrap();
-    let count = voxrad::voxelize::voxelize(&scene, 16).unwrap().voxels.len() as u64;
+    let guess = voxrad::voxels::voxelize::estimate_voxels(&scene, 16).unwrap();
+    let count = voxrad::voxels::voxelize::voxelize(&scene, 16)
+        .unwrap()
+        .voxels
+        .len() as u64;
     // Refused on the estimate, before voxelising.
     let below = (guess / 2).to_string();
     assert_refused(

@@ -7,10 +7,10 @@
 //! two is the kernel.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use voxrad::directions::DirectionSet;
+use voxrad::geom::directions::DirectionSet;
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, SolveOptions, solve};
-use voxrad::voxelize::{VoxelScene, voxelize};
+use voxrad::transport::solver::{NoProgress, SolveOptions, solve};
+use voxrad::voxels::voxelize::{VoxelScene, voxelize};
 
 fn cornell(resolution: u32) -> VoxelScene {
     let scene = Scene::builtin("cornell").expect("built-in cornell");
@@ -58,7 +58,7 @@ fn reference_pass(c: &mut Criterion) {
     let options = SolveOptions::new(200, 1);
     let pool = pool(1);
     group.bench_function("cornell/24", |b| {
-        b.iter(|| pool.install(|| voxrad::reference::solve_reference(&voxels, &options)))
+        b.iter(|| pool.install(|| voxrad::transport::reference::solve_reference(&voxels, &options)))
     });
     group.bench_function("fast/cornell/24", |b| {
         b.iter(|| pool.install(|| solve(&voxels, &options, &NoProgress)))

@@ -13,8 +13,8 @@
 use std::time::Instant;
 
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
-use voxrad::voxelize::{VoxelScene, voxelize};
+use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
+use voxrad::voxels::voxelize::{VoxelScene, voxelize};
 
 fn main() {
     let resolution = std::env::args()
@@ -45,7 +45,11 @@ fn main() {
     println!("|---:|---:|---:|---:|---:|---:|---:|");
     for d in [500, 1000, 2000, 4000, 8000, 16000] {
         let (plain, tp) = run(Scheme::Plain, d, 64);
-        let (direct, td) = run(Scheme::Direct, d, voxrad::direct::DEFAULT_SAMPLES);
+        let (direct, td) = run(
+            Scheme::Direct,
+            d,
+            voxrad::transport::direct_light::DEFAULT_SAMPLES,
+        );
         let (rp, pp) = error(&voxels, &plain, &reference);
         let (rd, pd) = error(&voxels, &direct, &reference);
         println!(

@@ -7,11 +7,11 @@ mod common;
 
 use common::*;
 use glam::DVec3;
-use voxrad::directions::DirectionSet;
-use voxrad::reference::solve_reference;
+use voxrad::geom::directions::DirectionSet;
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, SolveOptions, solve};
-use voxrad::voxelize::voxelize;
+use voxrad::transport::reference::solve_reference;
+use voxrad::transport::solver::{NoProgress, SolveOptions, solve};
+use voxrad::voxels::voxelize::voxelize;
 
 fn main() {
     directions();

@@ -6,8 +6,8 @@ mod common;
 use common::{add_closed_cube, add_icosphere};
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::solver::{Scheme, Solution, SolveOptions};
-use voxrad::voxelize::VoxelScene;
+use voxrad::transport::solver::{Scheme, Solution, SolveOptions};
+use voxrad::voxels::voxelize::VoxelScene;
 
 const RESOLUTION: u32 = 64;
 const CENTRE: DVec3 = DVec3::splat(0.5);
@@ -73,7 +73,7 @@ fn solid_sphere_in_a_furnace_sees_only_the_room() {
             }
         }
     }
-    s.solids.push(voxrad::solid::Solid {
+    s.solids.push(voxrad::scene::solid::Solid {
         origin: DVec3::ZERO,
         voxel_size: 1.0,
         dims: [n; 3],
@@ -107,7 +107,7 @@ fn solid_sphere_under_a_small_lamp_is_lit_up_to_its_terminator() {
             u16::from((p - c).length() <= 16.0)
         })
         .collect();
-    s.solids.push(voxrad::solid::Solid {
+    s.solids.push(voxrad::scene::solid::Solid {
         origin: DVec3::ZERO,
         voxel_size: 1.0,
         dims: [n; 3],

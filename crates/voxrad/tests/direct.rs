@@ -6,8 +6,8 @@ mod common;
 use common::*;
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
-use voxrad::voxelize::{VoxelScene, voxelize};
+use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
+use voxrad::voxels::voxelize::{VoxelScene, voxelize};
 
 fn direct(directions: u32, bounces: u32) -> SolveOptions {
     SolveOptions {
@@ -109,7 +109,10 @@ fn direct_light_matches_the_point_to_rectangle_form_factor() {
 fn the_scheme_is_used_only_for_small_emitters() {
     let (scene, _) = lamp_over_floor();
     let (_, sol) = run_with(&scene, 32, direct(200, 1));
-    assert_eq!(sol.shadow_rays, voxrad::direct::DEFAULT_SAMPLES);
+    assert_eq!(
+        sol.shadow_rays,
+        voxrad::transport::direct_light::DEFAULT_SAMPLES
+    );
     // Every wall of a furnace emits: the lines carry it, and it stays exact.
     let (vs, sol) = run_with(&furnace(1.0, 0.5), 12, direct(300, 3));
     assert_eq!(sol.shadow_rays, 0);
@@ -233,14 +236,19 @@ fn direct_light_agrees_with_the_conserving_plain_scheme() {
 #[test]
 fn direct_light_does_not_depend_on_the_thread_count() {
     let (scene, _) = lamp_over_floor();
-    let vs = voxrad::voxelize::voxelize(&scene, 40).unwrap();
+    let vs = voxrad::voxels::voxelize::voxelize(&scene, 40).unwrap();
     let on = |threads| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
             .install(|| {
-                voxrad::solver::solve(&vs, &direct(200, 2), &voxrad::solver::NoProgress).unwrap()
+                voxrad::transport::solver::solve(
+                    &vs,
+                    &direct(200, 2),
+                    &voxrad::transport::solver::NoProgress,
+                )
+                .unwrap()
             })
     };
     let one = on(1);

@@ -3,9 +3,9 @@
 
 use std::path::Path;
 
-use voxrad::input::{gltf, obj, ply};
+use voxrad::scene::input::{gltf, obj, ply};
 
-fn assert_input(r: voxrad::Result<voxrad::input::MeshData>, name: &str) -> String {
+fn assert_input(r: voxrad::Result<voxrad::scene::input::MeshData>, name: &str) -> String {
     let e = r.expect_err("hostile input was accepted");
     assert!(e.is_input(), "{e:?}");
     let msg = e.to_string();

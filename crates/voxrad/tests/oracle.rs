@@ -5,10 +5,10 @@ mod common;
 
 use glam::DVec3;
 use proptest::prelude::*;
-use voxrad::reference::solve_reference;
 use voxrad::scene::{Scene, Sky, Sun};
-use voxrad::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
-use voxrad::voxelize::{VoxelScene, voxelize};
+use voxrad::transport::reference::solve_reference;
+use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
+use voxrad::voxels::voxelize::{VoxelScene, voxelize};
 
 fn point() -> impl Strategy<Value = DVec3> {
     prop::array::uniform3(0.0f64..1.0).prop_map(DVec3::from)

@@ -5,7 +5,7 @@ mod common;
 
 use glam::DVec3;
 use voxrad::scene::{Scene, Sky, Sun};
-use voxrad::voxelize::VoxelScene;
+use voxrad::voxels::voxelize::VoxelScene;
 
 const RHO: f32 = 0.5;
 
@@ -27,7 +27,12 @@ fn floor() -> (Scene, u32) {
 }
 
 /// Irradiance (channel `c`) of the up-facing side of the voxel nearest `p`.
-fn irradiance_at(vs: &VoxelScene, sol: &voxrad::solver::Solution, p: DVec3, c: usize) -> f32 {
+fn irradiance_at(
+    vs: &VoxelScene,
+    sol: &voxrad::transport::solver::Solution,
+    p: DVec3,
+    c: usize,
+) -> f32 {
     let (i, _) = vs
         .voxels
         .iter()
@@ -142,7 +147,7 @@ fn solids_are_lit_by_sky_and_sun() {
     let mut s = Scene::new("slab");
     let m = s.add_material("stone", [RHO; 3], [0.0; 3]);
     let dims = [12, 12, 3];
-    s.solids.push(voxrad::solid::Solid {
+    s.solids.push(voxrad::scene::solid::Solid {
         origin: DVec3::ZERO,
         voxel_size: 1.0,
         dims,

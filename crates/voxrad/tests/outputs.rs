@@ -1,8 +1,8 @@
 //! Output files through the public API, on real voxelised scenes.
 
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, SolveOptions, solve};
-use voxrad::voxelize::voxelize;
+use voxrad::transport::solver::{NoProgress, SolveOptions, solve};
+use voxrad::voxels::voxelize::voxelize;
 
 #[test]
 fn ply_exports_surface_voxels_not_backings() {
@@ -15,7 +15,14 @@ fn ply_exports_surface_voxels_not_backings() {
     assert!(backings > 0, "a closed box has backings at its edges");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("f.ply");
-    voxrad::io::write_ply(&path, &vs, &sol, true, &voxrad::display::Display::default()).unwrap();
+    voxrad::output::io::write_ply(
+        &path,
+        &vs,
+        &sol,
+        true,
+        &voxrad::output::display::Display::default(),
+    )
+    .unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     let count: usize = text
         .lines()

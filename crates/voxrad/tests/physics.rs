@@ -443,12 +443,14 @@ fn tolerance_stops_when_the_flux_settles() {
     // Furnace fluxes grow by rho^k: the relative change after bounce k is
     // rho^k (1 - rho) / (1 - rho^(k+1)): 0.0114 at k = 7, 0.0068 at k = 8 for rho = 0.6.
     let scene = furnace(1.0, 0.6);
-    let vs = voxrad::voxelize::voxelize(&scene, 10).unwrap();
-    let options = voxrad::solver::SolveOptions {
+    let vs = voxrad::voxels::voxelize::voxelize(&scene, 10).unwrap();
+    let options = voxrad::transport::solver::SolveOptions {
         tolerance: Some(1e-2),
-        ..voxrad::solver::SolveOptions::new(300, 100)
+        ..voxrad::transport::solver::SolveOptions::new(300, 100)
     };
-    let sol = voxrad::solver::solve(&vs, &options, &voxrad::solver::NoProgress).unwrap();
+    let sol =
+        voxrad::transport::solver::solve(&vs, &options, &voxrad::transport::solver::NoProgress)
+            .unwrap();
     assert_eq!(sol.bounces, 8, "{:?}", sol.bounce_residuals());
     let residuals = sol.bounce_residuals();
     assert_eq!(residuals.len(), 8);
@@ -473,12 +475,14 @@ fn remainder_completes_the_geometric_series() {
     // In a furnace every increment is rho times the last: the tail is exact.
     let (e, rho) = (1.0f32, 0.6f32);
     let scene = furnace(e, rho);
-    let vs = voxrad::voxelize::voxelize(&scene, 10).unwrap();
-    let options = voxrad::solver::SolveOptions {
+    let vs = voxrad::voxels::voxelize::voxelize(&scene, 10).unwrap();
+    let options = voxrad::transport::solver::SolveOptions {
         remainder: true,
-        ..voxrad::solver::SolveOptions::new(300, 4)
+        ..voxrad::transport::solver::SolveOptions::new(300, 4)
     };
-    let sol = voxrad::solver::solve(&vs, &options, &voxrad::solver::NoProgress).unwrap();
+    let sol =
+        voxrad::transport::solver::solve(&vs, &options, &voxrad::transport::solver::NoProgress)
+            .unwrap();
     let converged = e as f64 / (1.0 - rho as f64);
     let truncated = e as f64 * (1.0 - (rho as f64).powi(5)) / (1.0 - rho as f64);
     let r = sol.remainder.expect("a remainder estimate");

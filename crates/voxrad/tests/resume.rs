@@ -3,13 +3,13 @@
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use voxrad::checkpoint;
 use voxrad::scene::Scene;
-use voxrad::solver::{
+use voxrad::transport::checkpoint;
+use voxrad::transport::solver::{
     NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState, solve,
     solve_with,
 };
-use voxrad::voxelize::{VoxelScene, voxelize};
+use voxrad::voxels::voxelize::{VoxelScene, voxelize};
 
 fn cornell() -> VoxelScene {
     voxelize(&Scene::builtin("cornell").unwrap(), 16).unwrap()

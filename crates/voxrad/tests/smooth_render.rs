@@ -6,11 +6,11 @@ mod common;
 use std::sync::OnceLock;
 
 use glam::DVec3;
-use voxrad::render::{Image, RenderOptions, render};
+use voxrad::output::render::{Image, RenderOptions, render};
+use voxrad::output::smooth::{Bvh, ImageOptions, Look, render_image};
 use voxrad::scene::Scene;
-use voxrad::smooth::{Bvh, ImageOptions, Look, render_image};
-use voxrad::solver::Solution;
-use voxrad::voxelize::VoxelScene;
+use voxrad::transport::solver::Solution;
+use voxrad::voxels::voxelize::VoxelScene;
 
 const SIDE: u32 = 160;
 
@@ -134,7 +134,7 @@ fn tall_block_hides_the_wall_behind_it() {
         (lum - voxel_lum).abs() < 0.2 * voxel_lum,
         "smooth {pixel:?} vs voxels {voxel_pixel:?}"
     );
-    let wall = voxrad::render::render(
+    let wall = voxrad::output::render::render(
         voxels,
         solution,
         &voxrad::scene::Camera {

@@ -9,8 +9,8 @@ use common::run;
 use dot_vox::{Dict, DotVoxData, Frame, Model, SceneNode, ShapeModel, Size, Voxel};
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::solid::Solid;
-use voxrad::voxelize::{NO_MATERIAL, estimate_voxels, native_resolution, voxelize};
+use voxrad::scene::solid::Solid;
+use voxrad::voxels::voxelize::{NO_MATERIAL, estimate_voxels, native_resolution, voxelize};
 
 fn data_dir() -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/vox");
@@ -198,7 +198,7 @@ fn every_shared_vox_file_loads_and_voxelises() {
     assert!(!names.is_empty());
     for path in names {
         let bytes = std::fs::read(&path).unwrap();
-        let v = voxrad::input::vox::parse(&bytes, &path.display().to_string()).unwrap();
+        let v = voxrad::scene::input::vox::parse(&bytes, &path.display().to_string()).unwrap();
         let filled = v.labels.iter().filter(|&&l| l != 0).count();
         let text = format!(
             "[[objects]]\ntype = \"vox\"\npath = {:?}\nvoxel_size = 0.1\n",
@@ -318,7 +318,7 @@ fn scene_graph_places_rotates_and_hides_models() {
     };
     let mut bytes = Vec::new();
     data.write_vox(&mut bytes).unwrap();
-    let v = voxrad::input::vox::parse(&bytes, "graph.vox").unwrap();
+    let v = voxrad::scene::input::vox::parse(&bytes, "graph.vox").unwrap();
     assert_eq!(v.min, [0, -1, -1]);
     assert_eq!(v.dims, [11, 3, 7]);
     let at = |p: [i64; 3]| {
@@ -366,7 +366,7 @@ fn hostile_vox_files_are_refused_with_one_line() {
     let mut good = words(&[1]);
     good.extend([0, 0, 0, 1]);
     let valid = vox_bytes(&[(b"SIZE", words(&[2, 2, 2])), (b"XYZI", good.clone())]);
-    assert!(voxrad::input::vox::parse(&valid, "ok.vox").is_ok());
+    assert!(voxrad::scene::input::vox::parse(&valid, "ok.vox").is_ok());
     let mut lying_main = valid.clone();
     lying_main[16..20].copy_from_slice(&u32::MAX.to_le_bytes());
     let cases: Vec<(&str, Vec<u8>, &str)> = vec![
@@ -405,7 +405,7 @@ fn hostile_vox_files_are_refused_with_one_line() {
         ),
     ];
     for (what, bytes, needle) in cases {
-        let e = voxrad::input::vox::parse(&bytes, "bad.vox").unwrap_err();
+        let e = voxrad::scene::input::vox::parse(&bytes, "bad.vox").unwrap_err();
         let msg = e.to_string();
         assert!(e.is_input(), "{what}: {msg}");
         assert!(
@@ -416,7 +416,7 @@ fn hostile_vox_files_are_refused_with_one_line() {
     }
     // Every prefix of a valid file: an error or a model, never a panic.
     for k in 0..valid.len() {
-        let _ = voxrad::input::vox::parse(&valid[..k], "prefix.vox");
+        let _ = voxrad::scene::input::vox::parse(&valid[..k], "prefix.vox");
     }
 }
 
@@ -675,7 +675,7 @@ fn emissive_matl_gives_emission_strength_times_ten_to_the_flux() {
     };
     let mut bytes = Vec::new();
     data.write_vox(&mut bytes).unwrap();
-    let v = voxrad::input::vox::parse(&bytes, "lamp.vox").unwrap();
+    let v = voxrad::scene::input::vox::parse(&bytes, "lamp.vox").unwrap();
     assert_eq!(v.emission[1], 20.0);
     assert!(
         v.emission
@@ -693,7 +693,9 @@ fn emissive_matl_gives_emission_strength_times_ten_to_the_flux() {
     let m = &s.materials[0];
     let pi = std::f32::consts::PI;
     assert_eq!(m.emission[0], pi * 20.0);
-    assert!((m.emission[1] - pi * 20.0 * voxrad::input::vox::srgb_to_linear(128)).abs() < 1e-4);
+    assert!(
+        (m.emission[1] - pi * 20.0 * voxrad::scene::input::vox::srgb_to_linear(128)).abs() < 1e-4
+    );
     assert_eq!(m.emission[2], 0.0);
     assert_eq!(m.reflectance[0], 0.99, "capped");
 }
@@ -737,7 +739,7 @@ fn models_spread_beyond_256_load_and_hidden_layers_are_skipped() {
     };
     let mut bytes = Vec::new();
     data.write_vox(&mut bytes).unwrap();
-    let v = voxrad::input::vox::parse(&bytes, "wide.vox").unwrap();
+    let v = voxrad::scene::input::vox::parse(&bytes, "wide.vox").unwrap();
     assert_eq!(v.min, [-1, -1, -1]);
     assert_eq!(v.dims, [402, 2, 302]);
     assert_eq!(v.labels.iter().filter(|&&l| l != 0).count(), 16);
@@ -778,7 +780,7 @@ fn far_apart_models_cannot_claim_a_huge_grid() {
     data("1000 1000 1000").write_vox(&mut bytes).unwrap();
     // 1.4 kB, most of it the palette dot_vox writes (the reviewer's file was 325 bytes).
     assert!(bytes.len() < 2000, "{} bytes", bytes.len());
-    let e = voxrad::input::vox::parse(&bytes, "far.vox").unwrap_err();
+    let e = voxrad::scene::input::vox::parse(&bytes, "far.vox").unwrap_err();
     let msg = e.to_string();
     assert!(e.is_input() && !msg.contains('\n'), "{msg}");
     assert!(
@@ -788,7 +790,7 @@ fn far_apart_models_cannot_claim_a_huge_grid() {
     // A sparse file within 2^24 cells still loads (256^3 cells for 2 voxels).
     let mut bytes = Vec::new();
     data("255 255 255").write_vox(&mut bytes).unwrap();
-    let v = voxrad::input::vox::parse(&bytes, "near.vox").unwrap();
+    let v = voxrad::scene::input::vox::parse(&bytes, "near.vox").unwrap();
     assert_eq!(v.dims, [256; 3]);
 }
 
@@ -895,8 +897,8 @@ fn resampled_closed_room_leaks_nothing() {
 /// Area-weighted mean, minimum and 5th percentile of the radiosity over the front sides
 /// of `material` that carry area.
 fn radiosity_stats(
-    vs: &voxrad::voxelize::VoxelScene,
-    sol: &voxrad::solver::Solution,
+    vs: &voxrad::voxels::voxelize::VoxelScene,
+    sol: &voxrad::transport::solver::Solution,
     material: u32,
 ) -> (f64, f64, f64) {
     let (mut sum, mut area, mut all) = (0.0, 0.0, Vec::new());

@@ -3,8 +3,8 @@
 
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::solver::{NoProgress, Solution, SolveOptions, solve};
-use voxrad::voxelize::{VoxelScene, voxelize};
+use voxrad::transport::solver::{NoProgress, Solution, SolveOptions, solve};
+use voxrad::voxels::voxelize::{VoxelScene, voxelize};
 
 pub fn run(
     scene: &Scene,

@@ -9,7 +9,7 @@ use std::borrow::Cow;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::voxelize::Grid;
+use crate::voxels::voxelize::Grid;
 use crate::{Error, Result};
 
 /// Most cells a solid may hold (2 GiB of labels): loaders and resampling refuse more

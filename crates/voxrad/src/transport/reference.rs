@@ -4,18 +4,18 @@
 //! line from the voxel, voxel by voxel, to the first voxel it meets (passing through the
 //! receiver's own plane, as the fast solver does). It knows nothing of slice orders or
 //! line tables, so agreeing with it proves the ordering trick. O(I x D x N x side): small
-//! scenes only. It is the oracle for every optimisation of [`solver`](crate::solver).
+//! scenes only. It is the oracle for every optimisation of [`solver`](crate::transport::solver).
 
 use rayon::prelude::*;
 
 use crate::Result;
-use crate::directions::DirectionSet;
-use crate::lines::LineFrame;
-use crate::solver::{
+use crate::geom::directions::DirectionSet;
+use crate::geom::lines::LineFrame;
+use crate::transport::solver::{
     Mode, PassSums, Prepared, Solution, SolveHooks, SolveOptions, check_options, direct_light,
     iterate, lit_sides, sun_line, uses_direct,
 };
-use crate::voxelize::VoxelScene;
+use crate::voxels::voxelize::VoxelScene;
 
 /// Solve by walking every line from every voxel.
 pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Solution> {

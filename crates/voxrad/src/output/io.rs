@@ -7,10 +7,10 @@ use std::io::{BufWriter, Cursor, Write};
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, MutexGuard, PoisonError};
 
-use crate::display::Display;
-use crate::render::{Image, to_srgb8};
-use crate::solver::Solution;
-use crate::voxelize::VoxelScene;
+use crate::output::display::Display;
+use crate::output::render::{Image, to_srgb8};
+use crate::transport::solver::Solution;
+use crate::voxels::voxelize::VoxelScene;
 use crate::{Error, Result};
 
 /// Write the file at `path` all or nothing.
@@ -283,9 +283,9 @@ pub fn write_ply(
     ascii: bool,
     display: &Display,
 ) -> Result<()> {
-    crate::export::check_solution(path, scene, solution)?;
+    crate::output::export::check_solution(path, scene, solution)?;
     // Backing voxels are blockers behind a surface, not part of it: not exported.
-    let exported = |i: usize| crate::export::exported(scene, i);
+    let exported = |i: usize| crate::output::export::exported(scene, i);
     let count: usize = scene
         .voxels
         .iter()
@@ -382,17 +382,17 @@ pub struct Stats {
     /// Peak resident set size of the process ([`peak_rss_bytes`]).
     pub peak_rss_bytes: u64,
     /// The memory the run was estimated to need beforehand
-    /// ([`estimated_solve_bytes`](crate::solver::estimated_solve_bytes) and the image).
+    /// ([`estimated_solve_bytes`](crate::transport::solver::estimated_solve_bytes) and the image).
     pub estimated_bytes: u64,
     /// Total power leaving all surfaces after each bounce (index 0 is emission).
     pub bounce_flux: Vec<[f64; 3]>,
     /// Per bounce from the first, the relative change of each channel's flux, which is
-    /// also the relative L1 residual ([`Solution::bounce_residuals`](crate::solver::Solution::bounce_residuals)).
+    /// also the relative L1 residual ([`Solution::bounce_residuals`](crate::transport::solver::Solution::bounce_residuals)).
     pub bounce_residual: Vec<[f64; 3]>,
     /// The estimate of the bounces not computed, with `--remainder`.
-    pub remainder: Option<crate::solver::Remainder>,
+    pub remainder: Option<crate::transport::solver::Remainder>,
     /// Power from emitters, from outside (sky, sun), absorbed, and escaping.
-    pub power: Option<crate::solver::PowerBalance>,
+    pub power: Option<crate::transport::solver::PowerBalance>,
     /// The scale of a false-colour render (`render --false-color`), absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub false_colour: Option<FalseColourScale>,
@@ -435,7 +435,7 @@ pub fn peak_rss_bytes() -> u64 {
 mod tests {
     use super::*;
     use crate::scene::Material;
-    use crate::voxelize::{Grid, NO_MATERIAL, Voxel};
+    use crate::voxels::voxelize::{Grid, NO_MATERIAL, Voxel};
     use glam::{DVec3, Vec3};
 
     fn scene() -> (VoxelScene, Solution) {
@@ -748,7 +748,10 @@ mod tests {
         for k in 0..8 {
             let again = dir.path().join(format!("again{k}.exr"));
             write_exr(&again, &image).unwrap();
-            assert!(std::fs::read(&again).unwrap() == expected, "write {k} differs");
+            assert!(
+                std::fs::read(&again).unwrap() == expected,
+                "write {k} differs"
+            );
         }
     }
 

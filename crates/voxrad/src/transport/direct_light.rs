@@ -7,7 +7,7 @@
 //! sums the emitters' light with [`DEFAULT_SAMPLES`] shadow rays, stratified over the
 //! emitters' power in space-filling (Morton) order and jittered per side, so what error
 //! is left is fine noise rather than streaks. The lines then carry only reflected light,
-//! `B - E` (see [`crate::solver::iterate`]).
+//! `B - E` (see [`crate::transport::solver::iterate`]).
 //!
 //! Each emitting side is a small patch of area `A` seen at distance `r`; its form factor
 //! is the point-to-disc one, `A cos cos' / (pi r^2 + A)`, exact on axis and finite when
@@ -30,9 +30,9 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::bvh::Bvh;
-use crate::solver::{NONE, Prepared};
-use crate::voxelize::VoxelScene;
+use crate::geom::bvh::Bvh;
+use crate::transport::solver::{NONE, Prepared};
+use crate::voxels::voxelize::VoxelScene;
 
 /// Shadow rays per receiving side.
 pub const DEFAULT_SAMPLES: u32 = 64;
@@ -289,7 +289,7 @@ fn visible(
     let (own, theirs) = (prep.plane[from], prep.plane[to]);
     // The last voxel passed: the ray goes on through the receiver's smooth surface while
     // each voxel it meets neighbours the one before and turns its normal by little, as a
-    // line does (see `crate::solver::smooth_link`).
+    // line does (see `crate::transport::solver::smooth_link`).
     let mut previous = from;
     // The start cell is the receiver's own (or its surface point's neighbour): skipped.
     loop {
@@ -324,7 +324,7 @@ fn visible(
         }
         let (a, b) = (prep.pos[previous], prep.pos[j]);
         let neighbours = (0..3).all(|k| a[k].abs_diff(b[k]) <= 1);
-        let alike = crate::solver::smooth_alike(
+        let alike = crate::transport::solver::smooth_alike(
             (prep.smooth[previous], prep.normal[previous]),
             (prep.smooth[j], prep.normal[j]),
         );
@@ -492,13 +492,16 @@ pub(crate) struct ExactDirect {
     lights: Lights,
     /// The scene's triangles in grid units.
     bvh: Bvh,
-    grid: crate::voxelize::Grid,
+    grid: crate::voxels::voxelize::Grid,
 }
 
 impl ExactDirect {
     /// For `scene` when its small emitters' light went by shadow rays against its
     /// triangles (`solution.direct` holds each side's share); `None` otherwise.
-    pub(crate) fn new(scene: &VoxelScene, solution: &crate::solver::Solution) -> Option<Self> {
+    pub(crate) fn new(
+        scene: &VoxelScene,
+        solution: &crate::transport::solver::Solution,
+    ) -> Option<Self> {
         if scene.occluders.is_empty()
             || solution.direct.is_empty()
             || solution.direct.len() != solution.radiosity.len()
@@ -619,8 +622,11 @@ mod tests {
             false,
         );
         for resolution in [64, 256, 1024] {
-            let voxels = crate::voxelize::voxelize(&scene, resolution).unwrap();
-            let prep = Prepared::new(&voxels, &crate::directions::DirectionSet::with_radius(2));
+            let voxels = crate::voxels::voxelize::voxelize(&scene, resolution).unwrap();
+            let prep = Prepared::new(
+                &voxels,
+                &crate::geom::directions::DirectionSet::with_radius(2),
+            );
             let sides = small_emitters(&prep)
                 .expect("a sliver is a small emitter")
                 .len();

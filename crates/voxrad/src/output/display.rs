@@ -3,7 +3,7 @@
 //! Every 8-bit output (the PNG, PLY display colours, the `.vox` palette, baked-mesh PLY
 //! colours) goes through [`Display::srgb8`], and the linear glTF vertex colours through
 //! [`Display::linear`], so one `--exposure` / `--tone-map` pair looks the same in all of
-//! them. The false-colour irradiance view is elsewhere ([`crate::falsecolour`]): it maps a
+//! them. The false-colour irradiance view is elsewhere ([`crate::output::falsecolour`]): it maps a
 //! physical quantity to a colour scale, not radiance to a picture.
 
 use std::fmt;

@@ -64,7 +64,7 @@ impl Orders {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lines::LineFrame;
+    use crate::geom::lines::LineFrame;
     use proptest::prelude::*;
     use std::collections::HashMap;
 

@@ -1,10 +1,10 @@
 //! Smooth reconstruction: images of a solution drawn on the scene's own triangles.
 //!
-//! [`crate::render`] shows the first voxel a ray meets, so every voxel is a flat square
+//! [`crate::output::render`] shows the first voxel a ray meets, so every voxel is a flat square
 //! on screen. Here rays are traced against the original triangles (through a bounding
 //! volume hierarchy, [`Bvh`]) and the radiosity at the hit point is interpolated from the
 //! voxels of the same surface around it, by the same neighbour rule as the baked mesh
-//! ([`crate::export::bake_mesh`]) with a tent that fades to zero at its radius, so shading
+//! ([`crate::output::export::bake_mesh`]) with a tent that fades to zero at its radius, so shading
 //! varies continuously across a wall instead of in voxel-sized steps.
 //!
 //! Both looks ([`Look`]) take several samples per pixel ([`subpixel_offsets`]) and
@@ -18,13 +18,13 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-pub use crate::bvh::{Bvh, Hit};
-use crate::direct::ExactDirect;
-use crate::export::surface_radiosity;
-use crate::render::{CameraBasis, Image, RenderOptions, shade};
+pub use crate::geom::bvh::{Bvh, Hit};
+use crate::output::export::surface_radiosity;
+use crate::output::render::{CameraBasis, Image, RenderOptions, shade};
 use crate::scene::{Camera, Scene};
-use crate::solver::Solution;
-use crate::voxelize::VoxelScene;
+use crate::transport::direct_light::ExactDirect;
+use crate::transport::solver::Solution;
+use crate::voxels::voxelize::VoxelScene;
 
 /// How an image is reconstructed from the solution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,9 +101,9 @@ pub fn subpixel_offsets(samples: u32) -> Vec<(f64, f64)> {
 
 /// Render `solution` of `scene` (voxelised as `voxels`) from `camera`.
 ///
-/// With [`Look::Voxels`] and one sample this is exactly [`crate::render::render`]. With
+/// With [`Look::Voxels`] and one sample this is exactly [`crate::output::render::render`]. With
 /// [`Look::Smooth`] each sample is traced against `scene.triangles`: a front side shows
-/// the radiosity of its surface at the hit point (see [`crate::export::surface_radiosity`]),
+/// the radiosity of its surface at the hit point (see [`crate::output::export::surface_radiosity`]),
 /// the back of a two-sided triangle that of its back side, the back of a one-sided
 /// triangle is black, and so are misses. Pixels are the mean of their samples.
 pub fn render_image(
@@ -361,7 +361,7 @@ fn shade_smooth(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::voxelize::voxelize;
+    use crate::voxels::voxelize::voxelize;
 
     /// A unit quad in the plane z = 0 facing +z, alone in its scene, voxelised.
     fn quad_scene(two_sided: bool) -> (Scene, VoxelScene) {
@@ -527,11 +527,16 @@ mod tests {
         scene.add_quad(quad(height, (l0, l1), false), lamp, false);
         scene.add_box(DVec3::new(0.6, 0.0, 0.0), DVec3::new(0.62, 1.0, 0.3), black);
         let voxels = voxelize(&scene, 32).unwrap();
-        let options = crate::solver::SolveOptions {
-            scheme: crate::solver::Scheme::Direct,
-            ..crate::solver::SolveOptions::new(500, 1)
+        let options = crate::transport::solver::SolveOptions {
+            scheme: crate::transport::solver::Scheme::Direct,
+            ..crate::transport::solver::SolveOptions::new(500, 1)
         };
-        let solution = crate::solver::solve(&voxels, &options, &crate::solver::NoProgress).unwrap();
+        let solution = crate::transport::solver::solve(
+            &voxels,
+            &options,
+            &crate::transport::solver::NoProgress,
+        )
+        .unwrap();
         assert!(solution.shadow_rays > 0 && !solution.direct.is_empty());
         let camera = Camera {
             position: DVec3::new(0.5, 0.5, 10.0),

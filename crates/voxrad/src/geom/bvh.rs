@@ -152,7 +152,7 @@ impl Bvh {
                     let sum: DVec3 = at[&key(v)]
                         .iter()
                         .map(|&j| &self.triangles[j as usize])
-                        .filter(|s| s.normal.dot(t.normal) >= crate::voxelize::CREASE)
+                        .filter(|s| s.normal.dot(t.normal) >= crate::voxels::voxelize::CREASE)
                         .map(|s| s.edge1.cross(s.edge2))
                         .sum();
                     sum.try_normalize().unwrap_or(t.normal)

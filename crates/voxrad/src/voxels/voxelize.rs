@@ -481,7 +481,7 @@ pub fn estimate_voxels(scene: &Scene, resolution: u32) -> Result<u64> {
         .iter()
         .map(|s| {
             let k = s.voxel_size / grid.voxel_size;
-            crate::surface::count_boundary(s) as f64 * k * k
+            crate::voxels::solid_surface::count_boundary(s) as f64 * k * k
         })
         .sum();
     let voxels: f64 = scene
@@ -502,7 +502,7 @@ pub fn estimate_voxels(scene: &Scene, resolution: u32) -> Result<u64> {
 /// Voxelise `scene` with `resolution` voxels along the longest side of its bounds (on
 /// the grid of [`Grid::for_scene`]).
 ///
-/// Solids' surfaces are extracted on the grid (module [`surface`](crate::surface)) and
+/// Solids' surfaces are extracted on the grid (module [`surface`](crate::voxels::solid_surface)) and
 /// merged with the triangles' voxels. Where a solid's cell (surface or interior) and a
 /// triangle both claim a voxel, the solid wins: its surface is the exact one there, and
 /// a triangle voxel inside a solid would only be a sink no light reaches. Where solids
@@ -541,7 +541,7 @@ fn voxelize_surfaces(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
         // are estimated, so a curved solid's planes are as many as a mesh's triangles.
         let body = SOLID_SURFACES.saturating_add(k as u32);
         estimated.extend(
-            crate::surface::extract(s, *offset, grid.voxel_size)
+            crate::voxels::solid_surface::extract(s, *offset, grid.voxel_size)
                 .into_iter()
                 .map(|mut e| {
                     e.voxel.smooth = body;
@@ -549,7 +549,7 @@ fn voxelize_surfaces(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
                 }),
         );
     }
-    let mut surface = crate::surface::assign_planes(estimated);
+    let mut surface = crate::voxels::solid_surface::assign_planes(estimated);
     surface.sort_by_key(|v| v.voxel.pos);
     surface.dedup_by_key(|v| v.voxel.pos);
     let covered = |p: [u32; 3]| {
@@ -875,7 +875,7 @@ fn nearest_surface_voxel(
                     // Same plane and same orientation: the two faces of a slab thinner
                     // than a voxel share a plane but not a front.
                     let same = (planes[j] == plane && vs.voxels[j].normal.dot(normal) > 0.0)
-                        || crate::solver::smooth_alike(
+                        || crate::transport::solver::smooth_alike(
                             (smooth, normal),
                             (smooths[j], vs.voxels[j].normal),
                         );

@@ -27,9 +27,9 @@
 use std::io::{BufReader, Read, Write};
 use std::path::Path;
 
-use crate::directions::{radius_for, sphere_count};
-use crate::solver::{Balance, SolveOptions, SolverState};
-use crate::voxelize::VoxelScene;
+use crate::geom::directions::{radius_for, sphere_count};
+use crate::transport::solver::{Balance, SolveOptions, SolverState};
+use crate::voxels::voxelize::VoxelScene;
 use crate::{Error, Result};
 
 const MAGIC: &[u8; 8] = b"VOXRADCK";
@@ -67,7 +67,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     h.u32(radius);
     h.u32(directions);
     h.bytes(&[options.conserve as u8, options.scheme as u8]);
-    if options.scheme == crate::solver::Scheme::Direct {
+    if options.scheme == crate::transport::solver::Scheme::Direct {
         // Exact shadow rays see the triangles themselves, finer than the voxels.
         h.u32(options.shadow_rays);
         h.u64(scene.occluders.len() as u64);
@@ -139,7 +139,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
 /// Save `state` of the solve with `fingerprint` at `path`, atomically: a run killed while
 /// writing leaves the previous checkpoint intact.
 pub fn write(path: &Path, fingerprint: &Fingerprint, state: &SolverState) -> Result<()> {
-    crate::io::write_atomic(path, |w| encode(w, fingerprint, state))
+    crate::output::io::write_atomic(path, |w| encode(w, fingerprint, state))
 }
 
 /// Load the checkpoint at `path` to resume the solve with `expected` fingerprint and
@@ -416,7 +416,7 @@ impl<T: Read> Read for Hashing<T> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::directions::DirectionSet;
+    use crate::geom::directions::DirectionSet;
 
     fn fp() -> Fingerprint {
         Fingerprint {
@@ -562,8 +562,8 @@ mod tests {
     #[test]
     fn fingerprint_sees_options_and_scene() {
         let scene = crate::scene::Scene::builtin("furnace").unwrap();
-        let a = crate::voxelize::voxelize(&scene, 8).unwrap();
-        let b = crate::voxelize::voxelize(&scene, 9).unwrap();
+        let a = crate::voxels::voxelize::voxelize(&scene, 8).unwrap();
+        let b = crate::voxels::voxelize::voxelize(&scene, 9).unwrap();
         let o = SolveOptions::new(100, 1);
         let base = fingerprint(&a, &o);
         assert_eq!(base, fingerprint(&a, &SolveOptions::new(100, 7)));
@@ -576,12 +576,12 @@ mod tests {
         assert_ne!(base.hash, fingerprint(&a, &conserving).hash);
         let mut brighter = scene.clone();
         brighter.materials[0].emission[0] += 1.0;
-        let c = crate::voxelize::voxelize(&brighter, 8).unwrap();
+        let c = crate::voxels::voxelize::voxelize(&brighter, 8).unwrap();
         assert_ne!(base.hash, fingerprint(&c, &o).hash);
     }
 
     fn empty_scene() -> VoxelScene {
-        let grid = crate::voxelize::Grid {
+        let grid = crate::voxels::voxelize::Grid {
             origin: glam::DVec3::ZERO,
             voxel_size: 1.0,
             dims: [1, 1, 1],

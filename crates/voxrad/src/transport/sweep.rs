@@ -1,7 +1,7 @@
 //! The fast pass: every direction pair's lines swept slice by slice with a line table.
 //!
 //! Per direction pair, the voxels are walked slice by slice along the dominant axis (the
-//! [`order`](crate::order) module), so every line's voxels come in line order. A table
+//! [`order`](crate::geom::order) module), so every line's voxels come in line order. A table
 //! indexed by line key holds the last voxel met on each line; the voxel's predecessor is
 //! its table entry. Walking the slices one way gathers `-sigma`, the other way `+sigma`.
 //! Nothing is stored per direction, nothing is sorted per direction.
@@ -9,10 +9,10 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::directions::{Direction, DirectionSet};
-use crate::lines::LineFrame;
-use crate::order::Orders;
-use crate::solver::{Mode, NONE, PassSums, Prepared};
+use crate::geom::directions::{Direction, DirectionSet};
+use crate::geom::lines::LineFrame;
+use crate::geom::order::Orders;
+use crate::transport::solver::{Mode, NONE, PassSums, Prepared};
 
 /// The fast solver's state across passes: slice orders, the compact voxel records, the
 /// shared line table, and the fallback workers of the scatter passes.
@@ -49,7 +49,7 @@ const BLOCK_ROWS: i64 = 4;
 impl<'d> LineSweep<'d> {
     /// The sweep of `prep`'s voxels on a grid of `dims`. Its parallel blocks rely on the
     /// voxels being sorted by position inside the grid and on 16-bit coordinates; a
-    /// [`VoxelScene`](crate::voxelize::VoxelScene) is made so, but its fields are public,
+    /// [`VoxelScene`](crate::voxels::voxelize::VoxelScene) is made so, but its fields are public,
     /// so this is checked (O(N)) rather than assumed.
     pub fn new(
         prep: &Prepared,
@@ -264,7 +264,7 @@ fn table_size(pairs: &[Direction], dims: [u32; 3]) -> usize {
 
 /// Per slice of `order` (axis `d`), where each row of the frame's `e` axis starts.
 fn slice_rows(
-    order: &crate::order::SliceOrder,
+    order: &crate::geom::order::SliceOrder,
     pos: &[[u32; 3]],
     dims: [u32; 3],
     d: usize,
@@ -304,7 +304,7 @@ const EDGE: u16 = 4;
 /// On a convex edge: runs join it to its faces' voxels ([`Prepared::edge_linked`]), and
 /// lines may pass part of it and see what lies past ([`Shown::passing`]).
 ///
-/// [`Shown::passing`]: crate::solver::Shown::passing
+/// [`Shown::passing`]: crate::transport::solver::Shown::passing
 const CONVEX: u16 = 8;
 
 /// Everything a gather reads about a voxel, in one cache line.
@@ -413,7 +413,7 @@ struct PairSweep<'a> {
     prep: &'a Prepared,
     values: &'a [[f32; 3]],
     records: &'a [Record],
-    order: &'a crate::order::SliceOrder,
+    order: &'a crate::geom::order::SliceOrder,
     rows: &'a [u32],
     dims_e: i64,
     frame: LineFrame,
@@ -563,12 +563,12 @@ impl PairSweep<'_> {
     }
 
     /// Whether record `r`, met next on a line, continues the run of the line's last voxel
-    /// `last` on one curved smooth surface (see [`crate::solver::smooth_link`]).
+    /// `last` on one curved smooth surface (see [`crate::transport::solver::smooth_link`]).
     #[inline]
     fn smooth_linked(&self, last: u32, r: &Record) -> bool {
         let q = &self.records[last as usize];
         let d = self.frame.d;
-        crate::solver::smooth_link(
+        crate::transport::solver::smooth_link(
             (q.smooth, q.pos[d] as u32, q.normal),
             (r.smooth, r.pos[d] as u32, r.normal),
         )

@@ -16,7 +16,7 @@
 //! direction pair's lines slice by slice with a last-voxel-on-line table: nothing stored
 //! or sorted per direction, memory O(N) plus one slice-sized table.
 //!
-//! Visibility rules (shared with the [`reference`](crate::reference) solver):
+//! Visibility rules (shared with the [`reference`](crate::transport::reference) solver):
 //! * a voxel never occludes itself: a line passes through the run of voxels it lies in,
 //!   consecutive voxels of the line that are [`linked`](Prepared::linked): of one plane
 //!   (a grazing line over a flat floor crosses several floor voxels), or neighbours on
@@ -28,9 +28,9 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::directions::{DirectionSet, MAX_DIRECTIONS};
-use crate::sweep::LineSweep;
-use crate::voxelize::VoxelScene;
+use crate::geom::directions::{DirectionSet, MAX_DIRECTIONS};
+use crate::transport::sweep::LineSweep;
+use crate::voxels::voxelize::VoxelScene;
 use crate::{Error, Result};
 
 /// Solver parameters.
@@ -62,7 +62,7 @@ pub enum Scheme {
     /// A small light is then seen through few directions and streaks (ray effects).
     Plain,
     /// Light from small emitters is gathered exactly, by shadow rays towards them (see
-    /// [`crate::direct`]); the direction set carries only reflected light, which is smooth.
+    /// [`crate::transport::direct_light`]); the direction set carries only reflected light, which is smooth.
     /// Scenes whose emitters are large (a furnace) are solved as with `Plain`.
     #[default]
     Direct,
@@ -79,7 +79,7 @@ impl SolveOptions {
             tolerance: None,
             remainder: false,
             scheme: Scheme::Plain,
-            shadow_rays: crate::direct::DEFAULT_SAMPLES,
+            shadow_rays: crate::transport::direct_light::DEFAULT_SAMPLES,
         }
     }
 }
@@ -263,7 +263,7 @@ pub(crate) struct Prepared {
     pub inv_hemisphere: Vec<f32>,
     /// Per voxel: index into `edge_surfaces`, or `NONE` for a voxel on one plane.
     pub edge: Vec<u32>,
-    pub edge_surfaces: Vec<Vec<crate::voxelize::EdgeSurface>>,
+    pub edge_surfaces: Vec<Vec<crate::voxels::voxelize::EdgeSurface>>,
     /// Per edge index: the convex edge's outline, for lines that pass it.
     pub silhouettes: Vec<Option<Silhouette>>,
     /// Per side: the area it receives on (a black back receives on the front's area), with
@@ -274,7 +274,7 @@ pub(crate) struct Prepared {
     /// Per side: the sun's irradiance (exact hard shadows, see [`sun_irradiance`]); empty
     /// without a sun.
     pub sun: Vec<[f32; 3]>,
-    /// Per side: the irradiance straight from small emitters ([`crate::direct`]); empty
+    /// Per side: the irradiance straight from small emitters ([`crate::transport::direct_light`]); empty
     /// when the lines carry the emitters' light too. When set, the lines carry `B - E`.
     pub direct: Vec<[f32; 3]>,
 }
@@ -651,7 +651,7 @@ impl Silhouette {
 
     /// The outline of an edge voxel's two surfaces, when the voxeliser found them convex
     /// and each has a voxel to show.
-    fn new(surfaces: &[crate::voxelize::EdgeSurface]) -> Option<Silhouette> {
+    fn new(surfaces: &[crate::voxels::voxelize::EdgeSurface]) -> Option<Silhouette> {
         let [a, b] = surfaces else {
             return None;
         };
@@ -704,7 +704,7 @@ impl Silhouette {
             return None;
         }
         let across = across / len;
-        let dominant = crate::directions::dominant_axis_f32(d);
+        let dominant = crate::geom::directions::dominant_axis_f32(d);
         let width = (0..3)
             .filter(|&k| k != dominant)
             .map(|k| across[k].abs())
@@ -794,11 +794,12 @@ pub(crate) fn flux(areas: &[f32], b: &[[f32; 3]]) -> [f64; 3] {
 /// Validate direction, bounce and shadow-ray counts.
 pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
     if options.scheme == Scheme::Direct
-        && (options.shadow_rays == 0 || options.shadow_rays > crate::direct::MAX_SAMPLES)
+        && (options.shadow_rays == 0
+            || options.shadow_rays > crate::transport::direct_light::MAX_SAMPLES)
     {
         return Err(Error::input(format!(
             "shadow rays: must be in 1..={}, got {}",
-            crate::direct::MAX_SAMPLES,
+            crate::transport::direct_light::MAX_SAMPLES,
             options.shadow_rays
         )));
     }
@@ -831,7 +832,7 @@ pub fn solve(
 }
 
 /// Everything the bounces need to go on from where they stopped, bit-exactly: what a
-/// checkpoint ([`crate::checkpoint`]) saves and [`solve_with`] continues from.
+/// checkpoint ([`crate::transport::checkpoint`]) saves and [`solve_with`] continues from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverState {
     /// Bounces done: `radiosity` is B(bounces).
@@ -930,7 +931,7 @@ pub type OnState<'a> = dyn FnMut(&SolverState) -> Result<()> + 'a;
 #[derive(Default)]
 pub struct SolveHooks<'a> {
     /// Continue from this state instead of B(0) = E. It must come from a solve of the
-    /// same scene with the same directions and `conserve` ([`crate::checkpoint`] checks
+    /// same scene with the same directions and `conserve` ([`crate::transport::checkpoint`] checks
     /// that for a saved one); only its sizes and counts are checked here.
     pub resume: Option<SolverState>,
     /// Called with the state after the balancing passes (with `conserve`) and after every
@@ -966,7 +967,7 @@ pub fn solve_with(
     let total_work = ((options.bounces - done_bounces) as u64 + balance_passes)
         * dirs.pairs.len() as u64
         + if direct {
-            crate::direct::work_units(options.shadow_rays)
+            crate::transport::direct_light::work_units(options.shadow_rays)
         } else {
             0
         };
@@ -997,17 +998,18 @@ pub fn solve_with(
 pub(crate) fn uses_direct(prep: &Prepared, options: &SolveOptions) -> bool {
     options.bounces > 0
         && options.scheme == Scheme::Direct
-        && crate::direct::has_small_emitters(prep)
+        && crate::transport::direct_light::has_small_emitters(prep)
 }
 
-/// The direct light of [`crate::direct`], for both solvers.
+/// The direct light of [`crate::transport::direct_light`], for both solvers.
 pub(crate) fn direct_light(
     prep: &Prepared,
     scene: &VoxelScene,
     options: &SolveOptions,
     done: &(dyn Fn(u64) + Sync),
 ) -> Vec<[f32; 3]> {
-    crate::direct::direct_irradiance(prep, scene, options.shadow_rays, done).unwrap_or_default()
+    crate::transport::direct_light::direct_irradiance(prep, scene, options.shadow_rays, done)
+        .unwrap_or_default()
 }
 
 /// Largest component of the line direction standing for the sun: the integer vector
@@ -1018,7 +1020,7 @@ const SUN_STEPS: f64 = 256.0;
 /// vector with components up to [`SUN_STEPS`], in lowest terms, its factor pi so that a
 /// gather's weight (factor / pi x cosine) is the cosine itself. It points towards the sun,
 /// which need not be its pair's representative (the sweep walks representatives).
-pub(crate) fn sun_line(towards_sun: glam::DVec3) -> crate::directions::Direction {
+pub(crate) fn sun_line(towards_sun: glam::DVec3) -> crate::geom::directions::Direction {
     let scale = SUN_STEPS / towards_sun.abs().max_element();
     let mut v = (towards_sun * scale).round().to_array().map(|c| c as i32);
     let gcd = v.iter().fold(0, |g, &c| gcd(g, c.unsigned_abs()));
@@ -1026,7 +1028,7 @@ pub(crate) fn sun_line(towards_sun: glam::DVec3) -> crate::directions::Direction
         v = v.map(|c| c / gcd as i32);
     }
     let unit = glam::DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64).normalize();
-    crate::directions::Direction {
+    crate::geom::directions::Direction {
         v,
         unit,
         factor: std::f64::consts::PI,
@@ -1047,10 +1049,10 @@ fn sun_irradiance(
 ) -> Result<Vec<[f32; 3]>> {
     let line = sun_line(sun.direction);
     let towards = line.unit.as_vec3();
-    let pair = if crate::directions::is_representative(line.v) {
+    let pair = if crate::geom::directions::is_representative(line.v) {
         line
     } else {
-        crate::directions::Direction {
+        crate::geom::directions::Direction {
             v: line.v.map(|c| -c),
             unit: -line.unit,
             factor: line.factor,
@@ -1101,23 +1103,24 @@ pub(crate) fn lit_sides(
 /// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
 /// they are counted whatever the options, so this is an upper bound for plain solves. The
 /// direct scheme adds one bit per grid cell while it shoots its shadow rays, and for scenes
-/// of triangles [`crate::direct::BYTES_PER_TRIANGLE`] a triangle, which the caller adds
+/// of triangles [`crate::transport::direct_light::BYTES_PER_TRIANGLE`] a triangle, which the caller adds
 /// (this knows no triangle count). The
 /// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
 /// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
-    let scene = std::mem::size_of::<crate::voxelize::Voxel>() as u64 + 16;
+    let scene = std::mem::size_of::<crate::voxels::voxelize::Voxel>() as u64 + 16;
     // pos, normal, plane, smooth, two_sided, surface, proxy, coverage, side_height,
     // inv_hemisphere, edge, area, and the direct scheme's irradiance.
     let prepared = 12 + 12 + 4 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8 + 24;
-    let sweep = crate::sweep::BYTES_PER_VOXEL as u64;
+    let sweep = crate::transport::sweep::BYTES_PER_VOXEL as u64;
     let orders = 12;
     // B, H, escape weights, row and col, a gather's sums (acc, escape, dark), and with
     // `conserve` the scaled copy of B the gather reads.
     let bounce = 24 + 24 + 8 + 16 + (24 + 8 + 8) + 24;
     let per_voxel = scene + prepared + sweep + orders + bounce;
     let scatter_sums = 2 * (12 + 4 + 4 + 4);
-    let pairs = crate::directions::sphere_count(crate::directions::radius_for(directions)) / 2;
+    let pairs =
+        crate::geom::directions::sphere_count(crate::geom::directions::radius_for(directions)) / 2;
     let workers = (threads.max(1) as u64).min(pairs.max(1));
     let [x, y, z] = dims.map(u64::from);
     let lines = [(y, z, x), (x, z, y), (x, y, z)]
@@ -1125,12 +1128,14 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threa
         .map(|&(e, f, d)| (e + d) * (f + d))
         .max()
         .unwrap_or(0);
-    let direction_bytes = pairs * std::mem::size_of::<crate::directions::Direction>() as u64;
+    let direction_bytes = pairs * std::mem::size_of::<crate::geom::directions::Direction>() as u64;
     // The direct scheme's occupancy bits, one a cell, while the shadow rays are shot.
     let occupancy = x * y * z / 8;
     voxels
         .saturating_mul(per_voxel + workers * scatter_sums)
-        .saturating_add((workers + 1).saturating_mul(lines * crate::sweep::BYTES_PER_LINE as u64))
+        .saturating_add(
+            (workers + 1).saturating_mul(lines * crate::transport::sweep::BYTES_PER_LINE as u64),
+        )
         .saturating_add(direction_bytes)
         .saturating_add(occupancy)
 }
@@ -1507,7 +1512,7 @@ fn add_into(acc: &mut [[f32; 3]], x: &[[f32; 3]]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::voxelize::EdgeSurface;
+    use crate::voxels::voxelize::EdgeSurface;
     use glam::DVec3;
 
     /// The top edge of a box in a voxel `[0, 1]^2` (z along the edge): the body is
@@ -1537,7 +1542,7 @@ mod tests {
         let m = scene.add_material("white", [0.5; 3], [0.0; 3]);
         scene.add_box(DVec3::new(0.1, 0.1, 0.1), DVec3::new(0.4, 0.5, 0.9), m);
         scene.add_box(DVec3::new(0.55, 0.1, 0.1), DVec3::new(0.9, 0.5, 0.9), m);
-        let vs = crate::voxelize::voxelize(&scene, 24).unwrap();
+        let vs = crate::voxels::voxelize::voxelize(&scene, 24).unwrap();
         let dirs = DirectionSet::with_at_least(50);
         let prep = Prepared::new(&vs, &dirs);
         let (mut near, mut far) = (0, 0);

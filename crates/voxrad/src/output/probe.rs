@@ -2,7 +2,7 @@
 //! sensor of a radiative-exchange model, would read there.
 //!
 //! A probe is a point and the normal of the surface side it reads. The value is the
-//! renderer's reconstruction at that point (see [`crate::smooth`]): for a scene of
+//! renderer's reconstruction at that point (see [`crate::output::smooth`]): for a scene of
 //! triangles, the triangle met from just in front of the point along `-normal`, the
 //! voxels of its surface interpolated there, and the small emitters' direct light
 //! recomputed at the point by shadow rays (on the mesh's shading normal) when the solve
@@ -23,12 +23,12 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::bvh::Bvh;
-use crate::direct::ExactDirect;
+use crate::geom::bvh::Bvh;
+use crate::output::smooth::{Look, direct_at, interpolated, reflected_only, surface_hit};
 use crate::scene::Scene;
-use crate::smooth::{Look, direct_at, interpolated, reflected_only, surface_hit};
-use crate::solver::Solution;
-use crate::voxelize::VoxelScene;
+use crate::transport::direct_light::ExactDirect;
+use crate::transport::solver::Solution;
+use crate::voxels::voxelize::VoxelScene;
 use crate::{Error, Result};
 
 /// A point of a surface and the normal of the side to read.
@@ -106,7 +106,8 @@ pub fn probe_values(
         return probes
             .iter()
             .map(|p| {
-                let k = crate::render::seen_side(voxels, p.point + p.normal * h, -p.normal)?;
+                let k =
+                    crate::output::render::seen_side(voxels, p.point + p.normal * h, -p.normal)?;
                 // The first voxel met may be anywhere below: only one at the point reads.
                 let cell = DVec3::from(voxels.voxels[k / 2].pos.map(f64::from)) + 0.5;
                 let centre = voxels.grid.origin + cell * h;
@@ -147,7 +148,7 @@ pub fn probe_values(
     };
     let rays = RAYS_PER_SIDE_RAY
         .saturating_mul(solution.shadow_rays)
-        .min(crate::direct::MAX_SAMPLES);
+        .min(crate::transport::direct_light::MAX_SAMPLES);
     // Each probe's rays are seeded by its index: the values do not depend on the threads.
     probes
         .par_iter()
@@ -198,7 +199,7 @@ pub fn write_probe_values(
             irradiance: v.map(|v| v.irradiance),
         })
         .collect();
-    crate::io::write_atomic(path, |w| {
+    crate::output::io::write_atomic(path, |w| {
         serde_json::to_writer_pretty(&mut *w, &rows).map_err(std::io::Error::other)?;
         writeln!(w)
     })
@@ -207,8 +208,8 @@ pub fn write_probe_values(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::solver::{NoProgress, Scheme, SolveOptions, solve};
-    use crate::voxelize::voxelize;
+    use crate::transport::solver::{NoProgress, Scheme, SolveOptions, solve};
+    use crate::voxels::voxelize::voxelize;
 
     #[test]
     fn a_probe_under_a_small_lamp_reads_its_form_factor() {
@@ -307,7 +308,7 @@ mod tests {
         let grey = scene.add_material("grey", [0.5; 3], [0.0; 3]);
         let (n, t) = (8u32, 4u32);
         let labels = (0..n * n * n).map(|i| u16::from((i / n) % n < t)).collect();
-        scene.solids.push(crate::solid::Solid {
+        scene.solids.push(crate::scene::solid::Solid {
             origin: DVec3::ZERO,
             voxel_size: 1.0,
             dims: [n; 3],

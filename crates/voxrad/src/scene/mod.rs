@@ -14,8 +14,10 @@ use glam::DVec3;
 use serde::Deserialize;
 use toml::Spanned;
 
-use crate::input;
-use crate::solid::Solid;
+pub mod input;
+pub mod solid;
+
+use crate::scene::solid::Solid;
 use crate::{Error, Result};
 
 /// A diffuse material. `emission` is emitted radiosity (exitance, W/m^2), i.e. pi x radiance.
@@ -201,17 +203,17 @@ const BUILTINS: [(&str, &str, &str); 3] = [
     (
         "cornell",
         "the Cornell box from Cornell's published measurements (millimetres)",
-        include_str!("../scenes/cornell.toml"),
+        include_str!("../../scenes/cornell.toml"),
     ),
     (
         "furnace",
         "closed unit cube, every wall emits 1 and reflects 0.5 (exact B = 2)",
-        include_str!("../scenes/furnace.toml"),
+        include_str!("../../scenes/furnace.toml"),
     ),
     (
         "plates",
         "two opposed unit squares one apart, black; receiver irradiance = form factor",
-        include_str!("../scenes/plates.toml"),
+        include_str!("../../scenes/plates.toml"),
     ),
 ];
 
@@ -261,7 +263,9 @@ impl Scene {
         }
         // Without `[voxels] resolution`, solids are solved on their own lattice.
         let explicit = raw.voxels.as_ref().is_some_and(|v| v.resolution.is_some());
-        if let Some(native) = crate::voxelize::native_resolution(&scene).filter(|_| !explicit) {
+        if let Some(native) =
+            crate::voxels::voxelize::native_resolution(&scene).filter(|_| !explicit)
+        {
             scene.settings.resolution = native.min(MAX_RESOLUTION);
             if native > MAX_RESOLUTION {
                 scene.warnings.push(format!(
@@ -879,7 +883,8 @@ impl Src<'_> {
         let bytes = std::fs::read(&path).map_err(|e| here(format!("{shown}: cannot read: {e}")))?;
         let kind = o.kind.get_ref().as_str();
         let solid = if kind == "vox" {
-            let vox = crate::input::vox::parse(&bytes, &shown).map_err(|e| here(e.to_string()))?;
+            let vox =
+                crate::scene::input::vox::parse(&bytes, &shown).map_err(|e| here(e.to_string()))?;
             let mut materials = vec![u32::MAX; vox.colours.len()];
             let mut used = vec![false; vox.colours.len()];
             for &l in &vox.labels {
@@ -892,8 +897,8 @@ impl Src<'_> {
                 materials[l] = match material {
                     Some(m) => m,
                     None => {
-                        let rgb =
-                            [0, 1, 2].map(|c| crate::input::vox::srgb_to_linear(vox.colours[l][c]));
+                        let rgb = [0, 1, 2]
+                            .map(|c| crate::scene::input::vox::srgb_to_linear(vox.colours[l][c]));
                         let e = vox.emission[l];
                         scene.add_material(
                             &format!("{shown}#{l}"),
@@ -913,14 +918,14 @@ impl Src<'_> {
             }
         } else {
             let volume = match (&o.dims, &o.dtype) {
-                (None, None) => crate::input::volume::parse_npy(&bytes, &shown),
+                (None, None) => crate::scene::input::volume::parse_npy(&bytes, &shown),
                 (Some(d), Some(t)) => {
                     let dims = d.get_ref().map(|x| x.max(0) as u64);
                     if d.get_ref().iter().any(|&x| x <= 0) {
                         return Err(self.err(d.span(), &field("dims"), "each must be at least 1"));
                     }
-                    let dtype =
-                        crate::input::volume::Dtype::from_name(t.get_ref()).ok_or_else(|| {
+                    let dtype = crate::scene::input::volume::Dtype::from_name(t.get_ref())
+                        .ok_or_else(|| {
                             self.err(
                                 t.span(),
                                 &field("dtype"),
@@ -930,7 +935,7 @@ impl Src<'_> {
                                 ),
                             )
                         })?;
-                    crate::input::volume::parse_raw(&bytes, dims, dtype, &shown)
+                    crate::scene::input::volume::parse_raw(&bytes, dims, dtype, &shown)
                 }
                 _ => {
                     return Err(self.err(
@@ -1266,7 +1271,7 @@ fn check_camera(c: &Camera) -> std::result::Result<(), (&'static str, &'static s
 fn intern_material(
     scene: &mut Scene,
     names: &mut HashMap<String, u32>,
-    m: &crate::input::MeshMaterial,
+    m: &crate::scene::input::MeshMaterial,
 ) -> u32 {
     let mut candidate = m.name.clone();
     let mut n = 1;
@@ -2104,7 +2109,7 @@ mod tests {
         let scene = write_mesh(dir.path(), obj, Some("newmtl a\nKd 1 1 1\n"));
         let s = load_path(&scene).unwrap();
         let m = &s.materials[s.triangles[0].material as usize];
-        assert_eq!(m.reflectance, [crate::input::MAX_REFLECTANCE; 3]);
+        assert_eq!(m.reflectance, [crate::scene::input::MAX_REFLECTANCE; 3]);
     }
 
     #[test]
@@ -2194,7 +2199,7 @@ mod tests {
         std::fs::write(dir.path().join("tri.PLY"), ply).unwrap();
         std::fs::write(
             dir.path().join("quad.glb"),
-            crate::input::gltf::testdata::quad_glb(),
+            crate::scene::input::gltf::testdata::quad_glb(),
         )
         .unwrap();
         std::fs::write(dir.path().join("x.stl"), "solid").unwrap();

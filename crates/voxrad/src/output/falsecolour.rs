@@ -2,13 +2,13 @@
 //! perceptually ordered colour map, with a colour bar drawn into the image.
 //!
 //! For engineers reading values off a picture rather than judging its look, so unlike
-//! [`crate::display`] nothing here depends on exposure or a tone curve. The value shown is
+//! [`crate::output::display`] nothing here depends on exposure or a tone curve. The value shown is
 //! the channel mean of the irradiance `H` (radiometric: the solver's RGB bands are power
 //! bands, not photometric ones, so no luminance weighting). The colour map is viridis
 //! (van der Walt & Smith, matplotlib 2015, CC0), sampled from its published 256-entry table
 //! and interpolated linearly between the samples.
 
-use crate::render::Image;
+use crate::output::render::Image;
 
 /// How irradiance values are scaled onto the colour map.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -91,7 +91,7 @@ pub fn percentile(values: &[f32], p: f32) -> Option<f32> {
     Some(*x)
 }
 
-/// Draw `irradiance` (from [`render_irradiance`](crate::render::render_irradiance), with
+/// Draw `irradiance` (from [`render_irradiance`](crate::output::render::render_irradiance), with
 /// its hit mask) in false colour, with a colour bar at the right edge.
 pub fn false_colour(
     irradiance: &Image,

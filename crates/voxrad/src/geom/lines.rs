@@ -36,7 +36,7 @@ pub struct LineFrame {
 impl LineFrame {
     /// The partition of direction `sigma` (either member of a pair gives the same partition).
     pub fn new(sigma: [i32; 3]) -> LineFrame {
-        let d = crate::directions::dominant_axis(sigma);
+        let d = crate::geom::directions::dominant_axis(sigma);
         let (e, f) = match d {
             0 => (1, 2),
             1 => (0, 2),

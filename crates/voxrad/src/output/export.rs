@@ -14,24 +14,24 @@
 //! `2^exposure`, through the tone curve into `[0, 1]`, and (for 8-bit colours)
 //! sRGB-encoded. glTF vertex colours are linear by definition, so they get the
 //! tone-mapped linear value instead. Every file goes through
-//! [`write_atomic`](crate::io::write_atomic).
+//! [`write_atomic`](crate::output::io::write_atomic).
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use glam::{DVec3, Vec3};
 
-use crate::display::Display;
-use crate::io::write_atomic;
+use crate::output::display::Display;
+use crate::output::io::write_atomic;
 use crate::scene::Scene;
-use crate::solver::Solution;
-use crate::voxelize::VoxelScene;
+use crate::transport::solver::Solution;
+use crate::voxels::voxelize::VoxelScene;
 use crate::{Error, Result};
 
 /// Kinds of file `voxrad solve -o` writes, chosen by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VoxelFormat {
-    /// PLY point cloud, one vertex per lit side ([`write_ply`](crate::io::write_ply)).
+    /// PLY point cloud, one vertex per lit side ([`write_ply`](crate::output::io::write_ply)).
     Ply,
     /// MagicaVoxel ([`write_vox`]).
     Vox,
@@ -875,7 +875,7 @@ fn sample(scene: &VoxelScene, solution: &Solution, p: DVec3, normal: Vec3) -> Op
 /// plane (within 0.9 voxels), weighted by the tent `1 - d / support` of their distance
 /// `d`; failing that, the nearest side within 8 voxels that faces the same way (cosine
 /// above 0). `None` when there is none. Shared by the baked mesh and the smooth render
-/// ([`crate::smooth`]), which takes `support == radius` so weights fade to zero at the
+/// ([`crate::output::smooth`]), which takes `support == radius` so weights fade to zero at the
 /// edge and colours vary continuously along a surface. With `material`, only sides of
 /// that material count (then, failing them, any): a lamp set into a ceiling, in the same
 /// plane, must not bleed into it.
@@ -1120,7 +1120,7 @@ pub fn check_npy_dir(dir: &Path) -> Result<()> {
         )));
     }
     // Created by the run: its parent must exist, as for any output file.
-    crate::io::check_output_path(dir).map(drop)
+    crate::output::io::check_output_path(dir).map(drop)
 }
 
 /// An NPY v1.0 header for a C-order array of `shape` and dtype `descr`, padded so the
@@ -1146,8 +1146,8 @@ pub fn npy_header(descr: &str, shape: [usize; 2]) -> Vec<u8> {
 mod tests {
     use super::*;
     use crate::scene::Material;
-    use crate::solver::{NoProgress, SolveOptions, solve};
-    use crate::voxelize::{Grid, NO_MATERIAL, Voxel};
+    use crate::transport::solver::{NoProgress, SolveOptions, solve};
+    use crate::voxels::voxelize::{Grid, NO_MATERIAL, Voxel};
 
     /// One-sided +y voxels at `positions`; voxel `k` has radiosity `(k, k, k)` on both sides.
     fn scene_of(dims: [u32; 3], positions: &[[u32; 3]]) -> (VoxelScene, Solution) {
@@ -1382,7 +1382,7 @@ mod tests {
     fn baked_cornell_floor_is_brighter_under_the_light() {
         let mut scene = Scene::builtin("cornell").unwrap();
         scene.settings.resolution = 24;
-        let voxels = crate::voxelize::voxelize(&scene, 24).unwrap();
+        let voxels = crate::voxels::voxelize::voxelize(&scene, 24).unwrap();
         let solution = solve(&voxels, &SolveOptions::new(200, 2), &NoProgress).unwrap();
         let mesh = bake_mesh(&scene, &voxels, &solution, 1.0);
         assert_eq!(mesh.unmatched, 0);
@@ -1543,7 +1543,7 @@ mod tests {
 
     #[test]
     fn baked_colours_follow_the_tone_curve() {
-        use crate::display::ToneCurve;
+        use crate::output::display::ToneCurve;
         let pi = std::f32::consts::PI;
         // Radiance 0.5 and 4 (over white): clamp clips the second, the curves do not.
         let (mid, hot) = ([0.5 * pi; 3], [4.0 * pi; 3]);
@@ -1557,7 +1557,7 @@ mod tests {
         for d in [clamp, aces, reinhard] {
             let l = linear_colour(hot, &d);
             assert!(l.iter().all(|c| (0.0..=1.0).contains(c)));
-            let encoded = (crate::display::srgb_encode(l[0]) * 255.0).round() as u8;
+            let encoded = (crate::output::display::srgb_encode(l[0]) * 255.0).round() as u8;
             assert_eq!(encoded, display_colour(hot, &d)[0]);
         }
         assert_eq!(linear_colour([f32::NAN; 3], &aces), [0.0; 3]);

@@ -28,7 +28,7 @@ use std::collections::HashMap;
 
 use dot_vox::{DotVoxData, SceneNode};
 
-use crate::solid::MAX_CELLS;
+use crate::scene::solid::MAX_CELLS;
 use crate::{Error, Result};
 
 /// Largest model side the format allows.

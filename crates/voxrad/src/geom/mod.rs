@@ -1,0 +1,4 @@
+pub mod bvh;
+pub mod directions;
+pub mod lines;
+pub mod order;

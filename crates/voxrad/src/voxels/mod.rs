@@ -1,0 +1,2 @@
+pub mod solid_surface;
+pub mod voxelize;
