@@ -113,7 +113,7 @@ pub fn run_row(args: &RowArgs) -> anyhow::Result<()> {
         "threads": args.threads,
         "voxelize_seconds": voxelize,
         "solve_seconds": solve,
-        "peak_rss_bytes": voxrad::output::io::peak_rss_bytes(),
+        "peak_rss_bytes": voxrad::base::memory::peak_rss_bytes(),
     });
     println!("{row}");
     Ok(())

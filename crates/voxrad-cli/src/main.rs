@@ -17,14 +17,14 @@ use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use voxrad::output::display::{Display, ToneCurve};
 use voxrad::output::falsecolour::FalseColourOptions;
-use voxrad::output::io::{Seconds, Stats};
 use voxrad::output::render::RenderOptions;
 use voxrad::output::smooth::{ImageOptions, Look};
+use voxrad::output::stats::{Seconds, Stats};
 use voxrad::scene::Scene;
 use voxrad::transport::solver::{
     NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState,
 };
-use voxrad::voxels::voxelize::{Grid, VoxelScene};
+use voxrad::voxels::model::VoxelScene;
 
 use crate::progress::Bar;
 
@@ -74,8 +74,8 @@ struct Common {
     directions_scheme: DirectionsScheme,
     /// With `--directions-scheme direct`: shadow rays from each voxel side towards the
     /// emitters (more: less noise in soft shadows, cost linear in it).
-    #[arg(long, value_name = "N", default_value_t = voxrad::transport::direct_light::DEFAULT_SAMPLES,
-          value_parser = clap::value_parser!(u32).range(1..=voxrad::transport::direct_light::MAX_SAMPLES as i64))]
+    #[arg(long, value_name = "N", default_value_t = voxrad::transport::direct_light::DEFAULT_SHADOW_RAYS,
+          value_parser = clap::value_parser!(u32).range(1..=voxrad::base::limits::MAX_SHADOW_RAYS as i64))]
     shadow_rays: u32,
     /// Worker threads [default: all cores].
     #[arg(long, value_name = "T")]
@@ -174,8 +174,8 @@ struct RenderArgs {
     #[arg(
         long,
         value_name = "N",
-        default_value_t = voxrad::output::smooth::DEFAULT_SAMPLES,
-        value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::output::smooth::MAX_SAMPLES))
+        default_value_t = voxrad::output::smooth::DEFAULT_PIXEL_SAMPLES,
+        value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::base::limits::MAX_PIXEL_SAMPLES))
     )]
     samples: u32,
 }
@@ -260,7 +260,7 @@ fn main() -> ExitCode {
     match result {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(err)) => {
-            eprintln!("error: {}", one_line(&format!("{err:#}")));
+            eprintln!("error: {}", voxrad::base::one_line(&format!("{err:#}")));
             let input = err
                 .downcast_ref::<voxrad::Error>()
                 .is_some_and(voxrad::Error::is_input);
@@ -320,7 +320,10 @@ fn install_panic_hook() {
             .location()
             .map(|l| format!(" at {}:{}", l.file(), l.line()))
             .unwrap_or_default();
-        eprintln!("error: internal error: {}{location}", one_line(&payload));
+        eprintln!(
+            "error: internal error: {}{location}",
+            voxrad::base::one_line(&payload)
+        );
     }));
 }
 
@@ -341,7 +344,7 @@ fn stop_on_signals() {
     std::thread::spawn(move || {
         if let Some(signal) = signals.forever().next() {
             STOPPING.store(true, std::sync::atomic::Ordering::SeqCst);
-            voxrad::output::io::abandon_writes();
+            voxrad::base::files::abandon_writes();
             bench::stop_child();
             let name = if signal == SIGINT {
                 "SIGINT"
@@ -358,16 +361,6 @@ fn stop_on_signals() {
             std::process::exit(128 + signal);
         }
     });
-}
-
-/// Collapse a possibly multi-line message into one line, so every failure is one line.
-fn one_line(message: &str) -> String {
-    message
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join(" ")
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
@@ -396,10 +389,10 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
     positive("--width", args.width)?;
     positive("--height", args.height)?;
     for (flag, value) in [("--width", args.width), ("--height", args.height)] {
-        if value.is_some_and(|v| v > voxrad::scene::MAX_IMAGE_SIDE) {
+        if value.is_some_and(|v| v > voxrad::base::limits::MAX_IMAGE_SIDE) {
             return Err(input(format!(
                 "{flag}: must be at most {}",
-                voxrad::scene::MAX_IMAGE_SIDE
+                voxrad::base::limits::MAX_IMAGE_SIDE
             )));
         }
     }
@@ -446,7 +439,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         let solved = solve_scene(common, start, &image_bytes)?;
         let (voxels, solution, camera) = (&solved.voxels, &solved.solution, &solved.scene.camera);
         // All outputs or none: a failing second file must not leave the first.
-        voxrad::output::io::write_group(|| {
+        voxrad::base::files::write_group(|| {
             let mut scale = None;
             let image = if args.false_color {
                 let (irradiance, hit) =
@@ -456,8 +449,8 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
                     log: args.log_scale,
                 };
                 let fc = voxrad::output::falsecolour::false_colour(&irradiance, &hit, &fc_options);
-                voxrad::output::io::write_png_rgb8(&output, fc.width, fc.height, &fc.rgb)?;
-                scale = Some(voxrad::output::io::FalseColourScale {
+                voxrad::output::image_files::write_png_rgb8(&output, fc.width, fc.height, &fc.rgb)?;
+                scale = Some(voxrad::output::stats::FalseColourScale {
                     min: fc.scale_min,
                     max: fc.scale_max,
                     scale: if fc.log { "log" } else { "linear" },
@@ -475,12 +468,12 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
                         samples: args.samples,
                     },
                 );
-                voxrad::output::io::write_png(&output, &image, &display(common))?;
+                voxrad::output::image_files::write_png(&output, &image, &display(common))?;
                 image
             };
             let mut wrote = vec![&output];
             if let Some(exr) = &args.exr {
-                voxrad::output::io::write_exr(exr, &image)?;
+                voxrad::output::image_files::write_exr(exr, &image)?;
                 wrote.push(exr);
             }
             finish(common, &solved, start, &wrote, scale)
@@ -545,7 +538,7 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         if per_voxel == 0 {
             return Ok(0);
         }
-        let voxels = voxrad::voxels::voxelize::estimate_voxels(scene, scene.settings.resolution)?;
+        let voxels = voxrad::voxels::estimate::estimate_voxels(scene, scene.settings.resolution)?;
         Ok(voxels.saturating_mul(per_voxel))
     };
 
@@ -554,11 +547,11 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         let solved = solve_scene(common, start, &extra_bytes)?;
         let (voxels, solution) = (&solved.voxels, &solved.solution);
         // All outputs or none: a failing third file must not leave the first two.
-        voxrad::output::io::write_group(|| {
+        voxrad::base::files::write_group(|| {
             let display = display(common);
             match format {
                 VoxelFormat::Ply => {
-                    voxrad::output::io::write_ply(&output, voxels, solution, args.ascii, &display)?
+                    voxrad::output::ply::write_ply(&output, voxels, solution, args.ascii, &display)?
                 }
                 VoxelFormat::Vox => export::write_vox(&output, voxels, solution, &display)?,
                 VoxelFormat::Glb => {
@@ -654,9 +647,9 @@ fn solve_scene(
     // Before voxelising: the voxeliser's and the solver's allocations follow the count.
     let limit = memory_limit(common.max_memory);
     let threads = rayon::current_num_threads();
-    let guess = voxrad::voxels::voxelize::estimate_voxels(&scene, settings.resolution)?;
+    let guess = voxrad::voxels::estimate::estimate_voxels(&scene, settings.resolution)?;
     // The voxeliser's own grid: a solid's lattice when the scene has solids.
-    let grid = Grid::for_scene(&scene, settings.resolution)?;
+    let grid = voxrad::voxels::grid::scene_grid(&scene, settings.resolution)?;
     let extra = extra_bytes(&scene)?;
     let needed = |voxels: u64, dims| {
         voxrad::transport::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
@@ -777,25 +770,11 @@ fn memory_limit(flag: Option<u64>) -> Option<Limit> {
             physical: None,
         });
     }
-    let total = physical_memory()?;
+    let total = voxrad::base::memory::physical_memory()?;
     Some(Limit {
         bytes: total / 5 * 4,
         physical: Some(total),
     })
-}
-
-/// `MemTotal` of `/proc/meminfo`, in bytes.
-fn physical_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let kb = text
-        .lines()
-        .find_map(|l| l.strip_prefix("MemTotal:"))?
-        .trim()
-        .strip_suffix("kB")?
-        .trim()
-        .parse::<u64>()
-        .ok()?;
-    kb.checked_mul(1024)
 }
 
 /// Refuse (an input error: the user asked for too much) a run needing more than `limit`.
@@ -877,7 +856,7 @@ fn finish(
     solved: &Solved,
     start: Instant,
     wrote: &[&PathBuf],
-    false_colour: Option<voxrad::output::io::FalseColourScale>,
+    false_colour: Option<voxrad::output::stats::FalseColourScale>,
 ) -> anyhow::Result<()> {
     let seconds = Seconds {
         total: start.elapsed().as_secs_f64(),
@@ -892,7 +871,7 @@ fn finish(
             resolution: solved.resolution,
             voxel_size: solved.voxels.grid.voxel_size,
             seconds,
-            peak_rss_bytes: voxrad::output::io::peak_rss_bytes(),
+            peak_rss_bytes: voxrad::base::memory::peak_rss_bytes(),
             estimated_bytes: solved.estimated_bytes,
             bounce_flux: solved.solution.bounce_flux.clone(),
             bounce_residual: solved.solution.bounce_residuals(),
@@ -900,7 +879,7 @@ fn finish(
             power: Some(solved.solution.power_balance(&solved.voxels)),
             false_colour,
         };
-        voxrad::output::io::write_stats(path, &stats)?;
+        voxrad::output::stats::write_stats(path, &stats)?;
     }
     if !common.quiet {
         let files = wrote
@@ -996,7 +975,7 @@ fn check_outputs<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> anyhow::Re
         } else {
             path.as_path()
         };
-        voxrad::output::io::check_writable(probe)?;
+        voxrad::base::files::check_writable(probe)?;
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => Path::new("."),
@@ -1095,11 +1074,6 @@ mod tests {
             err.downcast_ref::<voxrad::Error>()
                 .is_some_and(voxrad::Error::is_input)
         );
-    }
-
-    #[test]
-    fn messages_become_one_line() {
-        assert_eq!(one_line("a\n\n  b\n"), "a b");
     }
 
     #[test]

@@ -341,7 +341,7 @@ fn max_memory_refuses_before_the_work() {
 fn max_voxels_refuses_oversized_voxelisations() {
     let dir = TempDir::new().unwrap();
     let scene = voxrad::scene::Scene::builtin("cornell").unwrap();
-    let guess = voxrad::voxels::voxelize::estimate_voxels(&scene, 16).unwrap();
+    let guess = voxrad::voxels::estimate::estimate_voxels(&scene, 16).unwrap();
     let count = voxrad::voxels::voxelize::voxelize(&scene, 16)
         .unwrap()
         .voxels

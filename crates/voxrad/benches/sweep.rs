@@ -10,7 +10,8 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use voxrad::geom::directions::DirectionSet;
 use voxrad::scene::Scene;
 use voxrad::transport::solver::{NoProgress, SolveOptions, solve};
-use voxrad::voxels::voxelize::{VoxelScene, voxelize};
+use voxrad::voxels::model::VoxelScene;
+use voxrad::voxels::voxelize::voxelize;
 
 fn cornell(resolution: u32) -> VoxelScene {
     let scene = Scene::builtin("cornell").expect("built-in cornell");

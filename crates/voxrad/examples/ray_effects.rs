@@ -14,7 +14,8 @@ use std::time::Instant;
 
 use voxrad::scene::Scene;
 use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
-use voxrad::voxels::voxelize::{VoxelScene, voxelize};
+use voxrad::voxels::model::VoxelScene;
+use voxrad::voxels::voxelize::voxelize;
 
 fn main() {
     let resolution = std::env::args()
@@ -48,7 +49,7 @@ fn main() {
         let (direct, td) = run(
             Scheme::Direct,
             d,
-            voxrad::transport::direct_light::DEFAULT_SAMPLES,
+            voxrad::transport::direct_light::DEFAULT_SHADOW_RAYS,
         );
         let (rp, pp) = error(&voxels, &plain, &reference);
         let (rd, pd) = error(&voxels, &direct, &reference);

@@ -7,7 +7,7 @@ use common::{add_closed_cube, add_icosphere};
 use glam::DVec3;
 use voxrad::scene::Scene;
 use voxrad::transport::solver::{Scheme, Solution, SolveOptions};
-use voxrad::voxels::voxelize::VoxelScene;
+use voxrad::voxels::model::VoxelScene;
 
 const RESOLUTION: u32 = 64;
 const CENTRE: DVec3 = DVec3::splat(0.5);

@@ -7,7 +7,8 @@ use common::*;
 use glam::DVec3;
 use voxrad::scene::Scene;
 use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
-use voxrad::voxels::voxelize::{VoxelScene, voxelize};
+use voxrad::voxels::model::VoxelScene;
+use voxrad::voxels::voxelize::voxelize;
 
 fn direct(directions: u32, bounces: u32) -> SolveOptions {
     SolveOptions {
@@ -111,7 +112,7 @@ fn the_scheme_is_used_only_for_small_emitters() {
     let (_, sol) = run_with(&scene, 32, direct(200, 1));
     assert_eq!(
         sol.shadow_rays,
-        voxrad::transport::direct_light::DEFAULT_SAMPLES
+        voxrad::transport::direct_light::DEFAULT_SHADOW_RAYS
     );
     // Every wall of a furnace emits: the lines carry it, and it stays exact.
     let (vs, sol) = run_with(&furnace(1.0, 0.5), 12, direct(300, 3));

@@ -8,7 +8,8 @@ use proptest::prelude::*;
 use voxrad::scene::{Scene, Sky, Sun};
 use voxrad::transport::reference::solve_reference;
 use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
-use voxrad::voxels::voxelize::{VoxelScene, voxelize};
+use voxrad::voxels::model::VoxelScene;
+use voxrad::voxels::voxelize::voxelize;
 
 fn point() -> impl Strategy<Value = DVec3> {
     prop::array::uniform3(0.0f64..1.0).prop_map(DVec3::from)

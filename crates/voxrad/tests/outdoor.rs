@@ -5,7 +5,7 @@ mod common;
 
 use glam::DVec3;
 use voxrad::scene::{Scene, Sky, Sun};
-use voxrad::voxels::voxelize::VoxelScene;
+use voxrad::voxels::model::VoxelScene;
 
 const RHO: f32 = 0.5;
 

@@ -15,7 +15,7 @@ fn ply_exports_surface_voxels_not_backings() {
     assert!(backings > 0, "a closed box has backings at its edges");
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("f.ply");
-    voxrad::output::io::write_ply(
+    voxrad::output::ply::write_ply(
         &path,
         &vs,
         &sol,

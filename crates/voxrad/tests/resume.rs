@@ -9,7 +9,8 @@ use voxrad::transport::solver::{
     NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState, solve,
     solve_with,
 };
-use voxrad::voxels::voxelize::{VoxelScene, voxelize};
+use voxrad::voxels::model::VoxelScene;
+use voxrad::voxels::voxelize::voxelize;
 
 fn cornell() -> VoxelScene {
     voxelize(&Scene::builtin("cornell").unwrap(), 16).unwrap()

@@ -10,7 +10,7 @@ use voxrad::output::render::{Image, RenderOptions, render};
 use voxrad::output::smooth::{Bvh, ImageOptions, Look, render_image};
 use voxrad::scene::Scene;
 use voxrad::transport::solver::Solution;
-use voxrad::voxels::voxelize::VoxelScene;
+use voxrad::voxels::model::VoxelScene;
 
 const SIDE: u32 = 160;
 

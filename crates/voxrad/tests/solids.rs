@@ -10,7 +10,9 @@ use dot_vox::{Dict, DotVoxData, Frame, Model, SceneNode, ShapeModel, Size, Voxel
 use glam::DVec3;
 use voxrad::scene::Scene;
 use voxrad::scene::solid::Solid;
-use voxrad::voxels::voxelize::{NO_MATERIAL, estimate_voxels, native_resolution, voxelize};
+use voxrad::voxels::estimate::estimate_voxels;
+use voxrad::voxels::model::NO_MATERIAL;
+use voxrad::voxels::voxelize::voxelize;
 
 fn data_dir() -> Option<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/vox");
@@ -73,7 +75,7 @@ fn hollow_emitting_box_leaks_nothing() {
         floor,
         false,
     );
-    let native = native_resolution(&s).expect("one lattice");
+    let native = s.native_resolution().expect("one lattice");
     assert_eq!(native, 32);
     let (vs, sol) = run(&s, native, 800, 6);
     assert!((vs.grid.voxel_size - 0.25).abs() < 1e-12);
@@ -157,7 +159,7 @@ fn sphere_lit_from_outside_balances_its_energy() {
         light,
         false,
     );
-    let native = native_resolution(&s).unwrap();
+    let native = s.native_resolution().unwrap();
     let (vs, sol) = run(&s, native, 2000, 4);
     let pb = sol.power_balance(&vs);
     let out = pb.absorbed[0] + pb.escaped[0];
@@ -206,7 +208,7 @@ fn every_shared_vox_file_loads_and_voxelises() {
         );
         let scene = Scene::from_toml_str(&text, Path::new("scene.toml")).unwrap();
         let res = scene.settings.resolution;
-        assert_eq!(Some(res), native_resolution(&scene));
+        assert_eq!(Some(res), scene.native_resolution());
         let guess = estimate_voxels(&scene, res).unwrap();
         let vs = voxelize(&scene, res).unwrap();
         println!(
@@ -616,7 +618,7 @@ fn a_solid_cubes_flat_top_receives_the_form_factor() {
         light,
         false,
     );
-    let (vs, sol) = run(&s, native_resolution(&s).unwrap(), 3000, 1);
+    let (vs, sol) = run(&s, s.native_resolution().unwrap(), 3000, 1);
     // The point-to-parallel-rectangle form factor, summed over the four corner rectangles.
     let corner = |a: f64, b: f64, h: f64| {
         let (x, y) = (a / h, b / h);
@@ -693,9 +695,7 @@ fn emissive_matl_gives_emission_strength_times_ten_to_the_flux() {
     let m = &s.materials[0];
     let pi = std::f32::consts::PI;
     assert_eq!(m.emission[0], pi * 20.0);
-    assert!(
-        (m.emission[1] - pi * 20.0 * voxrad::scene::input::vox::srgb_to_linear(128)).abs() < 1e-4
-    );
+    assert!((m.emission[1] - pi * 20.0 * voxrad::base::colour::srgb_to_linear(128)).abs() < 1e-4);
     assert_eq!(m.emission[2], 0.0);
     assert_eq!(m.reflectance[0], 0.99, "capped");
 }
@@ -897,7 +897,7 @@ fn resampled_closed_room_leaks_nothing() {
 /// Area-weighted mean, minimum and 5th percentile of the radiosity over the front sides
 /// of `material` that carry area.
 fn radiosity_stats(
-    vs: &voxrad::voxels::voxelize::VoxelScene,
+    vs: &voxrad::voxels::model::VoxelScene,
     sol: &voxrad::transport::solver::Solution,
     material: u32,
 ) -> (f64, f64, f64) {
@@ -923,7 +923,7 @@ fn solid_furnace_matches_the_geometric_series() {
     let inner = s.add_material("inner", [0.5; 3], [1.0; 3]);
     s.solids
         .push(hollow_box(34, 2, DVec3::ZERO, vec![u32::MAX, outer, inner]));
-    let native = native_resolution(&s).unwrap();
+    let native = s.native_resolution().unwrap();
     let k = 12;
     let expect = (1.0 - 0.5f64.powi(k as i32 + 1)) / 0.5;
     for conserve in [false, true] {

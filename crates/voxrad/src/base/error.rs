@@ -18,9 +18,9 @@ pub enum Error {
 }
 
 impl Error {
-    /// A bad-input error.
+    /// A bad-input error, its message made [one line](crate::base::check::one_line).
     pub fn input(msg: impl Into<String>) -> Self {
-        Error::Input(msg.into())
+        Error::Input(crate::base::check::one_line(&msg.into()))
     }
 
     /// Whether the error is the user's input (exit code 2).

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use crate::scene::Triangle;
+use crate::geom::triangle::Triangle;
 
 /// A triangle prepared for intersection: one vertex, two edges, its unit normal.
 #[derive(Clone, Copy, Debug)]
@@ -152,7 +152,7 @@ impl Bvh {
                     let sum: DVec3 = at[&key(v)]
                         .iter()
                         .map(|&j| &self.triangles[j as usize])
-                        .filter(|s| s.normal.dot(t.normal) >= crate::voxels::voxelize::CREASE)
+                        .filter(|s| s.normal.dot(t.normal) >= crate::geom::triangle::CREASE)
                         .map(|s| s.edge1.cross(s.edge2))
                         .sum();
                     sum.try_normalize().unwrap_or(t.normal)

@@ -12,11 +12,9 @@
 //! factors sum to `4 pi` up to float rounding.
 
 use glam::DVec3;
-use rayon::prelude::*;
 
-/// Largest direction count accepted (radius about 282); beyond this the factor integration
-/// and the solve are far outside any useful budget.
-pub const MAX_DIRECTIONS: u32 = 1_000_000;
+use crate::base::limits::MAX_DIRECTIONS;
+use rayon::prelude::*;
 
 /// One direction of the discrete sphere.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -6,6 +6,7 @@
 //! them. The false-colour irradiance view is elsewhere ([`crate::output::falsecolour`]): it maps a
 //! physical quantity to a colour scale, not radiance to a picture.
 
+use crate::base::colour::srgb_encode;
 use std::fmt;
 use std::str::FromStr;
 
@@ -112,18 +113,6 @@ impl Display {
     pub fn srgb8(&self, radiance: [f32; 3]) -> [u8; 3] {
         self.linear(radiance)
             .map(|l| (srgb_encode(l) * 255.0).round() as u8)
-    }
-}
-
-/// The sRGB transfer function (IEC 61966-2-1) of a linear value, clamped to `[0, 1]`.
-///
-/// Radiance is linear; displays and PNG viewers expect sRGB-encoded values.
-pub fn srgb_encode(linear: f32) -> f32 {
-    let l = if linear > 0.0 { linear.min(1.0) } else { 0.0 }; // NaN -> 0
-    if l <= 0.003_130_8 {
-        12.92 * l
-    } else {
-        1.055 * l.powf(1.0 / 2.4) - 0.055
     }
 }
 

@@ -14,24 +14,24 @@
 //! `2^exposure`, through the tone curve into `[0, 1]`, and (for 8-bit colours)
 //! sRGB-encoded. glTF vertex colours are linear by definition, so they get the
 //! tone-mapped linear value instead. Every file goes through
-//! [`write_atomic`](crate::output::io::write_atomic).
+//! [`write_atomic`](crate::base::files::write_atomic).
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use glam::{DVec3, Vec3};
 
+use crate::base::files::write_atomic;
 use crate::output::display::Display;
-use crate::output::io::write_atomic;
 use crate::scene::Scene;
 use crate::transport::solver::Solution;
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
 use crate::{Error, Result};
 
 /// Kinds of file `voxrad solve -o` writes, chosen by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VoxelFormat {
-    /// PLY point cloud, one vertex per lit side ([`write_ply`](crate::output::io::write_ply)).
+    /// PLY point cloud, one vertex per lit side ([`write_ply`](crate::base::files::write_ply)).
     Ply,
     /// MagicaVoxel ([`write_vox`]).
     Vox,
@@ -1120,7 +1120,7 @@ pub fn check_npy_dir(dir: &Path) -> Result<()> {
         )));
     }
     // Created by the run: its parent must exist, as for any output file.
-    crate::output::io::check_output_path(dir).map(drop)
+    crate::base::files::check_output_path(dir).map(drop)
 }
 
 /// An NPY v1.0 header for a C-order array of `shape` and dtype `descr`, padded so the
@@ -1145,9 +1145,10 @@ pub fn npy_header(descr: &str, shape: [usize; 2]) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::grid::Grid;
     use crate::scene::Material;
     use crate::transport::solver::{NoProgress, SolveOptions, solve};
-    use crate::voxels::voxelize::{Grid, NO_MATERIAL, Voxel};
+    use crate::voxels::model::{NO_MATERIAL, Voxel};
 
     /// One-sided +y voxels at `positions`; voxel `k` has radiosity `(k, k, k)` on both sides.
     fn scene_of(dims: [u32; 3], positions: &[[u32; 3]]) -> (VoxelScene, Solution) {
@@ -1557,7 +1558,7 @@ mod tests {
         for d in [clamp, aces, reinhard] {
             let l = linear_colour(hot, &d);
             assert!(l.iter().all(|c| (0.0..=1.0).contains(c)));
-            let encoded = (crate::output::display::srgb_encode(l[0]) * 255.0).round() as u8;
+            let encoded = (crate::base::colour::srgb_encode(l[0]) * 255.0).round() as u8;
             assert_eq!(encoded, display_colour(hot, &d)[0]);
         }
         assert_eq!(linear_colour([f32::NAN; 3], &aces), [0.0; 3]);

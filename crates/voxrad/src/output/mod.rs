@@ -1,7 +1,9 @@
 pub mod display;
 pub mod export;
 pub mod falsecolour;
-pub mod io;
+pub mod image_files;
+pub mod ply;
 pub mod probe;
 pub mod render;
 pub mod smooth;
+pub mod stats;

@@ -28,7 +28,7 @@ use crate::output::smooth::{Look, direct_at, interpolated, reflected_only, surfa
 use crate::scene::Scene;
 use crate::transport::direct_light::ExactDirect;
 use crate::transport::solver::Solution;
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
 use crate::{Error, Result};
 
 /// A point of a surface and the normal of the side to read.
@@ -148,7 +148,7 @@ pub fn probe_values(
     };
     let rays = RAYS_PER_SIDE_RAY
         .saturating_mul(solution.shadow_rays)
-        .min(crate::transport::direct_light::MAX_SAMPLES);
+        .min(crate::base::limits::MAX_SHADOW_RAYS);
     // Each probe's rays are seeded by its index: the values do not depend on the threads.
     probes
         .par_iter()
@@ -199,7 +199,7 @@ pub fn write_probe_values(
             irradiance: v.map(|v| v.irradiance),
         })
         .collect();
-    crate::output::io::write_atomic(path, |w| {
+    crate::base::files::write_atomic(path, |w| {
         serde_json::to_writer_pretty(&mut *w, &rows).map_err(std::io::Error::other)?;
         writeln!(w)
     })

@@ -7,10 +7,10 @@
 use glam::DVec3;
 use rayon::prelude::*;
 
-pub use crate::output::display::{Display, ToneCurve, srgb_encode};
+pub use crate::output::display::{Display, ToneCurve};
 use crate::scene::Camera;
 use crate::transport::solver::Solution;
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
 
 /// A linear-radiance RGB image, row-major from the top row.
 #[derive(Clone, Debug, PartialEq)]
@@ -266,8 +266,9 @@ pub fn to_srgb8(image: &Image, display: &Display) -> Vec<u8> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::grid::Grid;
     use crate::scene::Material;
-    use crate::voxels::voxelize::{Grid, NO_MATERIAL, Voxel};
+    use crate::voxels::model::{NO_MATERIAL, Voxel};
     use glam::Vec3;
 
     fn voxel(pos: [u32; 3], normal: Vec3, two_sided: bool) -> Voxel {

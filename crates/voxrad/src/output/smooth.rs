@@ -24,7 +24,7 @@ use crate::output::render::{CameraBasis, Image, RenderOptions, shade};
 use crate::scene::{Camera, Scene};
 use crate::transport::direct_light::ExactDirect;
 use crate::transport::solver::Solution;
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
 
 /// How an image is reconstructed from the solution.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -48,11 +48,8 @@ impl Look {
     }
 }
 
-/// Most samples per pixel accepted: past this an image gains nothing visible.
-pub const MAX_SAMPLES: u32 = 256;
-
-/// Samples per pixel when none are asked for.
-pub const DEFAULT_SAMPLES: u32 = 4;
+/// Samples per pixel when none are asked for (`--samples`).
+pub const DEFAULT_PIXEL_SAMPLES: u32 = 4;
 
 /// Everything that shapes an image besides the scene, solution and camera.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -166,7 +163,9 @@ pub fn render_image(
             .max(1);
         for (k, &(dx, dy)) in offsets.iter().enumerate() {
             let dir = basis.ray_through(x as f64 + dx, y as f64 + dy);
-            let key = (y * width_px + x) * (REFINED_SAMPLES.max(MAX_SAMPLES) as usize + 1) + k;
+            let key = (y * width_px + x)
+                * (REFINED_SAMPLES.max(crate::base::limits::MAX_PIXEL_SAMPLES) as usize + 1)
+                + k;
             let value = match &bvh {
                 Some(bvh) => {
                     let direct = exact

@@ -17,6 +17,12 @@ use toml::Spanned;
 pub mod input;
 pub mod solid;
 
+use crate::base::check::{check_point, to_rgb};
+use crate::base::limits::{
+    MAX_BOUNCES, MAX_COORDINATE, MAX_DIRECTIONS, MAX_IMAGE_SIDE, MAX_RESOLUTION, MIN_VOXEL_SIZE,
+};
+pub use crate::geom::triangle::Triangle;
+use crate::geom::triangle::is_degenerate;
 use crate::scene::solid::Solid;
 use crate::{Error, Result};
 
@@ -28,24 +34,6 @@ pub struct Material {
     pub reflectance: [f32; 3],
     /// Emitted radiosity (exitance), linear RGB.
     pub emission: [f32; 3],
-}
-
-/// One planar triangle. Its lit side is where `(v1 - v0) x (v2 - v0)` points;
-/// `two_sided` surfaces are lit on both sides, each side with its own radiosity.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Triangle {
-    pub vertices: [DVec3; 3],
-    /// Index into [`Scene::materials`].
-    pub material: u32,
-    pub two_sided: bool,
-}
-
-impl Triangle {
-    /// Unnormalised normal `(v1 - v0) x (v2 - v0)`; its length is twice the area.
-    pub fn cross(&self) -> DVec3 {
-        let [a, b, c] = self.vertices;
-        (b - a).cross(c - a)
-    }
 }
 
 /// A pinhole camera.
@@ -134,21 +122,6 @@ pub struct Sun {
     pub irradiance: [f32; 3],
 }
 
-/// Largest accepted `[voxels] resolution`; it bounds the voxel grid's memory.
-pub const MAX_RESOLUTION: u32 = 4096;
-/// Largest accepted `[solver] directions`; it bounds the direction tables.
-pub const MAX_DIRECTIONS: u32 = 1_000_000;
-/// Largest accepted `[solver] bounces`.
-pub const MAX_BOUNCES: u32 = 100_000;
-/// Largest accepted camera `width` and `height`, in pixels.
-pub const MAX_IMAGE_SIDE: u32 = 16384;
-/// Largest accepted magnitude of a coordinate; keeps products and squares finite.
-pub const MAX_COORDINATE: f64 = 1e12;
-/// Smallest voxel size of a `vox` or `volume` object, relative to the larger of 1 and its
-/// translation's largest component: finer voxels would vanish into the coordinates'
-/// rounding.
-pub const MIN_VOXEL_SIZE: f64 = 1e-9;
-
 impl Settings {
     /// Checks every value against its range, e.g. after command-line overrides.
     /// The message names the setting (`resolution`, `directions`, `bounces`).
@@ -235,10 +208,10 @@ impl Scene {
             io::ErrorKind::NotFound
             | io::ErrorKind::IsADirectory
             | io::ErrorKind::InvalidData
-            | io::ErrorKind::PermissionDenied => Error::input(one_line(&format!(
+            | io::ErrorKind::PermissionDenied => Error::input(format!(
                 "{spec}: cannot read scene file: {e} (built-in scenes: {})",
                 BUILTIN_NAMES.map(|(n, _)| n).join(", ")
-            ))),
+            )),
             _ => Error::io(path, e),
         })?;
         let mut scene = Scene::from_toml_str(&text, path)?;
@@ -263,9 +236,7 @@ impl Scene {
         }
         // Without `[voxels] resolution`, solids are solved on their own lattice.
         let explicit = raw.voxels.as_ref().is_some_and(|v| v.resolution.is_some());
-        if let Some(native) =
-            crate::voxels::voxelize::native_resolution(&scene).filter(|_| !explicit)
-        {
+        if let Some(native) = scene.native_resolution().filter(|_| !explicit) {
             scene.settings.resolution = native.min(MAX_RESOLUTION);
             if native > MAX_RESOLUTION {
                 scene.warnings.push(format!(
@@ -313,6 +284,29 @@ impl Scene {
             return (DVec3::ZERO, DVec3::ZERO);
         };
         points.fold((first, first), |(lo, hi), p| (lo.min(p), hi.max(p)))
+    }
+
+    /// The common voxel size and a lattice point of the scene's solids, when they share one
+    /// lattice (same voxel size, origins a whole number of voxels apart); `None` otherwise or
+    /// without solids.
+    pub fn solid_lattice(&self) -> Option<(f64, DVec3)> {
+        let first = self.solids.first()?;
+        let h = first.voxel_size;
+        let aligned = self.solids.iter().all(|s| {
+            let steps = (s.origin - first.origin) / h;
+            (s.voxel_size - h).abs() <= 1e-9 * h
+                && (steps - steps.round()).abs().max_element() < 1e-6
+        });
+        aligned.then_some((h, first.origin))
+    }
+
+    /// The resolution at which the grid is the solids' own lattice: the scene's longest extent
+    /// in solid voxels. `None` without solids, or when they are on different lattices.
+    pub fn native_resolution(&self) -> Option<u32> {
+        let (h, _) = self.solid_lattice()?;
+        let (min, max) = self.bounds();
+        let cells = ((max - min).max_element() / h - 1e-9).ceil().max(1.0);
+        Some(cells.min(u32::MAX as f64) as u32)
     }
 
     /// An empty scene: no materials or triangles, default settings, and a camera
@@ -389,11 +383,6 @@ impl Scene {
 fn index_u32(i: usize) -> u32 {
     // Material counts are bounded by the input size, far below 2^32.
     u32::try_from(i).unwrap_or(u32::MAX)
-}
-
-/// Replaces line breaks so that every error stays on one line.
-fn one_line(s: &str) -> String {
-    s.replace(['\n', '\r'], " ")
 }
 
 // ---------------------------------------------------------------------------
@@ -530,11 +519,11 @@ impl Src<'_> {
     }
 
     fn err(&self, span: Range<usize>, field: &str, msg: impl Display) -> Error {
-        Error::input(one_line(&format!(
+        Error::input(format!(
             "{}:{}: {field}: {msg}",
             self.file.display(),
             self.line_of(span.start)
-        )))
+        ))
     }
 
     fn toml_error(&self, e: &toml::de::Error) -> Error {
@@ -549,10 +538,10 @@ impl Src<'_> {
         let keys = keys.map(|k| self.index_array_key(k, line));
         let file = self.file.display();
         let msg = e.message();
-        Error::input(one_line(&match keys {
+        Error::input(match keys {
             Some(keys) => format!("{file}:{line}: {keys}: {msg}"),
             None => format!("{file}:{line}: {msg}"),
-        }))
+        })
     }
 
     /// toml's key paths omit array indices: turn `objects.material` into
@@ -898,7 +887,7 @@ impl Src<'_> {
                     Some(m) => m,
                     None => {
                         let rgb = [0, 1, 2]
-                            .map(|c| crate::scene::input::vox::srgb_to_linear(vox.colours[l][c]));
+                            .map(|c| crate::base::colour::srgb_to_linear(vox.colours[l][c]));
                         let e = vox.emission[l];
                         scene.add_material(
                             &format!("{shown}#{l}"),
@@ -1088,7 +1077,7 @@ impl Src<'_> {
         let mesh = loaded.map_err(|e| here(e.to_string()))?;
         for w in &mesh.warnings {
             let line = self.line_of(path_field.span().start);
-            scene.warnings.push(one_line(&format!(
+            scene.warnings.push(crate::base::one_line(&format!(
                 "{}:{line}: {}: {w}",
                 self.file.display(),
                 field("path")
@@ -1187,46 +1176,6 @@ impl Src<'_> {
         })?;
         Ok(cam)
     }
-}
-
-pub(crate) fn check_point(p: DVec3) -> std::result::Result<(), String> {
-    if !p.is_finite() {
-        return Err(format!("is not finite: {p}"));
-    }
-    if p.abs().max_element() > MAX_COORDINATE {
-        return Err(format!("has a component beyond +-{MAX_COORDINATE:e}: {p}"));
-    }
-    Ok(())
-}
-
-/// Converts a colour to `f32`, checking reflectance in [0, 1) or emission >= 0.
-pub(crate) fn to_rgb(c: [f64; 3], emission: bool) -> std::result::Result<[f32; 3], String> {
-    // Checked after rounding to f32, which is what the solver sees.
-    let out = c.map(|x| x as f32);
-    let ok = out.iter().all(|&x| {
-        x.is_finite() && x >= 0.0 && (emission || x < 1.0) && (!emission || x < f32::MAX)
-    });
-    if ok {
-        Ok(out)
-    } else if emission {
-        Err(format!(
-            "each channel must be a finite number >= 0, got {c:?}"
-        ))
-    } else {
-        Err(format!("each channel must be in [0, 1), got {c:?}"))
-    }
-}
-
-/// Whether a triangle's area is zero relative to its size (or not computable).
-pub(crate) fn is_degenerate(t: &[DVec3; 3]) -> bool {
-    let [a, b, c] = *t;
-    let longest = (b - a)
-        .length_squared()
-        .max((c - b).length_squared())
-        .max((a - c).length_squared());
-    let cross = (b - a).cross(c - a).length();
-    // Written so that NaN counts as degenerate.
-    cross.is_nan() || cross <= 1e-10 * longest
 }
 
 /// A quad must be planar (to 1e-6 of its size), non-degenerate and convex, so that

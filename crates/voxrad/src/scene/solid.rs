@@ -9,12 +9,9 @@ use std::borrow::Cow;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::voxels::voxelize::Grid;
+use crate::base::limits::MAX_CELLS;
+use crate::geom::grid::Grid;
 use crate::{Error, Result};
-
-/// Most cells a solid may hold (2 GiB of labels): loaders and resampling refuse more
-/// before allocating.
-pub const MAX_CELLS: u64 = 1 << 30;
 
 /// A dense grid of labels: cell `(i, j, k)` covers
 /// `origin + voxel_size * [i, i+1] x [j, j+1] x [k, k+1]` and holds `labels[(k * dims[1] +

@@ -29,7 +29,7 @@ use std::path::Path;
 
 use crate::geom::directions::{radius_for, sphere_count};
 use crate::transport::solver::{Balance, SolveOptions, SolverState};
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
 use crate::{Error, Result};
 
 const MAGIC: &[u8; 8] = b"VOXRADCK";
@@ -139,7 +139,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
 /// Save `state` of the solve with `fingerprint` at `path`, atomically: a run killed while
 /// writing leaves the previous checkpoint intact.
 pub fn write(path: &Path, fingerprint: &Fingerprint, state: &SolverState) -> Result<()> {
-    crate::output::io::write_atomic(path, |w| encode(w, fingerprint, state))
+    crate::base::files::write_atomic(path, |w| encode(w, fingerprint, state))
 }
 
 /// Load the checkpoint at `path` to resume the solve with `expected` fingerprint and
@@ -581,7 +581,7 @@ mod tests {
     }
 
     fn empty_scene() -> VoxelScene {
-        let grid = crate::voxels::voxelize::Grid {
+        let grid = crate::geom::grid::Grid {
             origin: glam::DVec3::ZERO,
             voxel_size: 1.0,
             dims: [1, 1, 1],

@@ -32,13 +32,10 @@ use rayon::prelude::*;
 
 use crate::geom::bvh::Bvh;
 use crate::transport::solver::{NONE, Prepared};
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
 
-/// Shadow rays per receiving side.
-pub const DEFAULT_SAMPLES: u32 = 64;
-
-/// The most shadow rays per side a solve accepts.
-pub const MAX_SAMPLES: u32 = 65_536;
+/// Shadow rays per receiving side when none are asked for (`--shadow-rays`).
+pub const DEFAULT_SHADOW_RAYS: u32 = 64;
 
 /// Memory a solve holds per scene triangle for exact shadow rays, bytes: the voxel scene's
 /// copy of the triangles, their copy in grid units, the hierarchy over them and its
@@ -289,7 +286,7 @@ fn visible(
     let (own, theirs) = (prep.plane[from], prep.plane[to]);
     // The last voxel passed: the ray goes on through the receiver's smooth surface while
     // each voxel it meets neighbours the one before and turns its normal by little, as a
-    // line does (see `crate::transport::solver::smooth_link`).
+    // line does (see `crate::voxels::smooth_surface::smooth_link`).
     let mut previous = from;
     // The start cell is the receiver's own (or its surface point's neighbour): skipped.
     loop {
@@ -324,7 +321,7 @@ fn visible(
         }
         let (a, b) = (prep.pos[previous], prep.pos[j]);
         let neighbours = (0..3).all(|k| a[k].abs_diff(b[k]) <= 1);
-        let alike = crate::transport::solver::smooth_alike(
+        let alike = crate::voxels::smooth_surface::smooth_alike(
             (prep.smooth[previous], prep.normal[previous]),
             (prep.smooth[j], prep.normal[j]),
         );
@@ -358,7 +355,7 @@ impl Blockers {
         let in_grid: Vec<_> = scene
             .occluders
             .iter()
-            .map(|t| crate::scene::Triangle {
+            .map(|t| crate::geom::triangle::Triangle {
                 vertices: t.vertices.map(|v| grid.to_grid(v)),
                 ..*t
             })
@@ -492,7 +489,7 @@ pub(crate) struct ExactDirect {
     lights: Lights,
     /// The scene's triangles in grid units.
     bvh: Bvh,
-    grid: crate::voxels::voxelize::Grid,
+    grid: crate::geom::grid::Grid,
 }
 
 impl ExactDirect {

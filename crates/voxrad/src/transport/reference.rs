@@ -15,7 +15,7 @@ use crate::transport::solver::{
     Mode, PassSums, Prepared, Solution, SolveHooks, SolveOptions, check_options, direct_light,
     iterate, lit_sides, sun_line, uses_direct,
 };
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
 
 /// Solve by walking every line from every voxel.
 pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Solution> {

@@ -28,9 +28,11 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::geom::directions::{DirectionSet, MAX_DIRECTIONS};
+use crate::base::limits::{MAX_BOUNCES, MAX_DIRECTIONS, MAX_SHADOW_RAYS};
+use crate::geom::directions::DirectionSet;
 use crate::transport::sweep::LineSweep;
-use crate::voxels::voxelize::VoxelScene;
+use crate::voxels::model::VoxelScene;
+use crate::voxels::smooth_surface::smooth_link;
 use crate::{Error, Result};
 
 /// Solver parameters.
@@ -79,7 +81,7 @@ impl SolveOptions {
             tolerance: None,
             remainder: false,
             scheme: Scheme::Plain,
-            shadow_rays: crate::transport::direct_light::DEFAULT_SAMPLES,
+            shadow_rays: crate::transport::direct_light::DEFAULT_SHADOW_RAYS,
         }
     }
 }
@@ -218,28 +220,6 @@ impl Progress for NoProgress {
 /// Marks "no voxel" in line tables.
 pub(crate) const NONE: u32 = u32::MAX;
 
-/// Consecutive voxels of a line, each `(smooth surface, slice, normal)`, that lie on one
-/// curved smooth surface: in neighbouring slices (no gap between them) with normals within
-/// 30 degrees. The line passes through such a run as through a plane's voxels. A link is
-/// between neighbours only, so a line that leaves the surface's shell and meets it again
-/// (the far wall of a bowl) is stopped; a line that crosses into the body meets a backing
-/// voxel or a normal turned away (the other face of a thin part), which stop it too.
-#[inline]
-pub(crate) fn smooth_link(a: (u32, u32, Vec3), b: (u32, u32, Vec3)) -> bool {
-    a.1.abs_diff(b.1) == 1 && smooth_alike((a.0, a.2), (b.0, b.2))
-}
-
-/// Whether two voxels, each `(smooth surface, normal)`, lie on one curved smooth surface
-/// with normals within 30 degrees: what makes neighbours linked, for the lines, the
-/// shadow rays that walk the grid and the backings' proxies.
-#[inline]
-pub(crate) fn smooth_alike(a: (u32, Vec3), b: (u32, Vec3)) -> bool {
-    a.0 == b.0 && a.0 != NONE && a.1.dot(b.1) >= SMOOTH_LINK_COS
-}
-
-/// Cosine of the largest turn of the normal between linked neighbours (30 degrees).
-const SMOOTH_LINK_COS: f32 = 0.866;
-
 /// The per-voxel data both solvers read, laid out for the sweep.
 pub(crate) struct Prepared {
     pub pos: Vec<[u32; 3]>,
@@ -263,7 +243,7 @@ pub(crate) struct Prepared {
     pub inv_hemisphere: Vec<f32>,
     /// Per voxel: index into `edge_surfaces`, or `NONE` for a voxel on one plane.
     pub edge: Vec<u32>,
-    pub edge_surfaces: Vec<Vec<crate::voxels::voxelize::EdgeSurface>>,
+    pub edge_surfaces: Vec<Vec<crate::voxels::model::EdgeSurface>>,
     /// Per edge index: the convex edge's outline, for lines that pass it.
     pub silhouettes: Vec<Option<Silhouette>>,
     /// Per side: the area it receives on (a black back receives on the front's area), with
@@ -651,7 +631,7 @@ impl Silhouette {
 
     /// The outline of an edge voxel's two surfaces, when the voxeliser found them convex
     /// and each has a voxel to show.
-    fn new(surfaces: &[crate::voxels::voxelize::EdgeSurface]) -> Option<Silhouette> {
+    fn new(surfaces: &[crate::voxels::model::EdgeSurface]) -> Option<Silhouette> {
         let [a, b] = surfaces else {
             return None;
         };
@@ -794,13 +774,11 @@ pub(crate) fn flux(areas: &[f32], b: &[[f32; 3]]) -> [f64; 3] {
 /// Validate direction, bounce and shadow-ray counts.
 pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
     if options.scheme == Scheme::Direct
-        && (options.shadow_rays == 0
-            || options.shadow_rays > crate::transport::direct_light::MAX_SAMPLES)
+        && (options.shadow_rays == 0 || options.shadow_rays > MAX_SHADOW_RAYS)
     {
         return Err(Error::input(format!(
             "shadow rays: must be in 1..={}, got {}",
-            crate::transport::direct_light::MAX_SAMPLES,
-            options.shadow_rays
+            MAX_SHADOW_RAYS, options.shadow_rays
         )));
     }
     if options.directions == 0 || options.directions > MAX_DIRECTIONS {
@@ -809,11 +787,10 @@ pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
             options.directions
         )));
     }
-    if options.bounces > crate::scene::MAX_BOUNCES {
+    if options.bounces > MAX_BOUNCES {
         return Err(Error::input(format!(
             "bounces: must be at most {}, got {}",
-            crate::scene::MAX_BOUNCES,
-            options.bounces
+            MAX_BOUNCES, options.bounces
         )));
     }
     Ok(())
@@ -1108,7 +1085,7 @@ pub(crate) fn lit_sides(
 /// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
 /// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
-    let scene = std::mem::size_of::<crate::voxels::voxelize::Voxel>() as u64 + 16;
+    let scene = std::mem::size_of::<crate::voxels::model::Voxel>() as u64 + 16;
     // pos, normal, plane, smooth, two_sided, surface, proxy, coverage, side_height,
     // inv_hemisphere, edge, area, and the direct scheme's irradiance.
     let prepared = 12 + 12 + 4 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8 + 24;
@@ -1512,7 +1489,7 @@ fn add_into(acc: &mut [[f32; 3]], x: &[[f32; 3]]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::voxels::voxelize::EdgeSurface;
+    use crate::voxels::model::EdgeSurface;
     use glam::DVec3;
 
     /// The top edge of a box in a voxel `[0, 1]^2` (z along the edge): the body is

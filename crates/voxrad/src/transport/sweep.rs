@@ -49,7 +49,7 @@ const BLOCK_ROWS: i64 = 4;
 impl<'d> LineSweep<'d> {
     /// The sweep of `prep`'s voxels on a grid of `dims`. Its parallel blocks rely on the
     /// voxels being sorted by position inside the grid and on 16-bit coordinates; a
-    /// [`VoxelScene`](crate::voxels::voxelize::VoxelScene) is made so, but its fields are public,
+    /// [`VoxelScene`](crate::voxels::model::VoxelScene) is made so, but its fields are public,
     /// so this is checked (O(N)) rather than assumed.
     pub fn new(
         prep: &Prepared,
@@ -563,12 +563,12 @@ impl PairSweep<'_> {
     }
 
     /// Whether record `r`, met next on a line, continues the run of the line's last voxel
-    /// `last` on one curved smooth surface (see [`crate::transport::solver::smooth_link`]).
+    /// `last` on one curved smooth surface (see [`crate::voxels::smooth_surface::smooth_link`]).
     #[inline]
     fn smooth_linked(&self, last: u32, r: &Record) -> bool {
         let q = &self.records[last as usize];
         let d = self.frame.d;
-        crate::transport::solver::smooth_link(
+        crate::voxels::smooth_surface::smooth_link(
             (q.smooth, q.pos[d] as u32, q.normal),
             (r.smooth, r.pos[d] as u32, r.normal),
         )

@@ -33,7 +33,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::scene::solid::Solid;
-use crate::voxels::voxelize::{NO_MATERIAL, SurfaceVoxel, Voxel};
+use crate::voxels::model::{NO_MATERIAL, SurfaceVoxel, Voxel};
 
 /// Radius, in voxels, of the ball the normal and the height are estimated over: large
 /// enough to average a staircase out, small against the features of real models.
@@ -206,7 +206,7 @@ fn estimate(
                 },
                 height: -0.5,
                 back_height: -0.5,
-                smooth: crate::voxels::voxelize::NO_SURFACE,
+                smooth: crate::voxels::model::NO_SURFACE,
             },
             plane_key: (code, true, (offset * 2.0).round() as i64),
         };
@@ -285,7 +285,7 @@ fn estimate(
             },
             height: height as f32,
             back_height: -height as f32,
-            smooth: crate::voxels::voxelize::NO_SURFACE,
+            smooth: crate::voxels::model::NO_SURFACE,
         },
         plane_key: (code, false, (offset * 2.0).round() as i64),
     }
@@ -472,12 +472,12 @@ mod tests {
         assert_ne!(top[0].voxel.plane, wall[0].voxel.plane);
 
         // As a voxel scene: heights and sides as estimated, and nothing proxied.
-        let grid = crate::voxels::voxelize::Grid {
+        let grid = crate::geom::grid::Grid {
             origin: DVec3::splat(-1.0),
             voxel_size: 0.5,
             dims: [16; 3],
         };
-        let vs = crate::voxels::voxelize::VoxelScene::from_surface(grid, v.clone(), Vec::new());
+        let vs = crate::voxels::model::VoxelScene::from_surface(grid, v.clone(), Vec::new());
         assert_eq!(vs.voxels.len(), v.len());
         for (i, x) in vs.voxels.iter().enumerate() {
             let e = v.iter().find(|e| e.voxel.pos == x.pos).unwrap();

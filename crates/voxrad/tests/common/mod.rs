@@ -4,7 +4,8 @@
 use glam::DVec3;
 use voxrad::scene::Scene;
 use voxrad::transport::solver::{NoProgress, Solution, SolveOptions, solve};
-use voxrad::voxels::voxelize::{VoxelScene, voxelize};
+use voxrad::voxels::model::VoxelScene;
+use voxrad::voxels::voxelize::voxelize;
 
 pub fn run(
     scene: &Scene,

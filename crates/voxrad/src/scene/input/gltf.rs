@@ -19,7 +19,7 @@
 //! Refused: external URIs that are absolute or resolve outside the glTF file's own
 //! folder (after `..` and symlinks), buffers shorter than their `byteLength`,
 //! accessors outside their views, sparse accessors, indices past the vertex count,
-//! non-finite positions, images over [`MAX_IMAGE_SIDE`] a side or
+//! non-finite positions, images over [`MAX_TEXTURE_SIDE`] a side or
 //! [`MAX_IMAGE_BYTES`] decoded, node hierarchies deeper than [`MAX_DEPTH`] (cycles)
 //! or with more than [`MAX_INSTANCES`] node instances.
 
@@ -43,7 +43,7 @@ pub const MAX_INSTANCES: usize = 100_000;
 /// Most triangles one glTF file may expand to.
 pub const MAX_TRIANGLES: usize = 50_000_000;
 /// Largest texture side, in pixels.
-pub const MAX_IMAGE_SIDE: u32 = 16384;
+pub const MAX_TEXTURE_SIDE: u32 = 16384;
 /// Largest decoded size of one texture and of all of them, in bytes.
 pub const MAX_IMAGE_BYTES: u64 = 512 << 20;
 /// Largest external buffer file read (image files: [`MAX_IMAGE_BYTES`]).
@@ -129,7 +129,7 @@ impl<'a> Reader<'a> {
             buffers: Vec::new(),
             textures: HashMap::new(),
             texture_bytes: 0,
-            srgb: super::srgb_table(),
+            srgb: crate::base::colour::srgb_to_linear_table(),
             out: MeshData::default(),
             palette: Palette::default(),
         };
@@ -492,8 +492,8 @@ impl<'a> Reader<'a> {
                     }
                 };
                 let b = avg(&base);
-                let refl = super::quantise(std::array::from_fn(|k| factor[k] * b[k]));
-                let e = super::quantise(avg(&emissive));
+                let refl = crate::base::colour::to_8bit(std::array::from_fn(|k| factor[k] * b[k]));
+                let e = crate::base::colour::to_8bit(avg(&emissive));
                 let emission: [f32; 3] = std::array::from_fn(|k| {
                     (std::f64::consts::PI * radiance[k] * f64::from(e[k]) / 255.0) as f32
                 });
@@ -569,8 +569,8 @@ impl<'a> Reader<'a> {
             gltf::image::Source::Uri { uri, .. } => self.fetch(uri, MAX_IMAGE_BYTES, &what)?,
         };
         let mut limits = image::Limits::default();
-        limits.max_image_width = Some(MAX_IMAGE_SIDE);
-        limits.max_image_height = Some(MAX_IMAGE_SIDE);
+        limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+        limits.max_image_height = Some(MAX_TEXTURE_SIDE);
         limits.max_alloc = Some(MAX_IMAGE_BYTES.saturating_sub(self.texture_bytes));
         let mut decoder = image::ImageReader::new(std::io::Cursor::new(bytes))
             .with_guessed_format()

@@ -61,21 +61,9 @@ pub struct MeshData {
     pub no_material: Option<String>,
 }
 
-/// A one-line input error `name: msg`.
-/// A one-line input error `name: msg`. Messages may quote the file's own bytes (a bad
-/// header line): control characters are escaped, so a hostile file cannot put terminal
-/// escapes or line breaks on the user's screen.
+/// A one-line input error `name: msg` (see [`Error::input`]).
 pub(crate) fn input_error(name: &str, msg: impl std::fmt::Display) -> Error {
-    let text = format!("{name}: {msg}");
-    let mut line = String::with_capacity(text.len());
-    for c in text.chars() {
-        match c {
-            '\n' | '\r' => line.push(' '),
-            c if c.is_control() => line.extend(c.escape_default()),
-            c => line.push(c),
-        }
-    }
-    Error::input(line)
+    Error::input(format!("{name}: {msg}"))
 }
 
 #[cfg(test)]
@@ -94,29 +82,6 @@ mod tests {
         .unwrap_err();
         assert!(!e.to_string().chars().any(char::is_control), "{e:?}");
     }
-}
-
-/// The sRGB transfer function, undone: an 8-bit sRGB value to linear [0, 1].
-pub fn srgb_to_linear(v: u8) -> f32 {
-    let c = f32::from(v) / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// A table of [`srgb_to_linear`] for every byte value.
-pub(crate) fn srgb_table() -> [f32; 256] {
-    std::array::from_fn(|i| srgb_to_linear(i as u8))
-}
-
-/// Rounds a linear colour to 8 bits a channel (after clamping to [0, 1]).
-pub(crate) fn quantise(c: [f32; 3]) -> [u8; 3] {
-    c.map(|x| {
-        let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
-        (x * 255.0).round() as u8
-    })
 }
 
 /// A reflectance from a quantised colour, capped at [`MAX_REFLECTANCE`].
@@ -151,7 +116,7 @@ pub(crate) fn check_vertex(
     what: impl std::fmt::Display,
     p: DVec3,
 ) -> crate::Result<()> {
-    crate::scene::check_point(p).map_err(|e| input_error(name, format!("{what} {e}")))
+    crate::base::check::check_point(p).map_err(|e| input_error(name, format!("{what} {e}")))
 }
 
 /// The last path component of `name`, for naming made-up materials.

@@ -15,7 +15,7 @@ use std::path::Path;
 use glam::DVec3;
 
 use super::{MeshData, MeshMaterial, MeshTriangle, input_error};
-use crate::scene::{check_point, to_rgb};
+use crate::base::check::{check_point, to_rgb};
 use crate::{Error, Result};
 
 /// What to do with the MTL files an OBJ names.

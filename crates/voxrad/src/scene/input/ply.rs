@@ -74,7 +74,7 @@ impl PropertyAccess for Vertex {
             _ => return PropertyAccessResult::Ignored,
         };
         self.rgb[channel] = match property {
-            Property::UChar(v) => Some(super::srgb_to_linear(v)),
+            Property::UChar(v) => Some(crate::base::colour::srgb_to_linear(v)),
             Property::Float(v) => Some(v),
             Property::Double(v) => Some(v as f32),
             // Other colour encodings are not read.
@@ -304,7 +304,7 @@ fn parse_inner(bytes: &[u8], name: &str) -> Result<MeshData> {
                 }
             }
             let avg = sum.map(|s| (s / idx.len() as f64) as f32);
-            let q = super::quantise(avg);
+            let q = crate::base::colour::to_8bit(avg);
             Some(palette.get(q, || MeshMaterial {
                 name: format!("{label}#{:02x}{:02x}{:02x}", q[0], q[1], q[2]),
                 reflectance: super::reflectance_of(q),

@@ -11,7 +11,7 @@
 //! are checked against [`MAX_CELLS`] before anything is allocated, so a lying header
 //! costs nothing.
 
-use crate::scene::solid::MAX_CELLS;
+use crate::base::limits::MAX_CELLS;
 use crate::{Error, Result};
 
 /// Element type of a volume's labels.

@@ -28,7 +28,7 @@ use std::collections::HashMap;
 
 use dot_vox::{DotVoxData, SceneNode};
 
-use crate::scene::solid::MAX_CELLS;
+use crate::base::limits::MAX_CELLS;
 use crate::{Error, Result};
 
 /// Largest model side the format allows.
@@ -417,14 +417,4 @@ pub fn parse(bytes: &[u8], name: &str) -> Result<VoxVolume> {
         colours,
         emission,
     })
-}
-
-/// sRGB (8 bits) to linear.
-pub fn srgb_to_linear(c: u8) -> f32 {
-    let c = c as f32 / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
 }

@@ -1,0 +1,106 @@
+//! Run statistics as JSON (`--stats`): sizes, timings, memory and the flux per bounce,
+//! so that runs can be compared and regressions in time or memory caught by scripts.
+
+use std::path::Path;
+
+use crate::base::error::{Error, Result};
+use crate::base::files::write_atomic;
+
+/// Wall-clock seconds of each phase of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Seconds {
+    pub voxelize: f64,
+    pub solve: f64,
+    pub total: f64,
+}
+
+/// What a run did and what it cost, written as JSON by `--stats` so runs can be compared
+/// and regressions in time or memory caught by scripts.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Stats {
+    /// Surface voxels.
+    pub voxels: usize,
+    /// Sphere directions used by the solver.
+    pub directions: usize,
+    /// Shadow rays per side towards small emitters (`--directions-scheme direct`); 0 when
+    /// the directions carried all the light.
+    pub shadow_rays: u32,
+    /// Bounces computed.
+    pub bounces: u32,
+    /// Voxels along the longest side of the scene bounds.
+    pub resolution: u32,
+    /// Edge of one voxel, scene units.
+    pub voxel_size: f64,
+    pub seconds: Seconds,
+    /// Peak resident set size of the process ([`peak_rss_bytes`]).
+    pub peak_rss_bytes: u64,
+    /// The memory the run was estimated to need beforehand
+    /// ([`estimated_solve_bytes`](crate::transport::solver::estimated_solve_bytes) and the image).
+    pub estimated_bytes: u64,
+    /// Total power leaving all surfaces after each bounce (index 0 is emission).
+    pub bounce_flux: Vec<[f64; 3]>,
+    /// Per bounce from the first, the relative change of each channel's flux, which is
+    /// also the relative L1 residual ([`Solution::bounce_residuals`](crate::transport::solver::Solution::bounce_residuals)).
+    pub bounce_residual: Vec<[f64; 3]>,
+    /// The estimate of the bounces not computed, with `--remainder`.
+    pub remainder: Option<crate::transport::solver::Remainder>,
+    /// Power from emitters, from outside (sky, sun), absorbed, and escaping.
+    pub power: Option<crate::transport::solver::PowerBalance>,
+    /// The scale of a false-colour render (`render --false-color`), absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub false_colour: Option<FalseColourScale>,
+}
+
+/// The irradiance range a false-colour image's colour map spans, W/m².
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct FalseColourScale {
+    pub min: f32,
+    pub max: f32,
+    /// `"linear"` or `"log"`.
+    pub scale: &'static str,
+}
+
+/// Write `stats` as pretty-printed JSON.
+pub fn write_stats(path: &Path, stats: &Stats) -> Result<()> {
+    let json = serde_json::to_vec_pretty(stats)
+        .map_err(|e| Error::Other(format!("{}: JSON encoding failed: {e}", path.display())))?;
+    write_atomic(path, |w| {
+        w.write_all(&json)?;
+        w.write_all(b"\n")
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_json() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("stats.json");
+        let stats = Stats {
+            voxels: 3,
+            bounce_flux: vec![[1.0, 2.0, 3.0]],
+            ..Stats::default()
+        };
+        write_stats(&path, &stats).unwrap();
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        for key in [
+            "voxels",
+            "directions",
+            "bounces",
+            "resolution",
+            "voxel_size",
+            "peak_rss_bytes",
+            "estimated_bytes",
+            "bounce_flux",
+        ] {
+            assert!(json.get(key).is_some(), "missing {key}");
+        }
+        for key in ["voxelize", "solve", "total"] {
+            assert!(json["seconds"].get(key).is_some(), "missing seconds.{key}");
+        }
+        assert_eq!(json["bounce_flux"][0][2], 3.0);
+    }
+}
