@@ -15,7 +15,8 @@ use anyhow::{Context as _, bail};
 use clap::Args;
 use serde_json::{Value, json};
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{NoProgress, SolveOptions};
+use voxrad::transport::options::SolveOptions;
+use voxrad::transport::progress::NoProgress;
 
 /// The seed paper's run (2005): 2e6 voxels, 15 000 directions, 6 bounces in 27 hours.
 const SEED_VOXELS: f64 = 2e6;
@@ -102,7 +103,7 @@ pub fn run_row(args: &RowArgs) -> anyhow::Result<()> {
         let solution = if args.reference {
             voxrad::transport::reference::solve_reference(&voxels, &options)?
         } else {
-            voxrad::transport::solver::solve(&voxels, &options, &NoProgress)?
+            voxrad::transport::solve::solve(&voxels, &options, &NoProgress)?
         };
         Ok((voxels, voxelize, solution, t.elapsed().as_secs_f64()))
     })?;

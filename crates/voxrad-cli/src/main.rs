@@ -21,9 +21,11 @@ use voxrad::output::render::RenderOptions;
 use voxrad::output::smooth::{ImageOptions, Look};
 use voxrad::output::stats::{Seconds, Stats};
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{
-    NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState,
-};
+use voxrad::transport::hooks::SolveHooks;
+use voxrad::transport::options::{Scheme, SolveOptions};
+use voxrad::transport::progress::{NoProgress, Progress};
+use voxrad::transport::solution::Solution;
+use voxrad::transport::state::SolverState;
 use voxrad::voxels::model::VoxelScene;
 
 use crate::progress::Bar;
@@ -74,7 +76,7 @@ struct Common {
     directions_scheme: DirectionsScheme,
     /// With `--directions-scheme direct`: shadow rays from each voxel side towards the
     /// emitters (more: less noise in soft shadows, cost linear in it).
-    #[arg(long, value_name = "N", default_value_t = voxrad::transport::direct_light::DEFAULT_SHADOW_RAYS,
+    #[arg(long, value_name = "N", default_value_t = voxrad::transport::options::DEFAULT_SHADOW_RAYS,
           value_parser = clap::value_parser!(u32).range(1..=voxrad::base::limits::MAX_SHADOW_RAYS as i64))]
     shadow_rays: u32,
     /// Worker threads [default: all cores].
@@ -652,7 +654,7 @@ fn solve_scene(
     let grid = voxrad::voxels::grid::scene_grid(&scene, settings.resolution)?;
     let extra = extra_bytes(&scene)?;
     let needed = |voxels: u64, dims| {
-        voxrad::transport::solver::estimated_solve_bytes(voxels, dims, settings.directions, threads)
+        voxrad::transport::memory::estimated_solve_bytes(voxels, dims, settings.directions, threads)
             .saturating_add(extra)
             .saturating_add(
                 (scene.triangles.len() as u64)
@@ -724,7 +726,7 @@ fn solve_scene(
         Some(bar) => bar,
         None => &NoProgress,
     };
-    let solution = voxrad::transport::solver::solve_with(&voxels, &options, progress, hooks);
+    let solution = voxrad::transport::solve::solve_with(&voxels, &options, progress, hooks);
     if let Some(bar) = &bar {
         bar.finish();
     }

@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use voxrad::transport::solver::Progress;
+use voxrad::transport::progress::Progress;
 
 /// Work shorter than this shows no bar: a flash of a bar is noise.
 const SHOW_AFTER: Duration = Duration::from_secs(1);

@@ -816,7 +816,7 @@ fn directions_scheme_and_shadow_rays() {
     };
     assert_eq!(
         shot(&[]),
-        voxrad::transport::direct_light::DEFAULT_SHADOW_RAYS as u64
+        voxrad::transport::options::DEFAULT_SHADOW_RAYS as u64
     );
     assert_eq!(shot(&["--shadow-rays", "16"]), 16);
     assert_eq!(shot(&["--directions-scheme", "plain"]), 0);

@@ -9,7 +9,9 @@
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use voxrad::geom::directions::DirectionSet;
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{NoProgress, SolveOptions, solve};
+use voxrad::transport::options::SolveOptions;
+use voxrad::transport::progress::NoProgress;
+use voxrad::transport::solve::solve;
 use voxrad::voxels::model::VoxelScene;
 use voxrad::voxels::voxelize::voxelize;
 

@@ -13,7 +13,10 @@
 use std::time::Instant;
 
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
+use voxrad::transport::options::{Scheme, SolveOptions};
+use voxrad::transport::progress::NoProgress;
+use voxrad::transport::solution::Solution;
+use voxrad::transport::solve::solve;
 use voxrad::voxels::model::VoxelScene;
 use voxrad::voxels::voxelize::voxelize;
 
@@ -49,7 +52,7 @@ fn main() {
         let (direct, td) = run(
             Scheme::Direct,
             d,
-            voxrad::transport::direct_light::DEFAULT_SHADOW_RAYS,
+            voxrad::transport::options::DEFAULT_SHADOW_RAYS,
         );
         let (rp, pp) = error(&voxels, &plain, &reference);
         let (rd, pd) = error(&voxels, &direct, &reference);

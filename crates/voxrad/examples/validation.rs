@@ -9,8 +9,10 @@ use common::*;
 use glam::DVec3;
 use voxrad::geom::directions::DirectionSet;
 use voxrad::scene::Scene;
+use voxrad::transport::options::SolveOptions;
+use voxrad::transport::progress::NoProgress;
 use voxrad::transport::reference::solve_reference;
-use voxrad::transport::solver::{NoProgress, SolveOptions, solve};
+use voxrad::transport::solve::solve;
 use voxrad::voxels::voxelize::voxelize;
 
 fn main() {

@@ -6,7 +6,8 @@ mod common;
 use common::{add_closed_cube, add_icosphere};
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{Scheme, Solution, SolveOptions};
+use voxrad::transport::options::{Scheme, SolveOptions};
+use voxrad::transport::solution::Solution;
 use voxrad::voxels::model::VoxelScene;
 
 const RESOLUTION: u32 = 64;

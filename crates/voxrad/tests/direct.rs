@@ -6,7 +6,10 @@ mod common;
 use common::*;
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
+use voxrad::transport::options::{Scheme, SolveOptions};
+use voxrad::transport::progress::NoProgress;
+use voxrad::transport::solution::Solution;
+use voxrad::transport::solve::solve;
 use voxrad::voxels::model::VoxelScene;
 use voxrad::voxels::voxelize::voxelize;
 
@@ -112,7 +115,7 @@ fn the_scheme_is_used_only_for_small_emitters() {
     let (_, sol) = run_with(&scene, 32, direct(200, 1));
     assert_eq!(
         sol.shadow_rays,
-        voxrad::transport::direct_light::DEFAULT_SHADOW_RAYS
+        voxrad::transport::options::DEFAULT_SHADOW_RAYS
     );
     // Every wall of a furnace emits: the lines carry it, and it stays exact.
     let (vs, sol) = run_with(&furnace(1.0, 0.5), 12, direct(300, 3));
@@ -244,10 +247,10 @@ fn direct_light_does_not_depend_on_the_thread_count() {
             .build()
             .unwrap()
             .install(|| {
-                voxrad::transport::solver::solve(
+                voxrad::transport::solve::solve(
                     &vs,
                     &direct(200, 2),
-                    &voxrad::transport::solver::NoProgress,
+                    &voxrad::transport::progress::NoProgress,
                 )
                 .unwrap()
             })

@@ -6,8 +6,11 @@ mod common;
 use glam::DVec3;
 use proptest::prelude::*;
 use voxrad::scene::{Scene, Sky, Sun};
+use voxrad::transport::options::{Scheme, SolveOptions};
+use voxrad::transport::progress::NoProgress;
 use voxrad::transport::reference::solve_reference;
-use voxrad::transport::solver::{NoProgress, Scheme, Solution, SolveOptions, solve};
+use voxrad::transport::solution::Solution;
+use voxrad::transport::solve::solve;
 use voxrad::voxels::model::VoxelScene;
 use voxrad::voxels::voxelize::voxelize;
 

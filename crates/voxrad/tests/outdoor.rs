@@ -29,7 +29,7 @@ fn floor() -> (Scene, u32) {
 /// Irradiance (channel `c`) of the up-facing side of the voxel nearest `p`.
 fn irradiance_at(
     vs: &VoxelScene,
-    sol: &voxrad::transport::solver::Solution,
+    sol: &voxrad::transport::solution::Solution,
     p: DVec3,
     c: usize,
 ) -> f32 {

@@ -1,7 +1,9 @@
 //! Output files through the public API, on real voxelised scenes.
 
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{NoProgress, SolveOptions, solve};
+use voxrad::transport::options::SolveOptions;
+use voxrad::transport::progress::NoProgress;
+use voxrad::transport::solve::solve;
 use voxrad::voxels::voxelize::voxelize;
 
 #[test]

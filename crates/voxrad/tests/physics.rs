@@ -444,12 +444,12 @@ fn tolerance_stops_when_the_flux_settles() {
     // rho^k (1 - rho) / (1 - rho^(k+1)): 0.0114 at k = 7, 0.0068 at k = 8 for rho = 0.6.
     let scene = furnace(1.0, 0.6);
     let vs = voxrad::voxels::voxelize::voxelize(&scene, 10).unwrap();
-    let options = voxrad::transport::solver::SolveOptions {
+    let options = voxrad::transport::options::SolveOptions {
         tolerance: Some(1e-2),
-        ..voxrad::transport::solver::SolveOptions::new(300, 100)
+        ..voxrad::transport::options::SolveOptions::new(300, 100)
     };
     let sol =
-        voxrad::transport::solver::solve(&vs, &options, &voxrad::transport::solver::NoProgress)
+        voxrad::transport::solve::solve(&vs, &options, &voxrad::transport::progress::NoProgress)
             .unwrap();
     assert_eq!(sol.bounces, 8, "{:?}", sol.bounce_residuals());
     let residuals = sol.bounce_residuals();
@@ -476,12 +476,12 @@ fn remainder_completes_the_geometric_series() {
     let (e, rho) = (1.0f32, 0.6f32);
     let scene = furnace(e, rho);
     let vs = voxrad::voxels::voxelize::voxelize(&scene, 10).unwrap();
-    let options = voxrad::transport::solver::SolveOptions {
+    let options = voxrad::transport::options::SolveOptions {
         remainder: true,
-        ..voxrad::transport::solver::SolveOptions::new(300, 4)
+        ..voxrad::transport::options::SolveOptions::new(300, 4)
     };
     let sol =
-        voxrad::transport::solver::solve(&vs, &options, &voxrad::transport::solver::NoProgress)
+        voxrad::transport::solve::solve(&vs, &options, &voxrad::transport::progress::NoProgress)
             .unwrap();
     let converged = e as f64 / (1.0 - rho as f64);
     let truncated = e as f64 * (1.0 - (rho as f64).powi(5)) / (1.0 - rho as f64);

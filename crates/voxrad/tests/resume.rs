@@ -5,10 +5,12 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use voxrad::scene::Scene;
 use voxrad::transport::checkpoint;
-use voxrad::transport::solver::{
-    NoProgress, Progress, Scheme, Solution, SolveHooks, SolveOptions, SolverState, solve,
-    solve_with,
-};
+use voxrad::transport::hooks::SolveHooks;
+use voxrad::transport::options::{Scheme, SolveOptions};
+use voxrad::transport::progress::{NoProgress, Progress};
+use voxrad::transport::solution::Solution;
+use voxrad::transport::solve::{solve, solve_with};
+use voxrad::transport::state::SolverState;
 use voxrad::voxels::model::VoxelScene;
 use voxrad::voxels::voxelize::voxelize;
 

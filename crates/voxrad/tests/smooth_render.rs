@@ -9,7 +9,7 @@ use glam::DVec3;
 use voxrad::output::render::{Image, RenderOptions, render};
 use voxrad::output::smooth::{Bvh, ImageOptions, Look, render_image};
 use voxrad::scene::Scene;
-use voxrad::transport::solver::Solution;
+use voxrad::transport::solution::Solution;
 use voxrad::voxels::model::VoxelScene;
 
 const SIDE: u32 = 160;

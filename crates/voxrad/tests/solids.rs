@@ -898,7 +898,7 @@ fn resampled_closed_room_leaks_nothing() {
 /// of `material` that carry area.
 fn radiosity_stats(
     vs: &voxrad::voxels::model::VoxelScene,
-    sol: &voxrad::transport::solver::Solution,
+    sol: &voxrad::transport::solution::Solution,
     material: u32,
 ) -> (f64, f64, f64) {
     let (mut sum, mut area, mut all) = (0.0, 0.0, Vec::new());

@@ -24,7 +24,7 @@ use glam::{DVec3, Vec3};
 use crate::base::files::write_atomic;
 use crate::output::display::Display;
 use crate::scene::Scene;
-use crate::transport::solver::Solution;
+use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 use crate::{Error, Result};
 
@@ -1147,7 +1147,9 @@ mod tests {
     use super::*;
     use crate::geom::grid::Grid;
     use crate::scene::Material;
-    use crate::transport::solver::{NoProgress, SolveOptions, solve};
+    use crate::transport::options::SolveOptions;
+    use crate::transport::progress::NoProgress;
+    use crate::transport::solve::solve;
     use crate::voxels::model::{NO_MATERIAL, Voxel};
 
     /// One-sided +y voxels at `positions`; voxel `k` has radiosity `(k, k, k)` on both sides.

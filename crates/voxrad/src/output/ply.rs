@@ -5,7 +5,7 @@ use std::path::Path;
 use crate::base::error::Result;
 use crate::base::files::write_atomic;
 use crate::output::display::Display;
-use crate::transport::solver::Solution;
+use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
 /// Bytes per vertex of a binary PLY from [`write_ply`]: 12 floats and 3 bytes.

@@ -27,7 +27,7 @@ use crate::geom::bvh::Bvh;
 use crate::output::smooth::{Look, direct_at, interpolated, reflected_only, surface_hit};
 use crate::scene::Scene;
 use crate::transport::direct_light::ExactDirect;
-use crate::transport::solver::Solution;
+use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 use crate::{Error, Result};
 
@@ -208,7 +208,9 @@ pub fn write_probe_values(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::transport::solver::{NoProgress, Scheme, SolveOptions, solve};
+    use crate::transport::options::{Scheme, SolveOptions};
+    use crate::transport::progress::NoProgress;
+    use crate::transport::solve::solve;
     use crate::voxels::voxelize::voxelize;
 
     #[test]

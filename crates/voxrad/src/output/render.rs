@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 pub use crate::output::display::{Display, ToneCurve};
 use crate::scene::Camera;
-use crate::transport::solver::Solution;
+use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
 /// A linear-radiance RGB image, row-major from the top row.

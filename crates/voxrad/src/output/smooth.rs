@@ -23,7 +23,7 @@ use crate::output::export::surface_radiosity;
 use crate::output::render::{CameraBasis, Image, RenderOptions, shade};
 use crate::scene::{Camera, Scene};
 use crate::transport::direct_light::ExactDirect;
-use crate::transport::solver::Solution;
+use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
 /// How an image is reconstructed from the solution.
@@ -526,14 +526,14 @@ mod tests {
         scene.add_quad(quad(height, (l0, l1), false), lamp, false);
         scene.add_box(DVec3::new(0.6, 0.0, 0.0), DVec3::new(0.62, 1.0, 0.3), black);
         let voxels = voxelize(&scene, 32).unwrap();
-        let options = crate::transport::solver::SolveOptions {
-            scheme: crate::transport::solver::Scheme::Direct,
-            ..crate::transport::solver::SolveOptions::new(500, 1)
+        let options = crate::transport::options::SolveOptions {
+            scheme: crate::transport::options::Scheme::Direct,
+            ..crate::transport::options::SolveOptions::new(500, 1)
         };
-        let solution = crate::transport::solver::solve(
+        let solution = crate::transport::solve::solve(
             &voxels,
             &options,
-            &crate::transport::solver::NoProgress,
+            &crate::transport::progress::NoProgress,
         )
         .unwrap();
         assert!(solution.shadow_rays > 0 && !solution.direct.is_empty());

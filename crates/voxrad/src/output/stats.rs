@@ -35,17 +35,17 @@ pub struct Stats {
     /// Peak resident set size of the process ([`peak_rss_bytes`]).
     pub peak_rss_bytes: u64,
     /// The memory the run was estimated to need beforehand
-    /// ([`estimated_solve_bytes`](crate::transport::solver::estimated_solve_bytes) and the image).
+    /// ([`estimated_solve_bytes`](crate::transport::memory::estimated_solve_bytes) and the image).
     pub estimated_bytes: u64,
     /// Total power leaving all surfaces after each bounce (index 0 is emission).
     pub bounce_flux: Vec<[f64; 3]>,
     /// Per bounce from the first, the relative change of each channel's flux, which is
-    /// also the relative L1 residual ([`Solution::bounce_residuals`](crate::transport::solver::Solution::bounce_residuals)).
+    /// also the relative L1 residual ([`Solution::bounce_residuals`](crate::transport::solution::Solution::bounce_residuals)).
     pub bounce_residual: Vec<[f64; 3]>,
     /// The estimate of the bounces not computed, with `--remainder`.
-    pub remainder: Option<crate::transport::solver::Remainder>,
+    pub remainder: Option<crate::transport::solution::Remainder>,
     /// Power from emitters, from outside (sky, sun), absorbed, and escaping.
-    pub power: Option<crate::transport::solver::PowerBalance>,
+    pub power: Option<crate::transport::solution::PowerBalance>,
     /// The scale of a false-colour render (`render --false-color`), absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub false_colour: Option<FalseColourScale>,

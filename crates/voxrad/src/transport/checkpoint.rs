@@ -28,7 +28,8 @@ use std::io::{BufReader, Read, Write};
 use std::path::Path;
 
 use crate::geom::directions::{radius_for, sphere_count};
-use crate::transport::solver::{Balance, SolveOptions, SolverState};
+use crate::transport::options::SolveOptions;
+use crate::transport::state::{Balance, SolverState};
 use crate::voxels::model::VoxelScene;
 use crate::{Error, Result};
 
@@ -67,7 +68,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     h.u32(radius);
     h.u32(directions);
     h.bytes(&[options.conserve as u8, options.scheme as u8]);
-    if options.scheme == crate::transport::solver::Scheme::Direct {
+    if options.scheme == crate::transport::options::Scheme::Direct {
         // Exact shadow rays see the triangles themselves, finer than the voxels.
         h.u32(options.shadow_rays);
         h.u64(scene.occluders.len() as u64);

@@ -7,7 +7,7 @@
 //! sums the emitters' light with [`DEFAULT_SAMPLES`] shadow rays, stratified over the
 //! emitters' power in space-filling (Morton) order and jittered per side, so what error
 //! is left is fine noise rather than streaks. The lines then carry only reflected light,
-//! `B - E` (see [`crate::transport::solver::iterate`]).
+//! `B - E` (see [`crate::transport::iterate::iterate`]).
 //!
 //! Each emitting side is a small patch of area `A` seen at distance `r`; its form factor
 //! is the point-to-disc one, `A cos cos' / (pi r^2 + A)`, exact on axis and finite when
@@ -31,11 +31,14 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::geom::bvh::Bvh;
-use crate::transport::solver::{NONE, Prepared};
+use crate::transport::options::{Scheme, SolveOptions};
+use crate::transport::prepared::{NONE, Prepared};
 use crate::voxels::model::VoxelScene;
 
-/// Shadow rays per receiving side when none are asked for (`--shadow-rays`).
-pub const DEFAULT_SHADOW_RAYS: u32 = 64;
+/// Whether a solve with `options` gathers `prep`'s emitters by shadow rays.
+pub(crate) fn uses_direct(prep: &Prepared, options: &SolveOptions) -> bool {
+    options.bounces > 0 && options.scheme == Scheme::Direct && has_small_emitters(prep)
+}
 
 /// Memory a solve holds per scene triangle for exact shadow rays, bytes: the voxel scene's
 /// copy of the triangles, their copy in grid units, the hierarchy over them and its
@@ -497,7 +500,7 @@ impl ExactDirect {
     /// triangles (`solution.direct` holds each side's share); `None` otherwise.
     pub(crate) fn new(
         scene: &VoxelScene,
-        solution: &crate::transport::solver::Solution,
+        solution: &crate::transport::solution::Solution,
     ) -> Option<Self> {
         if scene.occluders.is_empty()
             || solution.direct.is_empty()

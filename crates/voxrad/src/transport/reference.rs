@@ -11,10 +11,15 @@ use rayon::prelude::*;
 use crate::Result;
 use crate::geom::directions::DirectionSet;
 use crate::geom::lines::LineFrame;
-use crate::transport::solver::{
-    Mode, PassSums, Prepared, Solution, SolveHooks, SolveOptions, check_options, direct_light,
-    iterate, lit_sides, sun_line, uses_direct,
-};
+use crate::transport::direct_light::uses_direct;
+use crate::transport::hooks::SolveHooks;
+use crate::transport::iterate::iterate;
+use crate::transport::options::{SolveOptions, check_options};
+use crate::transport::prepared::Prepared;
+use crate::transport::solution::Solution;
+use crate::transport::solve::direct_light;
+use crate::transport::sums::{Mode, PassSums};
+use crate::transport::sun::{lit_sides, sun_line};
 use crate::voxels::model::VoxelScene;
 
 /// Solve by walking every line from every voxel.

@@ -12,7 +12,8 @@ use rayon::prelude::*;
 use crate::geom::directions::{Direction, DirectionSet};
 use crate::geom::lines::LineFrame;
 use crate::geom::order::Orders;
-use crate::transport::solver::{Mode, NONE, PassSums, Prepared};
+use crate::transport::prepared::{NONE, Prepared};
+use crate::transport::sums::{Mode, PassSums};
 
 /// The fast solver's state across passes: slice orders, the compact voxel records, the
 /// shared line table, and the fallback workers of the scatter passes.
@@ -304,7 +305,7 @@ const EDGE: u16 = 4;
 /// On a convex edge: runs join it to its faces' voxels ([`Prepared::edge_linked`]), and
 /// lines may pass part of it and see what lies past ([`Shown::passing`]).
 ///
-/// [`Shown::passing`]: crate::transport::solver::Shown::passing
+/// [`Shown::passing`]: crate::transport::shown::Shown::passing
 const CONVEX: u16 = 8;
 
 /// Everything a gather reads about a voxel, in one cache line.

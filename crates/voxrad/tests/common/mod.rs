@@ -3,7 +3,10 @@
 
 use glam::DVec3;
 use voxrad::scene::Scene;
-use voxrad::transport::solver::{NoProgress, Solution, SolveOptions, solve};
+use voxrad::transport::options::SolveOptions;
+use voxrad::transport::progress::NoProgress;
+use voxrad::transport::solution::Solution;
+use voxrad::transport::solve::solve;
 use voxrad::voxels::model::VoxelScene;
 use voxrad::voxels::voxelize::voxelize;
 

@@ -1,0 +1,183 @@
+//! The Jacobi iterations: one pass over the directions a bounce, from B(0) = E or from a
+//! saved state, until the bounce count or the tolerance stops them.
+
+use crate::base::error::Result;
+use crate::transport::balance::{Pass, balance};
+use crate::transport::direct_light::uses_direct;
+use crate::transport::hooks::SolveHooks;
+use crate::transport::options::SolveOptions;
+use crate::transport::prepared::{Prepared, flux};
+use crate::transport::solution::{Remainder, Solution};
+use crate::transport::state::{Balance, SolverState};
+use crate::transport::sums::Mode;
+
+/// Balance, then run `bounces` Jacobi iterations with `pass`, from `hooks.resume` if given
+/// (already checked against the scene's size), calling `hooks.on_state` after each step.
+pub(crate) fn iterate(
+    prep: &Prepared,
+    options: &SolveOptions,
+    directions: usize,
+    pass: &mut Pass,
+    hooks: SolveHooks,
+) -> Result<Solution> {
+    let mut on_state = hooks.on_state;
+    let mut report = |state: &SolverState| match on_state.as_mut() {
+        Some(f) => f(state),
+        None => Ok(()),
+    };
+    let mut state = match hooks.resume {
+        Some(state) => state,
+        None => {
+            let mut state = SolverState::start(prep);
+            if options.conserve && options.bounces > 0 {
+                let scales = balance(prep, pass, true);
+                state.escape_weight = scales.escape_weight.unwrap_or(state.escape_weight);
+                state.balance = Some(Balance {
+                    row: scales.row,
+                    col: scales.col,
+                });
+                // Seven passes are worth keeping.
+                report(&state)?;
+            }
+            state
+        }
+    };
+    // Without balancing the scales cost no pass: recomputed, never saved.
+    let plain = match state.balance {
+        Some(_) => Balance {
+            row: Vec::new(),
+            col: Vec::new(),
+        },
+        None => {
+            let scales = balance(prep, pass, false);
+            Balance {
+                row: scales.row,
+                col: scales.col,
+            }
+        }
+    };
+    // The sky's light, as the last gather measured it.
+    let mut sky: Vec<[f32; 3]> = Vec::new();
+    // The irradiance before the last bounce, kept only to extrapolate the remainder.
+    let mut previous: Vec<[f32; 3]> = Vec::new();
+    while state.bounces < options.bounces {
+        let scales = state.balance.as_ref().unwrap_or(&plain);
+        let sums = if state.balance.is_some() || !prep.direct.is_empty() {
+            // With the direct light computed exactly, the lines carry only reflected light.
+            let exact = !prep.direct.is_empty();
+            let sent: Vec<[f32; 3]> = state
+                .radiosity
+                .iter()
+                .enumerate()
+                .map(|(k, b)| {
+                    let e = if exact {
+                        prep.surfaces[prep.surface[k] as usize].0
+                    } else {
+                        [0.0; 3]
+                    };
+                    let c = state.balance.as_ref().map_or(1.0, |s| s.col[k]);
+                    [0, 1, 2].map(|i| (b[i] - e[i]) * c)
+                })
+                .collect();
+            pass(Mode::Gather(&sent))
+        } else {
+            // Senders unscaled: B itself, no copy.
+            pass(Mode::Gather(&state.radiosity))
+        };
+        previous = if options.remainder {
+            std::mem::take(&mut state.irradiance)
+        } else {
+            Vec::new()
+        };
+        state.irradiance = Vec::new();
+        state.irradiance = prep.update(sums.acc, &sums.sky, &scales.row, &mut state.radiosity);
+        sky = sums.sky;
+        state.bounce_flux.push(flux(&prep.area, &state.radiosity));
+        // Every gather measures the escape too; it is the same each bounce.
+        state.escape_weight = sums.escape;
+        state.bounces += 1;
+        report(&state)?;
+        if let Some(tolerance) = options.tolerance {
+            let f = &state.bounce_flux;
+            let (now, before) = (f[f.len() - 1], f[f.len() - 2]);
+            let total: f64 = now.iter().sum();
+            let change: f64 = (0..3).map(|c| (now[c] - before[c]).abs()).sum();
+            if total <= 0.0 || change <= tolerance * total {
+                break;
+            }
+        }
+    }
+    let remainder = if options.remainder && state.bounces >= 2 && previous.len() == prep.area.len()
+    {
+        Some(extrapolate(prep, &previous, &mut state))
+    } else {
+        None
+    };
+    let row = &state.balance.as_ref().unwrap_or(&plain).row;
+    let escape = state
+        .escape_weight
+        .iter()
+        .zip(row)
+        .map(|(e, r)| e * r)
+        .collect();
+    let external = if sky.is_empty() && prep.sun.is_empty() {
+        Vec::new()
+    } else {
+        (0..prep.area.len())
+            .map(|k| {
+                let s = sky.get(k).map_or([0.0; 3], |s| s.map(|x| x * row[k]));
+                let sun = prep.sun.get(k).copied().unwrap_or([0.0; 3]);
+                [0, 1, 2].map(|c| s[c] + sun[c])
+            })
+            .collect()
+    };
+    Ok(Solution {
+        radiosity: state.radiosity,
+        irradiance: state.irradiance,
+        external,
+        escape,
+        bounce_flux: state.bounce_flux,
+        directions,
+        bounces: state.bounces,
+        remainder,
+        // Not `prep.direct`: a resumed solve with no bounce left does not compute it.
+        shadow_rays: if uses_direct(prep, options) {
+            options.shadow_rays
+        } else {
+            0
+        },
+        // The solver hands it over: `iterate` only borrows it.
+        direct: Vec::new(),
+    })
+}
+
+/// Adds the geometric tail of the series to `state` (see [`Solution::remainder`]).
+fn extrapolate(prep: &Prepared, previous: &[[f32; 3]], state: &mut SolverState) -> Remainder {
+    let flux = &state.bounce_flux;
+    let n = flux.len();
+    let (last, before) = (
+        [0, 1, 2].map(|c| flux[n - 1][c] - flux[n - 2][c]),
+        [0, 1, 2].map(|c| flux[n - 2][c] - flux[n - 3][c]),
+    );
+    // A ratio outside [0, 1) means no geometric decay to extrapolate; 0.99 caps the tail at
+    // 99 more increments.
+    let ratio = [0, 1, 2].map(|c| {
+        if before[c] > 0.0 && last[c] >= 0.0 {
+            (last[c] / before[c]).clamp(0.0, 0.99)
+        } else {
+            0.0
+        }
+    });
+    let factor = ratio.map(|q| q / (1.0 - q));
+    for (k, (h, p)) in state.irradiance.iter_mut().zip(previous).enumerate() {
+        let (e, r) = prep.surfaces[prep.surface[k] as usize];
+        for c in 0..3 {
+            h[c] += ((h[c] - p[c]) as f64 * factor[c]) as f32;
+            state.radiosity[k][c] = e[c] + r[c] * h[c];
+        }
+    }
+    Remainder {
+        ratio,
+        flux: [0, 1, 2].map(|c| last[c] * factor[c]),
+    }
+}

@@ -1,0 +1,51 @@
+//! The memory a solve will need, estimated before anything big is allocated.
+
+/// An estimate of the peak memory, in bytes, of solving a scene of `voxels` voxels on a
+/// grid of `dims` with at least `directions` directions on `threads` worker threads, the
+/// voxel scene itself included: what a run needs beyond the program's own few megabytes.
+///
+/// Per voxel (two sides): the voxel scene (about 60 bytes), the solver's per-voxel data
+/// (93, the direct scheme's irradiance included), the sweep's records, sums and geometry (112) and slice orders (12), and for a
+/// bounce B, H, the escape weights, the scales, the pass's sums and, with `--conserve`,
+/// a scaled copy of B (136). One line table
+/// of 28 bytes a line for the direction with the most lines (at most
+/// `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). With `--conserve`, each worker thread
+/// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
+/// they are counted whatever the options, so this is an upper bound for plain solves. The
+/// direct scheme adds one bit per grid cell while it shoots its shadow rays, and for scenes
+/// of triangles [`crate::transport::direct_light::BYTES_PER_TRIANGLE`] a triangle, which the caller adds
+/// (this knows no triangle count). The
+/// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
+/// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
+pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
+    let scene = std::mem::size_of::<crate::voxels::model::Voxel>() as u64 + 16;
+    // pos, normal, plane, smooth, two_sided, surface, proxy, coverage, side_height,
+    // inv_hemisphere, edge, area, and the direct scheme's irradiance.
+    let prepared = 12 + 12 + 4 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8 + 24;
+    let sweep = crate::transport::sweep::BYTES_PER_VOXEL as u64;
+    let orders = 12;
+    // B, H, escape weights, row and col, a gather's sums (acc, escape, dark), and with
+    // `conserve` the scaled copy of B the gather reads.
+    let bounce = 24 + 24 + 8 + 16 + (24 + 8 + 8) + 24;
+    let per_voxel = scene + prepared + sweep + orders + bounce;
+    let scatter_sums = 2 * (12 + 4 + 4 + 4);
+    let pairs =
+        crate::geom::directions::sphere_count(crate::geom::directions::radius_for(directions)) / 2;
+    let workers = (threads.max(1) as u64).min(pairs.max(1));
+    let [x, y, z] = dims.map(u64::from);
+    let lines = [(y, z, x), (x, z, y), (x, y, z)]
+        .iter()
+        .map(|&(e, f, d)| (e + d) * (f + d))
+        .max()
+        .unwrap_or(0);
+    let direction_bytes = pairs * std::mem::size_of::<crate::geom::directions::Direction>() as u64;
+    // The direct scheme's occupancy bits, one a cell, while the shadow rays are shot.
+    let occupancy = x * y * z / 8;
+    voxels
+        .saturating_mul(per_voxel + workers * scatter_sums)
+        .saturating_add(
+            (workers + 1).saturating_mul(lines * crate::transport::sweep::BYTES_PER_LINE as u64),
+        )
+        .saturating_add(direction_bytes)
+        .saturating_add(occupancy)
+}

@@ -1,0 +1,83 @@
+//! What a solve is asked to do: directions, bounces, how light travels, when to stop.
+
+use crate::base::error::{Error, Result};
+use crate::base::limits::{MAX_BOUNCES, MAX_DIRECTIONS, MAX_SHADOW_RAYS};
+
+/// Shadow rays per receiving side when none are asked for (`--shadow-rays`).
+pub const DEFAULT_SHADOW_RAYS: u32 = 64;
+
+/// Solver parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveOptions {
+    /// At least this many directions of the discrete sphere.
+    pub directions: u32,
+    /// Jacobi iterations; B(0) = E.
+    pub bounces: u32,
+    /// Balance senders against receivers (see [`Scales`]) so that power is conserved
+    /// exactly; otherwise only receivers are normalised, which keeps a furnace exact.
+    pub conserve: bool,
+    /// Stop before `bounces` once a bounce changes the total flux (summed over channels)
+    /// by less than this fraction of it.
+    pub tolerance: Option<f64>,
+    /// Add to the last bounce an estimate of the bounces not computed (see
+    /// [`Solution::remainder`]).
+    pub remainder: bool,
+    /// How the directions carry the light (`--directions-scheme`).
+    pub scheme: Scheme,
+    /// With [`Scheme::Direct`]: shadow rays per receiving side (`--shadow-rays`).
+    pub shadow_rays: u32,
+}
+
+/// How light is carried between surfaces.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Scheme {
+    /// The seed's method: the one direction set carries all light, emitted and reflected.
+    /// A small light is then seen through few directions and streaks (ray effects).
+    Plain,
+    /// Light from small emitters is gathered exactly, by shadow rays towards them (see
+    /// [`crate::transport::direct_light`]); the direction set carries only reflected light, which is smooth.
+    /// Scenes whose emitters are large (a furnace) are solved as with `Plain`.
+    #[default]
+    Direct,
+}
+
+impl SolveOptions {
+    /// The seed's plain method: `directions`, `bounces`, receivers normalised, all light
+    /// through the lines ([`Scheme::Plain`]).
+    pub fn new(directions: u32, bounces: u32) -> SolveOptions {
+        SolveOptions {
+            directions,
+            bounces,
+            conserve: false,
+            tolerance: None,
+            remainder: false,
+            scheme: Scheme::Plain,
+            shadow_rays: DEFAULT_SHADOW_RAYS,
+        }
+    }
+}
+
+/// Validate direction, bounce and shadow-ray counts.
+pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
+    if options.scheme == Scheme::Direct
+        && (options.shadow_rays == 0 || options.shadow_rays > MAX_SHADOW_RAYS)
+    {
+        return Err(Error::input(format!(
+            "shadow rays: must be in 1..={}, got {}",
+            MAX_SHADOW_RAYS, options.shadow_rays
+        )));
+    }
+    if options.directions == 0 || options.directions > MAX_DIRECTIONS {
+        return Err(Error::input(format!(
+            "directions: must be in 1..={MAX_DIRECTIONS}, got {}",
+            options.directions
+        )));
+    }
+    if options.bounces > MAX_BOUNCES {
+        return Err(Error::input(format!(
+            "bounces: must be at most {}, got {}",
+            MAX_BOUNCES, options.bounces
+        )));
+    }
+    Ok(())
+}

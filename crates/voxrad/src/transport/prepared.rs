@@ -1,0 +1,415 @@
+//! The per-voxel data both solvers read, laid out for the sweep, and the visibility
+//! rules they share: which consecutive voxels of a line make one run, which side
+//! receives, and what a receiver sees of the voxel it meets.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use crate::geom::directions::DirectionSet;
+use crate::transport::shown::Shown;
+use crate::transport::silhouette::Silhouette;
+use crate::voxels::model::VoxelScene;
+use crate::voxels::smooth_surface::smooth_link;
+
+/// Marks "no voxel" in line tables.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// The per-voxel data both solvers read, laid out for the sweep.
+pub(crate) struct Prepared {
+    pub pos: Vec<[u32; 3]>,
+    pub normal: Vec<Vec3>,
+    pub plane: Vec<u32>,
+    /// Per voxel: its curved smooth surface ([`VoxelScene::smooth_surface`]) or `NONE`.
+    pub smooth: Vec<u32>,
+    pub two_sided: Vec<bool>,
+    /// Per side: index into `surfaces` (0, black, for absent sides).
+    pub surface: Vec<u32>,
+    /// Distinct (emission, reflectance) pairs: a scene has few, and per side they would
+    /// cost 24 bytes a side.
+    pub surfaces: Vec<([f32; 3], [f32; 3])>,
+    /// Per voxel: the surface voxel a backing voxel stands for (`NONE` otherwise).
+    pub proxy: Vec<u32>,
+    /// Per voxel: fraction of a line's cross-section covered by surface.
+    pub coverage: Vec<f32>,
+    /// Per side: signed distance from the voxel centre to that side's plane, voxels.
+    pub side_height: Vec<f32>,
+    /// Per voxel: 1 / S(n), the cosine-weighted hemisphere sum of the direction factors.
+    pub inv_hemisphere: Vec<f32>,
+    /// Per voxel: index into `edge_surfaces`, or `NONE` for a voxel on one plane.
+    pub edge: Vec<u32>,
+    pub edge_surfaces: Vec<Vec<crate::voxels::model::EdgeSurface>>,
+    /// Per edge index: the convex edge's outline, for lines that pass it.
+    pub silhouettes: Vec<Option<Silhouette>>,
+    /// Per side: the area it receives on (a black back receives on the front's area), with
+    /// the areas of the voxels that show it (edge voxels) added to it as a sender.
+    pub area: Vec<f32>,
+    /// The scene's sky: the gathers measure its light once, with the geometry.
+    pub sky: Option<crate::scene::Sky>,
+    /// Per side: the sun's irradiance (exact hard shadows, see [`sun_irradiance`]); empty
+    /// without a sun.
+    pub sun: Vec<[f32; 3]>,
+    /// Per side: the irradiance straight from small emitters ([`crate::transport::direct_light`]); empty
+    /// when the lines carry the emitters' light too. When set, the lines carry `B - E`.
+    pub direct: Vec<[f32; 3]>,
+}
+
+impl Prepared {
+    pub fn new(scene: &VoxelScene, dirs: &DirectionSet) -> Prepared {
+        let n = scene.voxels.len();
+        let mut surfaces = vec![([0.0; 3], [0.0; 3])];
+        let mut index = std::collections::HashMap::new();
+        let mut surface = vec![0u32; 2 * n];
+        for i in 0..n {
+            for s in 0..2 {
+                if let Some(m) = scene.side_material(i, s) {
+                    let key = [m.emission, m.reflectance].map(|c| c.map(f32::to_bits));
+                    surface[2 * i + s] = *index.entry(key).or_insert_with(|| {
+                        surfaces.push((m.emission, m.reflectance));
+                        surfaces.len() as u32 - 1
+                    });
+                }
+            }
+        }
+        let normal: Vec<Vec3> = scene.voxels.iter().map(|v| v.normal).collect();
+        let inv_hemisphere = inverse_hemisphere_sums(&normal, dirs);
+        let mut edge = vec![NONE; n];
+        let mut edge_surfaces = Vec::new();
+        let mut silhouettes = Vec::new();
+        for (i, e) in edge.iter_mut().enumerate() {
+            if let Some(surfaces) = scene.edge_surfaces(i) {
+                *e = edge_surfaces.len() as u32;
+                edge_surfaces.push(surfaces.to_vec());
+                silhouettes.push(Silhouette::new(surfaces));
+            }
+        }
+        Prepared {
+            pos: scene.voxels.iter().map(|v| v.pos).collect(),
+            normal,
+            inv_hemisphere,
+            plane: scene.voxels.iter().map(|v| v.plane).collect(),
+            smooth: (0..n)
+                .map(|i| scene.smooth_surface(i).unwrap_or(NONE))
+                .collect(),
+            two_sided: scene.voxels.iter().map(|v| v.two_sided()).collect(),
+            surface,
+            surfaces,
+            proxy: (0..n)
+                .map(|i| scene.proxy(i).map_or(NONE, |p| p as u32))
+                .collect(),
+            coverage: (0..n).map(|i| scene.coverage(i)).collect(),
+            side_height: (0..2 * n)
+                .map(|k| scene.side_height(k / 2, k % 2))
+                .collect(),
+            edge,
+            edge_surfaces,
+            silhouettes,
+            area: Vec::new(),
+            sky: scene.sky,
+            sun: Vec::new(),
+            direct: Vec::new(),
+        }
+        .with_areas(scene)
+    }
+
+    /// Per side: E.
+    pub fn emission(&self) -> Vec<[f32; 3]> {
+        self.surface
+            .iter()
+            .map(|&m| self.surfaces[m as usize].0)
+            .collect()
+    }
+
+    fn with_areas(mut self, scene: &VoxelScene) -> Prepared {
+        self.area = effective_areas(scene);
+        self
+    }
+
+    /// Whether voxels `a` and `b`, consecutive on a line whose slices lie along `axis`,
+    /// belong to one run that the line passes through: of one plane, [`smooth_link`]ed,
+    /// or [`edge_linked`](Self::edge_linked).
+    #[inline]
+    pub fn linked(&self, a: usize, b: usize, axis: usize) -> bool {
+        self.plane[a] == self.plane[b]
+            || smooth_link(
+                (self.smooth[a], self.pos[a][axis], self.normal[a]),
+                (self.smooth[b], self.pos[b][axis], self.normal[b]),
+            )
+            || self.edge_linked(a, b, axis)
+    }
+
+    /// The convex edge's outline through voxel `i`, if it is on one.
+    #[inline]
+    pub fn silhouette(&self, i: usize) -> Option<&Silhouette> {
+        match self.edge[i] {
+            NONE => None,
+            e => self.silhouettes[e as usize].as_ref(),
+        }
+    }
+
+    /// Whether voxels `a` and `b`, consecutive on a line whose slices lie along `axis`,
+    /// make one run because one is on a convex edge and the other, in the next slice, is a
+    /// surface voxel of one of its two faces' planes (or another convex edge sharing one).
+    /// A line that passes the edge's outline runs on along the face turned away from it,
+    /// inside that face's conservative voxels though outside the body: it must see past
+    /// them as past the edge, not the face's black back. Lines along a face pass the edge
+    /// voxel the same way, as they pass the face's own voxels. Only neighbours link: a
+    /// line that crosses empty cells (to a coplanar face of another body) meets what is
+    /// there; and never a backing voxel, which lies inside the body. Concave edges are
+    /// not linked: a line into one meets a face there.
+    #[inline]
+    pub fn edge_linked(&self, a: usize, b: usize, axis: usize) -> bool {
+        if self.silhouette(a).is_none() && self.silhouette(b).is_none() {
+            return false;
+        }
+        if self.pos[a][axis].abs_diff(self.pos[b][axis]) != 1 {
+            return false;
+        }
+        let backing = |i: usize| self.proxy[i] != NONE && self.edge[i] == NONE;
+        if backing(a) || backing(b) {
+            return false;
+        }
+        let planes = |i: usize| self.silhouette(i).map_or([self.plane[i]; 2], |s| s.planes);
+        let (pa, pb) = (planes(a), planes(b));
+        pa.iter().any(|p| pb.contains(p))
+    }
+
+    /// The side of voxel `i` that receives light from view direction `view` (pointing from
+    /// the voxel towards the source), and the cosine.
+    #[inline]
+    pub fn receiving(&self, i: usize, view: Vec3) -> Option<(usize, f32)> {
+        if self.proxy[i] != NONE {
+            return None; // a backing voxel takes its surface's light (see `update`)
+        }
+        let c = self.normal[i].dot(view);
+        // The back of a one-sided voxel is black: it gathers only so the light it absorbs
+        // is accounted for (its reflectance and emission are zero).
+        if c > 0.0 {
+            Some((0, c))
+        } else if c < 0.0 {
+            Some((1, -c))
+        } else {
+            None
+        }
+    }
+
+    /// What receiver side `(p, p_side)` sees on voxel `q`, light travelling along `light`
+    /// ([`Shown`]). `None` when `p` sees the back of a one-sided voxel (black).
+    ///
+    /// The side is the one of `q`'s plane that the receiving side's surface point (its
+    /// voxel centre moved onto its plane) stands on; only when that point is exactly on the
+    /// plane does the direction of travel decide. Where surfaces meet in `q`, the receiver
+    /// sees the surface it stands most in front of; on a convex edge it sees each face it
+    /// stands in front of as far as the line falls on that face's side of the edge.
+    #[inline]
+    pub fn seen(&self, q: usize, light: Vec3, p: usize, p_side: usize) -> Option<Shown> {
+        let (a, b) = (self.pos[p], self.pos[q]);
+        let n_p = if p_side == 0 {
+            self.normal[p]
+        } else {
+            -self.normal[p]
+        };
+        let d = Vec3::new(
+            a[0] as f32 - b[0] as f32,
+            a[1] as f32 - b[1] as f32,
+            a[2] as f32 - b[2] as f32,
+        ) - n_p * self.side_height[2 * p + p_side];
+        self.seen_from(q, light, d, p_side == 1 && !self.two_sided[p])
+    }
+
+    /// [`seen`](Self::seen) for a receiver whose surface point lies `d` (voxels) from
+    /// voxel `q`'s centre, `black_back` when it receives on the black back of a one-sided
+    /// voxel: what the sweep asks with the receiver's own record at hand.
+    #[inline]
+    pub fn seen_from(&self, q: usize, light: Vec3, d: Vec3, black_back: bool) -> Option<Shown> {
+        let facing = |n: Vec3, h: f32| {
+            let c = n.dot(d) + h;
+            if c == 0.0 { n.dot(light) } else { c }
+        };
+        // A black back gathers only to account for what it absorbs. Backing and edge
+        // voxels stand for the front of their surfaces and are never lit from behind, so
+        // to a black back (looking out of a closed room) they are dark.
+        if black_back && (self.proxy[q] != NONE || self.edge[q] != NONE) {
+            return None;
+        }
+        if self.edge[q] != NONE {
+            let surfaces = &self.edge_surfaces[self.edge[q] as usize];
+            if let Some(outline) = &self.silhouettes[self.edge[q] as usize] {
+                let src = [0, 1].map(|k| 2 * surfaces[k].proxy as usize);
+                return outline.shown(outline.offset, src, light, facing);
+            }
+            // With no voxel of a facing surface to show (the rim of a slab thinner than a
+            // voxel, lit on the other side), the edge is black: never a path for light.
+            return surfaces
+                .iter()
+                .filter(|s| s.proxy != NONE)
+                .map(|s| (facing(s.normal, s.height), s.proxy as usize))
+                .max_by(|x, y| x.0.total_cmp(&y.0))
+                .filter(|b| b.0 >= 0.0)
+                .map(|(_, proxy)| Shown::one(2 * proxy, self.coverage[q]));
+        }
+        let side = if facing(self.normal[q], self.side_height[2 * q]) >= 0.0 {
+            0
+        } else if self.two_sided[q] {
+            1
+        } else {
+            return None;
+        };
+        let owner = if self.proxy[q] == NONE {
+            q
+        } else {
+            self.proxy[q] as usize
+        };
+        Some(Shown::one(2 * owner + side, self.coverage[q]))
+    }
+
+    /// The next Jacobi iterate from gathered light `acc`, the sky's light `sky` (empty for
+    /// none) and the receivers' scales `row`, the sun's and the direct light added: writes B into `b`
+    /// and returns H (made in place from `acc`: a bounce allocates nothing per voxel beyond
+    /// its pass).
+    pub fn update(
+        &self,
+        acc: Vec<[f32; 3]>,
+        sky: &[[f32; 3]],
+        row: &[f32],
+        b: &mut [[f32; 3]],
+    ) -> Vec<[f32; 3]> {
+        let mut h = acc;
+        for (a, r) in h.iter_mut().zip(row) {
+            *a = a.map(|x| x * r);
+        }
+        if !sky.is_empty() {
+            for ((a, s), r) in h.iter_mut().zip(sky).zip(row) {
+                for c in 0..3 {
+                    a[c] += s[c] * r;
+                }
+            }
+        }
+        for exact in [&self.sun, &self.direct] {
+            for (a, s) in h.iter_mut().zip(exact) {
+                for c in 0..3 {
+                    a[c] += s[c];
+                }
+            }
+        }
+        for i in 0..self.proxy.len() {
+            if self.proxy[i] != NONE {
+                let p = self.proxy[i] as usize;
+                h[2 * i] = h[2 * p];
+                h[2 * i + 1] = h[2 * p + 1];
+            }
+        }
+        for (k, (b, h)) in b.iter_mut().zip(&h).enumerate() {
+            let (e, r) = self.surfaces[self.surface[k] as usize];
+            *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
+        }
+        h
+    }
+}
+
+/// `1 / S(n)` per voxel normal, each distinct normal computed once (a plane's voxels share
+/// one; a mesh has one per triangle).
+fn inverse_hemisphere_sums(normals: &[Vec3], dirs: &DirectionSet) -> Vec<f32> {
+    let key = |n: &Vec3| n.to_array().map(f32::to_bits);
+    let mut distinct: Vec<[u32; 3]> = normals.iter().map(key).collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    let sums: Vec<f32> = distinct
+        .par_iter()
+        .map(|b| {
+            (1.0 / dirs.hemisphere_sum(Vec3::from_array(b.map(f32::from_bits)).as_dvec3())) as f32
+        })
+        .collect();
+    normals
+        .iter()
+        .map(|n| sums[distinct.binary_search(&key(n)).unwrap_or(0)])
+        .collect()
+}
+
+/// Per side, the surface area whose light it carries. A backing voxel carries none; an
+/// edge voxel's area goes, surface by surface, to the voxels whose radiosity it shows, so
+/// that each material keeps exactly its own area (an emitting wall keeps its emission up
+/// to its edges). A black back receives on its front's area.
+pub(crate) fn effective_areas(scene: &VoxelScene) -> Vec<f32> {
+    let n = scene.voxels.len();
+    let mut area = vec![0.0f32; 2 * n];
+    for (i, v) in scene.voxels.iter().enumerate() {
+        let owner = scene.proxy(i).unwrap_or(i);
+        let back = if v.two_sided() { v.area[1] } else { v.area[0] };
+        match scene.edge_surfaces(i) {
+            Some(surfaces) => {
+                for s in surfaces {
+                    let to = if s.proxy == NONE {
+                        owner
+                    } else {
+                        s.proxy as usize
+                    };
+                    area[2 * to] += s.area;
+                    if !scene.voxels[to].two_sided() {
+                        area[2 * to + 1] += s.area;
+                    }
+                }
+            }
+            None => {
+                area[2 * owner] += v.area[0];
+                area[2 * owner + 1] += back;
+            }
+        }
+    }
+    area
+}
+
+/// Total power leaving the surfaces for radiosity `b`.
+pub(crate) fn flux(areas: &[f32], b: &[[f32; 3]]) -> [f64; 3] {
+    let mut f = [0.0; 3];
+    for (a, b) in areas.iter().zip(b) {
+        for c in 0..3 {
+            f[c] += *a as f64 * b[c] as f64;
+        }
+    }
+    f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    #[test]
+    fn convex_edges_join_runs_with_their_neighbours_only() {
+        // Two boxes with coplanar tops, four voxels apart: one plane id for both tops. An
+        // edge voxel of one joins the next slice's voxels of its faces, never the other
+        // box's top across the gap, nor a backing voxel inside its own box.
+        let mut scene = crate::scene::Scene::new("two boxes");
+        let m = scene.add_material("white", [0.5; 3], [0.0; 3]);
+        scene.add_box(DVec3::new(0.1, 0.1, 0.1), DVec3::new(0.4, 0.5, 0.9), m);
+        scene.add_box(DVec3::new(0.55, 0.1, 0.1), DVec3::new(0.9, 0.5, 0.9), m);
+        let vs = crate::voxels::voxelize::voxelize(&scene, 24).unwrap();
+        let dirs = DirectionSet::with_at_least(50);
+        let prep = Prepared::new(&vs, &dirs);
+        let (mut near, mut far) = (0, 0);
+        for a in (0..vs.voxels.len()).filter(|&a| prep.silhouette(a).is_some()) {
+            for b in 0..vs.voxels.len() {
+                let planes = prep.silhouette(a).unwrap().planes;
+                if a == b || prep.edge[b] != NONE || !planes.contains(&prep.plane[b]) {
+                    continue;
+                }
+                let (pa, pb) = (prep.pos[a], prep.pos[b]);
+                for axis in 0..3 {
+                    let gap = pa[axis].abs_diff(pb[axis]);
+                    let linked = prep.edge_linked(a, b, axis);
+                    assert_eq!(linked, linked && gap == 1, "{pa:?} {pb:?} along {axis}");
+                    if gap > 2 && pa[0].abs_diff(pb[0]) > 2 {
+                        far += 1;
+                        assert!(!linked);
+                    } else if gap == 1 && prep.proxy[b] == NONE {
+                        near += 1;
+                        assert!(linked, "{pa:?} {pb:?} along {axis}");
+                    } else if prep.proxy[b] != NONE {
+                        assert!(!linked, "a backing voxel joined: {pb:?}");
+                    }
+                }
+            }
+        }
+        assert!(near > 100 && far > 100, "{near} near, {far} far pairs");
+    }
+}

@@ -1,0 +1,98 @@
+//! The solver's state between bounces: what a checkpoint saves and a resumed solve
+//! continues from, bit for bit.
+
+use crate::base::error::{Error, Result};
+use crate::transport::options::SolveOptions;
+use crate::transport::prepared::{Prepared, flux};
+
+/// Everything the bounces need to go on from where they stopped, bit-exactly: what a
+/// checkpoint ([`crate::transport::checkpoint`]) saves and [`solve_with`] continues from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolverState {
+    /// Bounces done: `radiosity` is B(bounces).
+    pub bounces: u32,
+    /// Per side, as in [`Solution::radiosity`].
+    pub radiosity: Vec<[f32; 3]>,
+    /// Per side, as in [`Solution::irradiance`] (zero before the first bounce).
+    pub irradiance: Vec<[f32; 3]>,
+    /// `bounces + 1` entries, as in [`Solution::bounce_flux`].
+    pub bounce_flux: Vec<[f64; 3]>,
+    /// Per side, the weight of the directions through which nothing is seen, before the
+    /// receivers' scales (zero until a pass has measured it).
+    pub escape_weight: Vec<f32>,
+    /// The balancing scales with `conserve` (computed by seven passes before the first
+    /// bounce, so a resumed run must not redo them); `None` without `conserve`.
+    pub balance: Option<Balance>,
+}
+
+/// The scales of a balanced (`conserve`) transport, per side.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Balance {
+    /// Receivers' scales.
+    pub row: Vec<f32>,
+    /// Senders' scales.
+    pub col: Vec<f32>,
+}
+
+impl SolverState {
+    /// The state before any bounce: B(0) = E, nothing measured.
+    pub(crate) fn start(prep: &Prepared) -> SolverState {
+        let sides = prep.area.len();
+        SolverState {
+            bounces: 0,
+            radiosity: prep.emission(),
+            irradiance: vec![[0.0; 3]; sides],
+            bounce_flux: vec![flux(&prep.area, &prep.emission())],
+            escape_weight: vec![0.0; sides],
+            balance: None,
+        }
+    }
+
+    /// Check that this state can continue a solve of `sides` voxel sides with `options`
+    /// (input errors: a state comes from a user's file).
+    pub fn check(&self, sides: usize, options: &SolveOptions) -> Result<()> {
+        let lengths = [
+            ("radiosity", self.radiosity.len()),
+            ("irradiance", self.irradiance.len()),
+            ("escape weights", self.escape_weight.len()),
+        ]
+        .into_iter()
+        .chain(
+            self.balance
+                .iter()
+                .flat_map(|b| [("row scales", b.row.len()), ("column scales", b.col.len())]),
+        );
+        for (what, len) in lengths {
+            if len != sides {
+                return Err(Error::input(format!(
+                    "solver state: {len} {what} for {sides} voxel sides"
+                )));
+            }
+        }
+        if self.bounce_flux.len() as u64 != self.bounces as u64 + 1 {
+            return Err(Error::input(format!(
+                "solver state: {} flux entries for {} bounces",
+                self.bounce_flux.len(),
+                self.bounces
+            )));
+        }
+        if self.bounces > options.bounces {
+            return Err(Error::input(format!(
+                "solver state: holds {} bounces, more than the {} asked for",
+                self.bounces, options.bounces
+            )));
+        }
+        if self.balance.is_some() != options.conserve {
+            return Err(Error::input(format!(
+                "solver state: made {} conserve, resumed {} it",
+                if self.balance.is_some() {
+                    "with"
+                } else {
+                    "without"
+                },
+                if options.conserve { "with" } else { "without" },
+            )));
+        }
+        Ok(())
+    }
+}
