@@ -1,0 +1,73 @@
+//! A line table's entry: what the sweep remembers of each line between slices.
+
+use super::record::CONVEX;
+use crate::transport::prepared::NONE;
+
+/// One line-table entry: the last voxel of the run met last on the line, the last voxel
+/// before that run (what the run sees back), the last voxel before the run that one ends
+/// (what is seen past it, where it leaves part of the line uncovered), and the run's first
+/// voxel where lines may pass part of it (`NONE` otherwise: the common case needs no read
+/// of its record). Whether the last voxel is on a convex edge saves another.
+#[derive(Clone, Copy)]
+pub(super) struct Entry {
+    pub(super) stamp: u32,
+    pub(super) plane: u32,
+    pub(super) first: u32,
+    pub(super) last: u32,
+    pub(super) before: u32,
+    pub(super) past: u32,
+    pub(super) last_convex: bool,
+}
+
+impl Entry {
+    pub(super) const EMPTY: Entry = Entry {
+        stamp: 0,
+        plane: 0,
+        first: NONE,
+        last: NONE,
+        before: NONE,
+        past: NONE,
+        last_convex: false,
+    };
+
+    /// A line's entry once voxel `i` of plane `plane` and record flags `flags` starts a
+    /// run on it, after the run of this entry (none when `self` is from another sweep).
+    #[inline]
+    pub(super) fn after(&self, stamp: u32, plane: u32, i: u32, flags: u16) -> Entry {
+        let (before, past) = if self.stamp == stamp {
+            (self.last, self.before)
+        } else {
+            (NONE, NONE)
+        };
+        Entry {
+            stamp,
+            plane,
+            first: if flags & CONVEX != 0 { i } else { NONE },
+            last: i,
+            before,
+            past,
+            last_convex: flags & CONVEX != 0,
+        }
+    }
+
+    /// Meet voxel `i` of plane `plane` on this line in sweep `stamp`: returns the voxel it
+    /// sees back along the line (the last one before its run) and the one seen past that,
+    /// either `NONE`. `linked(last)` tells whether `i` continues the run of the line's last
+    /// voxel though of another plane.
+    #[inline]
+    pub(super) fn step(
+        &mut self,
+        stamp: u32,
+        plane: u32,
+        i: u32,
+        linked: impl FnOnce(u32) -> bool,
+    ) -> (u32, u32) {
+        if self.stamp == stamp && (self.plane == plane || linked(self.last)) {
+            self.plane = plane;
+            self.last = i;
+            return (self.before, self.past);
+        }
+        *self = self.after(stamp, plane, i, 0);
+        (self.before, self.past)
+    }
+}

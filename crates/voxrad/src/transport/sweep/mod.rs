@@ -1,0 +1,309 @@
+//! The fast pass: every direction pair's lines swept slice by slice with a line table.
+//!
+//! Per direction pair, the voxels are walked slice by slice along the dominant axis (the
+//! [`order`](crate::geom::order) module), so every line's voxels come in line order. A table
+//! indexed by line key holds the last voxel met on each line; the voxel's predecessor is
+//! its table entry. Walking the slices one way gathers `-sigma`, the other way `+sigma`.
+//! Nothing is stored per direction, nothing is sorted per direction.
+
+use rayon::prelude::*;
+
+use crate::geom::directions::{Direction, DirectionSet};
+use crate::geom::lines::LineFrame;
+use crate::geom::order::Orders;
+use crate::transport::prepared::{NONE, Prepared};
+use crate::transport::sums::{Mode, PassSums};
+
+mod entry;
+mod memory;
+mod pair;
+mod record;
+mod scatter;
+
+use entry::Entry;
+use memory::{Shared, huge_vec};
+use pair::PairSweep;
+use record::{Geometry, Record, Sides, records};
+use scatter::Sweeper;
+
+/// The fast solver's state across passes: slice orders, the compact voxel records, the
+/// shared line table, and the fallback workers of the scatter passes.
+pub(crate) struct LineSweep<'d> {
+    orders: Orders,
+    /// Per axis: `rows[axis][t * (dims_e + 1) + x]` is the position in that axis's slice
+    /// order of the first voxel of slice `t` whose coordinate on the frame's `e` axis is at
+    /// least `x`, so a block of lines finds its voxels in each slice in O(1).
+    rows: [Vec<u32>; 3],
+    dims: [u32; 3],
+    pairs: &'d [Direction],
+    records: Vec<Record>,
+    sides: Vec<Sides>,
+    /// Per voxel, once measured; the first gather measures it into `measuring`.
+    geometry: Option<Vec<Geometry>>,
+    measuring: Vec<Geometry>,
+    /// Per voxel and side, the sky's light through the escaping directions (weighted as a
+    /// gather weighs a voxel's radiosity), measured with the geometry; empty without a sky.
+    sky: Vec<[[f32; 3]; 2]>,
+    table: Vec<Entry>,
+    stamp: u32,
+    offsets: Vec<(i64, i64)>,
+    /// Scatter passes (balancing with `conserve`) keep the per-worker chunked sweep.
+    chunks: Vec<&'d [Direction]>,
+    workers: Vec<Sweeper>,
+}
+
+/// Rows of lines (consecutive first keys) per block. A block's lines sweep a slab of the
+/// scene this many voxels thick, whose voxels' data stay in cache between a voxel's visit
+/// and its successor's on the same line: blocks are the cache tiles. Fixed, so that
+/// results do not depend on the thread count.
+const BLOCK_ROWS: i64 = 4;
+
+impl<'d> LineSweep<'d> {
+    /// The sweep of `prep`'s voxels on a grid of `dims`. Its parallel blocks rely on the
+    /// voxels being sorted by position inside the grid and on 16-bit coordinates; a
+    /// [`VoxelScene`](crate::voxels::model::VoxelScene) is made so, but its fields are public,
+    /// so this is checked (O(N)) rather than assumed.
+    pub fn new(
+        prep: &Prepared,
+        dims: [u32; 3],
+        dirs: &'d DirectionSet,
+    ) -> crate::Result<LineSweep<'d>> {
+        if dims.iter().any(|&d| d > u32::from(u16::MAX)) {
+            return Err(crate::Error::input(format!(
+                "voxel scene: grid {dims:?} is larger than 65535 voxels on a side"
+            )));
+        }
+        let inside = prep.pos.iter().all(|p| (0..3).all(|a| p[a] < dims[a]));
+        let sorted = prep.pos.windows(2).all(|w| w[0] < w[1]);
+        if !inside || !sorted {
+            return Err(crate::Error::input(
+                "voxel scene: voxels must lie inside the grid, sorted by position, one per cell",
+            ));
+        }
+        Ok(Self::checked(prep, dims, dirs))
+    }
+
+    fn checked(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
+        let chunk = dirs.pairs.len().div_ceil(64).max(1);
+        let chunks: Vec<&[Direction]> = dirs.pairs.chunks(chunk).collect();
+        let orders = Orders::new(&prep.pos, dims);
+        let rows = [0, 1, 2].map(|d| slice_rows(&orders.by_axis[d], &prep.pos, dims, d));
+        LineSweep {
+            orders,
+            rows,
+            dims,
+            pairs: &dirs.pairs,
+            records: records(prep),
+            sides: huge_vec(prep.pos.len(), Sides::default()),
+            geometry: None,
+            measuring: Vec::new(),
+            sky: Vec::new(),
+            table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
+            stamp: 0,
+            offsets: Vec::new(),
+            chunks,
+            workers: Vec::new(),
+        }
+    }
+
+    /// One pass over every direction; `done(units)` after each unit of work, one unit a
+    /// direction pair.
+    ///
+    /// The result does not depend on the number of threads: a gather splits each direction's
+    /// lines into a fixed number of blocks that write disjoint receivers and adds the
+    /// directions in order; a scatter splits directions into a fixed number of chunks whose
+    /// sums are added in a fixed order.
+    pub fn pass(&mut self, prep: &Prepared, mode: Mode, done: &(dyn Fn(u64) + Sync)) -> PassSums {
+        match mode {
+            Mode::Gather(values) => self.gather(prep, values, done),
+            Mode::Scatter(_) => self.scatter(prep, mode, done),
+        }
+    }
+
+    fn scatter(&mut self, prep: &Prepared, mode: Mode, done: &(dyn Fn(u64) + Sync)) -> PassSums {
+        if self.workers.is_empty() {
+            // Only `conserve` scatters: the workers' sums are allocated when it does.
+            let workers = rayon::current_num_threads().max(1).min(self.chunks.len());
+            self.workers = (0..workers)
+                .map(|_| Sweeper::new(self.sides.len() * 2))
+                .collect();
+        }
+        let mut total = PassSums::new(2 * prep.pos.len());
+        let (orders, dims) = (&self.orders, self.dims);
+        for wave in self.chunks.chunks(self.workers.len()) {
+            self.workers[..wave.len()]
+                .par_iter_mut()
+                .zip(wave.par_iter())
+                .for_each(|(sweeper, dirs)| {
+                    sweeper.sums.clear();
+                    for d in dirs.iter() {
+                        sweeper.pair(prep, orders, dims, d, mode);
+                    }
+                    done(dirs.len() as u64);
+                });
+            // Fixed order of addition: independent of the thread count.
+            for sweeper in &self.workers[..wave.len()] {
+                total.add_all(&sweeper.sums);
+            }
+        }
+        total
+    }
+
+    fn gather(
+        &mut self,
+        prep: &Prepared,
+        values: &[[f32; 3]],
+        done: &(dyn Fn(u64) + Sync),
+    ) -> PassSums {
+        // What each voxel shows this pass travels with its record (a backing voxel shows
+        // its surface's), so a receiver reads one cache line of the voxel it sees.
+        self.records.par_iter_mut().enumerate().for_each(|(i, r)| {
+            let owner = if prep.proxy[i] == NONE {
+                i
+            } else {
+                prep.proxy[i] as usize
+            };
+            r.sent = [values[2 * owner], values[2 * owner + 1]];
+        });
+        self.sides
+            .par_iter_mut()
+            .for_each(|s| *s = Sides::default());
+        let measure = self.geometry.is_none();
+        if measure {
+            self.measuring = vec![Geometry::default(); prep.pos.len()];
+            if prep.sky.is_some() {
+                self.sky = vec![[[0.0; 3]; 2]; prep.pos.len()];
+            }
+        }
+        for d in self.pairs {
+            let frame = LineFrame::new(d.v);
+            let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
+            let (rows, width) = (e1 - e0, (f1 - f0) as usize);
+            let size = rows as usize * width;
+            debug_assert!(self.table.len() >= size);
+            let stamp = self.next_stamp();
+            // The shear of every slice, once for all blocks (two divisions a slice).
+            let slices = self.orders.by_axis[frame.d].slices();
+            self.offsets.clear();
+            self.offsets.extend((0..slices as i64).map(|t| {
+                let (oe, of) = frame.offset(t);
+                (oe + e0, of + f0)
+            }));
+            // A gather weighs what it sees by its radiosity, pi x radiance.
+            let sky_seen = |towards: glam::DVec3| {
+                prep.sky.map_or([0.0; 3], |s| {
+                    s.radiance(towards).map(|c| c * std::f32::consts::PI)
+                })
+            };
+            let sweep = PairSweep {
+                sky_ahead: sky_seen(d.unit),
+                sky_back: sky_seen(-d.unit),
+                sky: Shared(if measure && prep.sky.is_some() {
+                    self.sky.as_mut_ptr()
+                } else {
+                    std::ptr::null_mut()
+                }),
+                offsets: &self.offsets,
+                prep,
+                values,
+                records: &self.records,
+                order: &self.orders.by_axis[frame.d],
+                rows: &self.rows[frame.d],
+                dims_e: self.dims[frame.e] as i64,
+                frame,
+                width,
+                unit: d.unit.as_vec3(),
+                weight: (d.factor / std::f64::consts::PI) as f32,
+                table: Shared(self.table.as_mut_ptr()),
+                sides: Shared(self.sides.as_mut_ptr()),
+                geometry: Shared(self.measuring.as_mut_ptr()),
+            };
+            let blocks = (rows + BLOCK_ROWS - 1) / BLOCK_ROWS;
+            (0..blocks).into_par_iter().for_each(|b| {
+                let lines = (b * BLOCK_ROWS, ((b + 1) * BLOCK_ROWS).min(rows));
+                if measure {
+                    sweep.block::<true>(lines, stamp);
+                } else {
+                    sweep.block::<false>(lines, stamp);
+                }
+            });
+            done(1);
+        }
+        if measure {
+            self.geometry = Some(std::mem::take(&mut self.measuring));
+        }
+        let geometry = self.geometry.as_deref().unwrap_or_default();
+        let sides = 2 * prep.pos.len();
+        let mut sums = PassSums {
+            acc: vec![[0.0; 3]; sides],
+            col: Vec::new(), // only scatters collect
+            escape: vec![0.0; sides],
+            dark: vec![0.0; sides],
+            sky: self.sky.iter().flatten().copied().collect(),
+        };
+        for (i, (s, g)) in self.sides.iter().zip(geometry).enumerate() {
+            for side in 0..2 {
+                let k = 2 * i + side;
+                sums.acc[k] = s.light[side];
+                sums.dark[k] = g.dark[side];
+                sums.escape[k] = g.escape[side];
+            }
+        }
+        sums
+    }
+
+    fn next_stamp(&mut self) -> u32 {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.table.iter_mut().for_each(|e| e.stamp = 0);
+            self.stamp = 1;
+        }
+        self.stamp
+    }
+}
+
+/// Entries of the largest line table the directions need: one per line meeting the grid.
+fn table_size(pairs: &[Direction], dims: [u32; 3]) -> usize {
+    pairs
+        .iter()
+        .map(|d| {
+            let ((e0, e1), (f0, f1)) = LineFrame::new(d.v).key_range(dims);
+            ((e1 - e0) * (f1 - f0)) as usize
+        })
+        .max()
+        .unwrap_or(0)
+}
+
+/// Per slice of `order` (axis `d`), where each row of the frame's `e` axis starts.
+fn slice_rows(
+    order: &crate::geom::order::SliceOrder,
+    pos: &[[u32; 3]],
+    dims: [u32; 3],
+    d: usize,
+) -> Vec<u32> {
+    let e = if d == 0 { 1 } else { 0 };
+    let len_e = dims[e] as usize;
+    let mut rows = vec![0u32; order.slices() * (len_e + 1)];
+    for t in 0..order.slices() {
+        let start = order.starts[t] as usize;
+        let slice = order.slice(t);
+        let row = &mut rows[t * (len_e + 1)..(t + 1) * (len_e + 1)];
+        // Voxels are sorted by (x, y, z) and the slice order is stable, so within a slice
+        // they come sorted by their coordinate on `e`, the most significant one left.
+        let mut j = 0;
+        for (x, r) in row.iter_mut().enumerate() {
+            while j < slice.len() && (pos[slice[j] as usize][e] as usize) < x {
+                j += 1;
+            }
+            *r = (start + j) as u32;
+        }
+    }
+    rows
+}
+
+/// Per line of the largest direction's partition, what a line table holds.
+pub(crate) const BYTES_PER_LINE: usize = std::mem::size_of::<Entry>();
+
+/// Per voxel, what a gather pass holds: a record, sums, and the geometry weights.
+pub(crate) const BYTES_PER_VOXEL: usize =
+    std::mem::size_of::<Record>() + std::mem::size_of::<Sides>() + std::mem::size_of::<Geometry>();

@@ -1,0 +1,296 @@
+//! One direction pair's gather, split into blocks of lines that run in parallel.
+
+use glam::Vec3;
+
+use super::entry::Entry;
+use super::memory::{PREFETCH, Shared, prefetch};
+use super::record::{
+    BACKING, CONVEX, EDGE, Geometry, Record, Sides, TWO_SIDED, seen_plain, surface_point,
+};
+use crate::geom::lines::LineFrame;
+use crate::geom::order::SliceOrder;
+use crate::transport::prepared::{NONE, Prepared};
+
+/// One direction pair's gather, split into blocks of lines.
+///
+/// A block owns the lines whose first key lies in its range: the table entries of those
+/// lines, and the sums of the voxels on them (a receiver gathers only into its own sums),
+/// so blocks never write the same element and run in parallel.
+pub(super) struct PairSweep<'a> {
+    /// Per slice: the shear plus the key range's origin, per key component.
+    pub(super) offsets: &'a [(i64, i64)],
+    pub(super) prep: &'a Prepared,
+    pub(super) values: &'a [[f32; 3]],
+    pub(super) records: &'a [Record],
+    pub(super) order: &'a SliceOrder,
+    pub(super) rows: &'a [u32],
+    pub(super) dims_e: i64,
+    pub(super) frame: LineFrame,
+    pub(super) width: usize,
+    pub(super) unit: Vec3,
+    pub(super) weight: f32,
+    pub(super) table: Shared<Entry>,
+    pub(super) sides: Shared<Sides>,
+    /// Where the first gather measures the [`Geometry`].
+    pub(super) geometry: Shared<Geometry>,
+    /// What a gather along `+sigma` (`-sigma`) sees of the sky when nothing is in the way.
+    pub(super) sky_ahead: [f32; 3],
+    pub(super) sky_back: [f32; 3],
+    /// Where the first gather measures the sky's light; null when it does not.
+    pub(super) sky: Shared<[[f32; 3]; 2]>,
+}
+
+impl PairSweep<'_> {
+    /// Sweep the lines whose first key lies in `lines`, slices ascending: every voxel looks
+    /// back (along `-sigma`) at the last voxel before its run (of one plane, or
+    /// [linked](Prepared::linked) through a curved surface or a convex edge), and the
+    /// voxels of the run it ends look ahead (along `+sigma`) at it. Where the voxel seen
+    /// leaves part of the line passing a convex edge's outline, that part looks on: back
+    /// at the voxel before the seen one's run, ahead (deferred until the next run comes)
+    /// at the next run. One walk serves both members of the pair, as in the seed:
+    /// consecutive voxels of a line exchange light.
+    pub(super) fn block<const MEASURE: bool>(&self, lines: (i64, i64), stamp: u32) {
+        let slices = self.order.slices();
+        let stride = self.dims_e as usize + 1;
+        let back = -self.unit;
+        for t in 0..slices {
+            let (shift, shift_f) = self.offsets[t];
+            let lo = (lines.0 + shift).clamp(0, self.dims_e) as usize;
+            let hi = (lines.1 + shift).clamp(0, self.dims_e) as usize;
+            let row = &self.rows[t * stride..];
+            let run = &self.order.voxels[row[lo] as usize..row[hi] as usize];
+            for (j, &i) in run.iter().enumerate() {
+                // Receivers of the slice are scattered in memory for two of the three axes:
+                // ask for them early.
+                if let Some(&next) = run.get(j + PREFETCH) {
+                    prefetch(&self.records[next as usize]);
+                    prefetch(self.sides.0.wrapping_add(next as usize));
+                }
+                let r = &self.records[i as usize];
+                let ke = (r.pos[self.frame.e] as i64 - shift) as usize;
+                let kf = (r.pos[self.frame.f] as i64 - shift_f) as usize;
+                // SAFETY: line `(ke, kf)` belongs to this block (ke in `lines`), inside the
+                // table the pass sized for this frame; voxel `i` lies on it.
+                let (entry, link) = unsafe {
+                    (
+                        self.table.at(ke * self.width + kf),
+                        &mut self.sides.at(i as usize).link,
+                    )
+                };
+                *link = NONE;
+                if entry.stamp != stamp {
+                    *entry = entry.after(stamp, r.plane, i, r.flags);
+                    self.look::<MEASURE>(i, back, NONE, 1.0, false);
+                } else if entry.plane == r.plane
+                    || (r.smooth != NONE && self.smooth_linked(entry.last, r))
+                    || ((r.flags & CONVEX != 0 || entry.last_convex)
+                        && self
+                            .prep
+                            .edge_linked(entry.last as usize, i as usize, self.frame.d))
+                {
+                    // A grazing line crossing its own plane again, its own curved
+                    // surface's next voxel, or a convex edge and its faces' voxels:
+                    // passed through.
+                    *link = entry.last;
+                    entry.last = i;
+                    entry.last_convex = r.flags & CONVEX != 0;
+                    entry.plane = r.plane;
+                    self.look_through::<MEASURE>(i, back, entry.before, entry.past);
+                } else {
+                    // The run met last looks ahead at `i`; what it leaves uncovered of
+                    // the line is seen past it when the next run comes.
+                    self.run_looks::<MEASURE>(entry.last, i, 1.0, None);
+                    // The run before it saw this run's first voxel: where that voxel
+                    // leaves the line uncovered, it sees `i`.
+                    self.run_looks::<MEASURE>(entry.before, i, 0.0, Some(entry.first));
+                    self.look_through::<MEASURE>(i, back, entry.last, entry.before);
+                    *entry = entry.after(stamp, r.plane, i, r.flags);
+                }
+            }
+        }
+        if !MEASURE {
+            return;
+        }
+        // The last run of each line looks ahead at nothing, and so does what the run
+        // before it sees past it.
+        for ke in lines.0 as usize..lines.1 as usize {
+            for kf in 0..self.width {
+                // SAFETY: this block's rows of the table.
+                let entry = unsafe { self.table.at(ke * self.width + kf) };
+                if entry.stamp != stamp {
+                    continue;
+                }
+                self.run_looks::<MEASURE>(entry.last, NONE, 1.0, None);
+                self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some(entry.first));
+            }
+        }
+    }
+
+    /// Every voxel of the run that ends at `last` (none for `NONE`) looks ahead at `seen`:
+    /// with weight `through` when `through_voxel` is `None` (the look's uncovered part
+    /// waits for the next run), else with the part of its line that voxel, the next run's
+    /// first, left uncovered (and what `seen` leaves uncovered is dark); `Some(NONE)`
+    /// when that first voxel covers every line through it, and nothing is looked at.
+    #[inline(always)]
+    fn run_looks<const MEASURE: bool>(
+        &self,
+        last: u32,
+        seen: u32,
+        through: f32,
+        through_voxel: Option<u32>,
+    ) {
+        if through_voxel == Some(NONE) {
+            return; // the first voxel covers every line through it
+        }
+        let ahead = self.unit;
+        let mut k = last;
+        while k != NONE {
+            match through_voxel {
+                None => {
+                    self.look::<MEASURE>(k, ahead, seen, through, true);
+                }
+                Some(q) => {
+                    let t = self.uncovered(k, ahead, q);
+                    if t > 0.0 {
+                        self.look::<MEASURE>(k, ahead, seen, t, false);
+                    }
+                }
+            }
+            // SAFETY: `k` lies on this block's line.
+            k = unsafe { self.sides.at(k as usize).link };
+        }
+    }
+
+    /// Voxel `i` looks along `view` at `seen` and, through the part of the line `seen`
+    /// leaves uncovered, at `past`.
+    #[inline(always)]
+    fn look_through<const MEASURE: bool>(&self, i: u32, view: Vec3, seen: u32, past: u32) {
+        let t = self.look::<MEASURE>(i, view, seen, 1.0, true);
+        if t > 0.0 {
+            self.look::<MEASURE>(i, view, past, t, false);
+        }
+    }
+
+    /// Whether record `r`, met next on a line, continues the run of the line's last voxel
+    /// `last` on one curved smooth surface (see [`crate::voxels::smooth_surface::smooth_link`]).
+    #[inline]
+    fn smooth_linked(&self, last: u32, r: &Record) -> bool {
+        let q = &self.records[last as usize];
+        let d = self.frame.d;
+        crate::voxels::smooth_surface::smooth_link(
+            (q.smooth, q.pos[d] as u32, q.normal),
+            (r.smooth, r.pos[d] as u32, r.normal),
+        )
+    }
+
+    /// What receiver `i` sees of voxel `seen` (not `NONE`) along `view`: its receiving
+    /// side and cosine, and the radiosity, coverage and part seeing past that `seen`
+    /// shows it (`None`: black). `None` when `i` does not receive (a backing voxel, or
+    /// `view` in its plane).
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn sight(
+        &self,
+        i: u32,
+        view: Vec3,
+        seen: u32,
+    ) -> Option<(usize, f32, Option<([f32; 3], f32, f32)>)> {
+        let r = &self.records[i as usize];
+        if r.flags & BACKING != 0 {
+            return None; // a backing voxel takes its surface's light
+        }
+        let c = r.normal.dot(view);
+        let (side, cos) = if c > 0.0 {
+            (0, c)
+        } else if c < 0.0 {
+            (1, -c)
+        } else {
+            return None;
+        };
+        if seen == NONE {
+            return Some((side, cos, None));
+        }
+        let q = &self.records[seen as usize];
+        let light = -view;
+        let shown = if q.flags & EDGE != 0 {
+            let black_back = side == 1 && r.flags & TWO_SIDED == 0;
+            self.prep
+                .seen_from(seen as usize, light, surface_point(r, side, q), black_back)
+                .map(|shown| (shown.radiosity(self.values), shown.cover, shown.past))
+        } else {
+            seen_plain(r, side, q, light).map(|(v, cover)| (v, cover, 0.0))
+        };
+        Some((side, cos, shown))
+    }
+
+    /// The part of receiver `i`'s line along `view` that voxel `q` leaves uncovered.
+    #[inline]
+    fn uncovered(&self, i: u32, view: Vec3, q: u32) -> f32 {
+        match self.sight(i, view, q) {
+            Some((_, _, Some((_, _, past)))) => past,
+            _ => 0.0,
+        }
+    }
+
+    /// Voxel `i`, on one of this block's lines, gathers along `view` from voxel `seen`
+    /// (`NONE`: nothing is seen, the light escapes), with `through` of the line's weight.
+    /// Returns the weight of the part of the line that `seen` leaves uncovered when
+    /// `passes` (the caller looks past it), else counts that part dark and returns 0.
+    #[inline(always)]
+    fn look<const MEASURE: bool>(
+        &self,
+        i: u32,
+        view: Vec3,
+        seen: u32,
+        through: f32,
+        passes: bool,
+    ) -> f32 {
+        let Some((side, cos, shown)) = self.sight(i, view, seen) else {
+            return 0.0;
+        };
+        let w = cos * self.weight * through;
+        // SAFETY: voxel `i` lies on a line of this block.
+        let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
+        // SAFETY: as `sums`; only dereferenced while measuring, when it is allocated.
+        let geometry = || unsafe { &mut *geometry.add(i as usize) };
+        if seen == NONE {
+            if MEASURE {
+                geometry().escape[side] += w;
+                if !self.sky.0.is_null() {
+                    let sky = if view.dot(self.unit) > 0.0 {
+                        self.sky_ahead
+                    } else {
+                        self.sky_back
+                    };
+                    // SAFETY: as `sums`; non-null only while measuring with a sky.
+                    let a = unsafe { &mut self.sky.at(i as usize)[side] };
+                    for c in 0..3 {
+                        a[c] += sky[c] * w;
+                    }
+                }
+            }
+            return 0.0;
+        }
+        match shown {
+            None => {
+                if MEASURE {
+                    geometry().dark[side] += w;
+                }
+                0.0
+            }
+            Some((v, cover, past)) => {
+                // As in `PassSums::add_near`: of the uncovered part, `past` sees past
+                // `seen` and the rest is dark.
+                let a = &mut sums.light[side];
+                a[0] += v[0] * w * cover;
+                a[1] += v[1] * w * cover;
+                a[2] += v[2] * w * cover;
+                let passed = if passes { past } else { 0.0 };
+                if MEASURE {
+                    geometry().dark[side] += w * (1.0 - cover - passed).max(0.0);
+                }
+                through * passed
+            }
+        }
+    }
+}

@@ -1,0 +1,134 @@
+//! What a gather reads of each voxel, packed in one cache line, and what one look
+//! writes.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::memory::huge_vec;
+use crate::transport::prepared::{NONE, Prepared};
+
+pub(super) const TWO_SIDED: u16 = 1;
+/// A backing voxel: it stands for (and shows) a surface voxel; it does not receive.
+pub(super) const BACKING: u16 = 2;
+/// Where surfaces meet: what it shows depends on the viewer, see [`Prepared::seen`].
+pub(super) const EDGE: u16 = 4;
+/// On a convex edge: runs join it to its faces' voxels ([`Prepared::edge_linked`]), and
+/// lines may pass part of it and see what lies past ([`Shown::passing`]).
+///
+/// [`Shown::passing`]: crate::transport::shown::Shown::passing
+pub(super) const CONVEX: u16 = 8;
+
+/// Everything a gather reads about a voxel, in one cache line.
+#[derive(Clone, Copy, Default)]
+#[repr(C, align(64))]
+pub(super) struct Record {
+    pub(super) pos: [u16; 3],
+    pub(super) flags: u16,
+    pub(super) plane: u32,
+    pub(super) normal: Vec3,
+    pub(super) coverage: f32,
+    /// The voxel's curved smooth surface, or `NONE`.
+    pub(super) smooth: u32,
+    /// Signed distance from the centre to each side's plane (see `Prepared::side_height`).
+    pub(super) height: [f32; 2],
+    /// The radiosity of the sides it shows, this pass.
+    pub(super) sent: [[f32; 3]; 2],
+}
+
+pub(super) fn records(prep: &Prepared) -> Vec<Record> {
+    let mut records = huge_vec(prep.pos.len(), Record::default());
+    records.par_iter_mut().enumerate().for_each(|(i, record)| {
+        *record = {
+            let mut flags = 0;
+            if prep.two_sided[i] {
+                flags |= TWO_SIDED;
+            }
+            if prep.proxy[i] != NONE {
+                flags |= BACKING;
+            }
+            if prep.edge[i] != NONE {
+                flags |= EDGE;
+            }
+            if prep.silhouette(i).is_some() {
+                flags |= CONVEX;
+            }
+            Record {
+                // Grid sides are at most MAX_RESOLUTION plus margins: they fit 16 bits.
+                pos: prep.pos[i].map(|c| c as u16),
+                flags,
+                plane: prep.plane[i],
+                normal: prep.normal[i],
+                coverage: prep.coverage[i],
+                smooth: prep.smooth[i],
+                height: [prep.side_height[2 * i], prep.side_height[2 * i + 1]],
+                sent: [[0.0; 3]; 2],
+            }
+        }
+    });
+    records
+}
+
+/// A voxel's gathered light, both sides, and its link on its line: what one look writes,
+/// in half a cache line.
+#[derive(Clone, Copy)]
+#[repr(C, align(32))]
+pub(super) struct Sides {
+    pub(super) light: [[f32; 3]; 2],
+    /// The previous voxel of its run of one plane on its line, this direction.
+    pub(super) link: u32,
+}
+
+impl Default for Sides {
+    fn default() -> Sides {
+        Sides {
+            light: [[0.0; 3]; 2],
+            link: NONE,
+        }
+    }
+}
+
+/// What does not change between passes, per side: the weight of the directions in which a
+/// black back or an uncovered part of a line is seen (`dark`), and of those through which
+/// nothing is seen (`escape`). Measured by the first gather.
+#[derive(Clone, Copy, Default)]
+pub(super) struct Geometry {
+    pub(super) dark: [f32; 2],
+    pub(super) escape: [f32; 2],
+}
+
+/// Where receiver side `(p, p_side)` stands (its centre moved onto its plane) relative to
+/// voxel `q`'s centre, voxels: what decides the side of `q` it sees.
+#[inline]
+pub(super) fn surface_point(p: &Record, p_side: usize, q: &Record) -> Vec3 {
+    let n_p = if p_side == 0 { p.normal } else { -p.normal };
+    Vec3::new(
+        p.pos[0] as f32 - q.pos[0] as f32,
+        p.pos[1] as f32 - q.pos[1] as f32,
+        p.pos[2] as f32 - q.pos[2] as f32,
+    ) - n_p * p.height[p_side]
+}
+
+/// [`Prepared::seen`] for a voxel `q` on one plane, from its record: the radiosity it shows
+/// receiver side `(p, p_side)` and its coverage; `None` for a black back.
+#[inline]
+pub(super) fn seen_plain(
+    p: &Record,
+    p_side: usize,
+    q: &Record,
+    light: Vec3,
+) -> Option<([f32; 3], f32)> {
+    let two_sided = p.flags & TWO_SIDED != 0;
+    if p_side == 1 && !two_sided && q.flags & BACKING != 0 {
+        return None;
+    }
+    let c = q.normal.dot(surface_point(p, p_side, q)) + q.height[0];
+    let facing = if c == 0.0 { q.normal.dot(light) } else { c };
+    let side = if facing >= 0.0 {
+        0
+    } else if q.flags & TWO_SIDED != 0 {
+        1
+    } else {
+        return None;
+    };
+    Some((q.sent[side], q.coverage))
+}
