@@ -484,7 +484,9 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
 }
 
 fn solve(args: &SolveArgs) -> anyhow::Result<()> {
-    use voxrad::output::export::{self, GltfKind, MeshFormat, VoxelFormat};
+    use voxrad::output::formats::{MeshFormat, VoxelFormat};
+    use voxrad::output::gltf::GltfKind;
+    use voxrad::output::{baked_mesh, gltf, npy, vox};
     let common = &args.common;
     validate_common(common)?;
     let output = args
@@ -505,8 +507,8 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     // The arrays' files, checked like any other output.
     let npy_files: Vec<PathBuf> = match &args.npy {
         Some(dir) => {
-            export::check_npy_dir(dir)?;
-            export::NPY_FILES.iter().map(|f| dir.join(f)).collect()
+            npy::check_npy_dir(dir)?;
+            npy::NPY_FILES.iter().map(|f| dir.join(f)).collect()
         }
         None => Vec::new(),
     };
@@ -555,17 +557,17 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
                 VoxelFormat::Ply => {
                     voxrad::output::ply::write_ply(&output, voxels, solution, args.ascii, &display)?
                 }
-                VoxelFormat::Vox => export::write_vox(&output, voxels, solution, &display)?,
+                VoxelFormat::Vox => vox::write_vox(&output, voxels, solution, &display)?,
                 VoxelFormat::Glb => {
-                    export::write_gltf(&output, voxels, solution, GltfKind::Glb, &display)?
+                    gltf::write_gltf(&output, voxels, solution, GltfKind::Glb, &display)?
                 }
                 VoxelFormat::Gltf => {
-                    export::write_gltf(&output, voxels, solution, GltfKind::Json, &display)?
+                    gltf::write_gltf(&output, voxels, solution, GltfKind::Json, &display)?
                 }
             }
             let mut wrote = vec![&output];
             if let Some(path) = &args.baked_mesh {
-                let mesh = export::bake_mesh(&solved.scene, voxels, solution, 1.0);
+                let mesh = baked_mesh::bake_mesh(&solved.scene, voxels, solution, 1.0);
                 if mesh.unmatched > 0 && !common.quiet {
                     eprintln!(
                         "warning: {path}: {} of {} vertices found no voxel of their surface and are black",
@@ -574,11 +576,11 @@ fn solve(args: &SolveArgs) -> anyhow::Result<()> {
                         path = path.display()
                     );
                 }
-                export::write_baked_mesh(path, &mesh, &display)?;
+                baked_mesh::write_baked_mesh(path, &mesh, &display)?;
                 wrote.push(path);
             }
             if let Some(dir) = &args.npy {
-                export::write_npy(dir, voxels, solution)?;
+                npy::write_npy(dir, voxels, solution)?;
                 wrote.push(dir);
             }
             if let Some(path) = &args.probes_out {

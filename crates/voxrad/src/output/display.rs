@@ -116,6 +116,17 @@ impl Display {
     }
 }
 
+/// The 8-bit sRGB display colour of radiosity `b`, as in the PNG and the PLY.
+pub fn display_colour(b: [f32; 3], display: &Display) -> [u8; 3] {
+    display.srgb8(b.map(|c| c * std::f32::consts::FRAC_1_PI))
+}
+
+/// The linear display colour of radiosity `b` in `[0, 1]`, tone-mapped as the PNG is: the
+/// value a glTF viewer sRGB-encodes itself.
+pub fn linear_colour(b: [f32; 3], display: &Display) -> [f32; 3] {
+    display.linear(b.map(|c| c * std::f32::consts::FRAC_1_PI))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -195,5 +206,27 @@ mod tests {
         let aces = Display::new(0.0, ToneCurve::Aces).srgb8(mid);
         let reinhard = Display::new(0.0, ToneCurve::Reinhard).srgb8(mid);
         assert!(aces != d.srgb8(mid) && reinhard != d.srgb8(mid) && aces != reinhard);
+    }
+
+    #[test]
+    fn baked_colours_follow_the_tone_curve() {
+        use crate::output::display::ToneCurve;
+        let pi = std::f32::consts::PI;
+        // Radiance 0.5 and 4 (over white): clamp clips the second, the curves do not.
+        let (mid, hot) = ([0.5 * pi; 3], [4.0 * pi; 3]);
+        let clamp = Display::default();
+        let aces = Display::new(0.0, ToneCurve::Aces);
+        let reinhard = Display::new(0.0, ToneCurve::Reinhard);
+        assert_eq!(display_colour(hot, &clamp), [255; 3]);
+        assert!(display_colour(hot, &reinhard)[0] < 255);
+        assert_ne!(display_colour(mid, &aces), display_colour(mid, &clamp));
+        // glTF colours: linear, tone-mapped into [0, 1], the 8-bit ones their encoding.
+        for d in [clamp, aces, reinhard] {
+            let l = linear_colour(hot, &d);
+            assert!(l.iter().all(|c| (0.0..=1.0).contains(c)));
+            let encoded = (crate::base::colour::srgb_encode(l[0]) * 255.0).round() as u8;
+            assert_eq!(encoded, display_colour(hot, &d)[0]);
+        }
+        assert_eq!(linear_colour([f32::NAN; 3], &aces), [0.0; 3]);
     }
 }

@@ -25,9 +25,9 @@ pub fn write_ply(
     ascii: bool,
     display: &Display,
 ) -> Result<()> {
-    crate::output::export::check_solution(path, scene, solution)?;
+    crate::output::lookup::check_solution(path, scene, solution)?;
     // Backing voxels are blockers behind a surface, not part of it: not exported.
-    let exported = |i: usize| crate::output::export::exported(scene, i);
+    let exported = |i: usize| crate::output::lookup::exported(scene, i);
     let count: usize = scene
         .voxels
         .iter()

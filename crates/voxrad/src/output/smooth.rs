@@ -4,7 +4,7 @@
 //! on screen. Here rays are traced against the original triangles (through a bounding
 //! volume hierarchy, [`Bvh`]) and the radiosity at the hit point is interpolated from the
 //! voxels of the same surface around it, by the same neighbour rule as the baked mesh
-//! ([`crate::output::export::bake_mesh`]) with a tent that fades to zero at its radius, so shading
+//! ([`crate::output::baked_mesh::bake_mesh`]) with a tent that fades to zero at its radius, so shading
 //! varies continuously across a wall instead of in voxel-sized steps.
 //!
 //! Both looks ([`Look`]) take several samples per pixel ([`subpixel_offsets`]) and
@@ -19,7 +19,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 pub use crate::geom::bvh::{Bvh, Hit};
-use crate::output::export::surface_radiosity;
+use crate::output::lookup::surface_radiosity;
 use crate::output::render::{CameraBasis, Image, RenderOptions, shade};
 use crate::scene::{Camera, Scene};
 use crate::transport::direct_light::ExactDirect;
@@ -100,7 +100,7 @@ pub fn subpixel_offsets(samples: u32) -> Vec<(f64, f64)> {
 ///
 /// With [`Look::Voxels`] and one sample this is exactly [`crate::output::render::render`]. With
 /// [`Look::Smooth`] each sample is traced against `scene.triangles`: a front side shows
-/// the radiosity of its surface at the hit point (see [`crate::output::export::surface_radiosity`]),
+/// the radiosity of its surface at the hit point (see [`crate::output::lookup::surface_radiosity`]),
 /// the back of a two-sided triangle that of its back side, the back of a one-sided
 /// triangle is black, and so are misses. Pixels are the mean of their samples.
 pub fn render_image(

@@ -1,0 +1,195 @@
+//! Per voxel side arrays as NumPy `.npy` files.
+
+use std::path::Path;
+
+use crate::base::error::{Error, Result};
+use crate::base::files::write_atomic;
+use crate::output::lookup::{check_solution, exported};
+use crate::transport::solution::Solution;
+use crate::voxels::model::VoxelScene;
+
+/// The files [`write_npy`] writes, in order.
+pub const NPY_FILES: [&str; 5] = [
+    "positions.npy",
+    "normals.npy",
+    "radiosity.npy",
+    "irradiance.npy",
+    "voxel_side.npy",
+];
+
+/// Write per voxel side arrays into directory `dir` (created if missing), one row per
+/// lit side in the PLY's order: `positions` (N×3 `<f4`, voxel centres, scene units),
+/// `normals` (N×3 `<f4`), `radiosity` and `irradiance` (N×3 `<f4`, W/m², linear RGB) and
+/// `voxel_side` (N×2 `<u4`: voxel index, side 0 front or 1 back).
+///
+/// NPY v1.0 is written by hand: its header is one line of text, and no crate is needed
+/// for that.
+pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<()> {
+    check_npy_dir(dir)?;
+    check_solution(dir, scene, solution)?;
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut rows: Vec<(usize, usize)> = Vec::new();
+    for (i, v) in scene.voxels.iter().enumerate() {
+        if exported(scene, i) {
+            rows.push((i, 0));
+            if v.two_sided() {
+                rows.push((i, 1));
+            }
+        }
+    }
+    let n = rows.len();
+    let f32_rows = |f: &dyn Fn(usize, usize) -> [f32; 3]| -> Vec<u8> {
+        rows.iter()
+            .flat_map(|&(i, s)| f(i, s).into_iter().flat_map(f32::to_le_bytes))
+            .collect()
+    };
+    let arrays: [(&str, &str, usize, Vec<u8>); 5] = [
+        (
+            NPY_FILES[0],
+            "<f4",
+            3,
+            f32_rows(&|i, _| scene.grid.center(scene.voxels[i].pos).as_vec3().to_array()),
+        ),
+        (
+            NPY_FILES[1],
+            "<f4",
+            3,
+            f32_rows(&|i, s| scene.voxels[i].side_normal(s).to_array()),
+        ),
+        (
+            NPY_FILES[2],
+            "<f4",
+            3,
+            f32_rows(&|i, s| solution.radiosity[2 * i + s]),
+        ),
+        (
+            NPY_FILES[3],
+            "<f4",
+            3,
+            f32_rows(&|i, s| solution.irradiance[2 * i + s]),
+        ),
+        (
+            NPY_FILES[4],
+            "<u4",
+            2,
+            rows.iter()
+                .flat_map(|&(i, s)| [i as u32, s as u32].into_iter().flat_map(u32::to_le_bytes))
+                .collect(),
+        ),
+    ];
+    for (name, descr, columns, data) in arrays {
+        let header = npy_header(descr, [n, columns]);
+        write_atomic(&dir.join(name), |w| {
+            w.write_all(&header)?;
+            w.write_all(&data)
+        })?;
+    }
+    Ok(())
+}
+
+/// Check that [`write_npy`] can use `dir`: it is a directory or can be made one (its
+/// parent exists). An input error otherwise, for the early checks of a long run.
+pub fn check_npy_dir(dir: &Path) -> Result<()> {
+    if dir.is_dir() {
+        return Ok(());
+    }
+    if dir.exists() {
+        return Err(Error::input(format!(
+            "{}: exists and is not a directory",
+            dir.display()
+        )));
+    }
+    // Created by the run: its parent must exist, as for any output file.
+    crate::base::files::check_output_path(dir).map(drop)
+}
+
+/// An NPY v1.0 header for a C-order array of `shape` and dtype `descr`, padded so the
+/// data starts on a 64-byte boundary.
+pub fn npy_header(descr: &str, shape: [usize; 2]) -> Vec<u8> {
+    let dict = format!(
+        "{{'descr': '{descr}', 'fortran_order': False, 'shape': ({}, {}), }}",
+        shape[0], shape[1]
+    );
+    // Magic (6) + version (2) + length (2) + dict + padding + newline.
+    let unpadded = 10 + dict.len() + 1;
+    let len = unpadded.next_multiple_of(64) - 10;
+    let mut header = Vec::with_capacity(10 + len);
+    header.extend_from_slice(b"\x93NUMPY\x01\x00");
+    header.extend_from_slice(&(len as u16).to_le_bytes());
+    header.extend_from_slice(dict.as_bytes());
+    header.resize(10 + len - 1, b' ');
+    header.push(b'\n');
+    header
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::testing::scene_of;
+
+    /// Parse an NPY v1.0 file: (descr, shape, data).
+    fn parse_npy(bytes: &[u8]) -> (String, Vec<usize>, &[u8]) {
+        assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00");
+        let len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+        assert_eq!((10 + len) % 64, 0);
+        let header = std::str::from_utf8(&bytes[10..10 + len]).unwrap();
+        assert!(header.ends_with('\n'));
+        assert!(header.contains("'fortran_order': False"));
+        let descr = header.split("'descr': '").nth(1).unwrap();
+        let descr = descr[..descr.find('\'').unwrap()].to_string();
+        let shape = header.split("'shape': (").nth(1).unwrap();
+        let shape = shape[..shape.find(')').unwrap()]
+            .split(',')
+            .filter(|s| !s.trim().is_empty())
+            .map(|s| s.trim().parse().unwrap())
+            .collect();
+        (descr, shape, &bytes[10 + len..])
+    }
+
+    #[test]
+    fn npy_arrays_read_back() {
+        let (mut scene, solution) = scene_of([4, 4, 4], &[[0, 0, 0], [1, 0, 0], [3, 3, 3]]);
+        scene.voxels[1].material[1] = 0; // two-sided: two rows
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("arrays");
+        write_npy(&out, &scene, &solution).unwrap();
+        let read = |name: &str| std::fs::read(out.join(name)).unwrap();
+        let floats = |data: &[u8]| -> Vec<f32> {
+            data.chunks(4)
+                .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+                .collect()
+        };
+        let bytes = read("positions.npy");
+        let (descr, shape, data) = parse_npy(&bytes);
+        assert_eq!((descr.as_str(), shape), ("<f4", vec![4, 3]));
+        // Voxel (1, 0, 0): centre (-1, 2, 0) + 1.5 * 0.5, 0.25, 0.25.
+        assert_eq!(floats(data)[3..6], [-0.25, 2.25, 0.25]);
+        let bytes = read("normals.npy");
+        let (_, _, data) = parse_npy(&bytes);
+        assert_eq!(floats(data)[6..9], [0.0, -1.0, 0.0]);
+        let bytes = read("irradiance.npy");
+        let (_, _, data) = parse_npy(&bytes);
+        assert_eq!(floats(data)[6..9], [3.0, 0.0, 1.0]);
+        let bytes = read("voxel_side.npy");
+        let (descr, shape, data) = parse_npy(&bytes);
+        assert_eq!((descr.as_str(), shape), ("<u4", vec![4, 2]));
+        let ints: Vec<u32> = data
+            .chunks(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect();
+        assert_eq!(ints, [0, 0, 1, 0, 1, 1, 2, 0]);
+        assert_eq!(read("radiosity.npy").len(), 128 + 4 * 3 * 4);
+
+        std::fs::write(dir.path().join("file"), b"x").unwrap();
+        assert!(
+            check_npy_dir(&dir.path().join("file"))
+                .unwrap_err()
+                .is_input()
+        );
+        assert!(
+            check_npy_dir(&dir.path().join("no/such"))
+                .unwrap_err()
+                .is_input()
+        );
+    }
+}
