@@ -17,8 +17,8 @@ use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use voxrad::output::display::{Display, ToneCurve};
 use voxrad::output::falsecolour::FalseColourOptions;
-use voxrad::output::render::RenderOptions;
-use voxrad::output::smooth::{ImageOptions, Look};
+use voxrad::output::image::ImageSize;
+use voxrad::output::render::{ImageOptions, Look};
 use voxrad::output::stats::{Seconds, Stats};
 use voxrad::scene::Scene;
 use voxrad::transport::hooks::SolveHooks;
@@ -176,7 +176,7 @@ struct RenderArgs {
     #[arg(
         long,
         value_name = "N",
-        default_value_t = voxrad::output::smooth::DEFAULT_PIXEL_SAMPLES,
+        default_value_t = voxrad::output::render::DEFAULT_PIXEL_SAMPLES,
         value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::base::limits::MAX_PIXEL_SAMPLES))
     )]
     samples: u32,
@@ -409,7 +409,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         common.checkpoint.as_ref(),
     ];
     check_outputs(outputs.into_iter().flatten())?;
-    let options = RenderOptions {
+    let options = ImageSize {
         width: args.width,
         height: args.height,
     };
@@ -444,8 +444,9 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
         voxrad::base::files::write_group(|| {
             let mut scale = None;
             let image = if args.false_color {
-                let (irradiance, hit) =
-                    voxrad::output::render::render_irradiance(voxels, solution, camera, &options);
+                let (irradiance, hit) = voxrad::output::voxel_look::render_irradiance(
+                    voxels, solution, camera, &options,
+                );
                 let fc_options = FalseColourOptions {
                     scale_max: args.scale_max,
                     log: args.log_scale,
@@ -459,7 +460,7 @@ fn render(args: &RenderArgs) -> anyhow::Result<()> {
                 });
                 irradiance
             } else {
-                let image = voxrad::output::smooth::render_image(
+                let image = voxrad::output::render::render_image(
                     &solved.scene,
                     voxels,
                     solution,

@@ -6,8 +6,10 @@ mod common;
 use std::sync::OnceLock;
 
 use glam::DVec3;
-use voxrad::output::render::{Image, RenderOptions, render};
-use voxrad::output::smooth::{Bvh, ImageOptions, Look, render_image};
+use voxrad::geom::bvh::Bvh;
+use voxrad::output::image::{Image, ImageSize};
+use voxrad::output::render::{ImageOptions, Look, render_image};
+use voxrad::output::voxel_look::render;
 use voxrad::scene::Scene;
 use voxrad::transport::solution::Solution;
 use voxrad::voxels::model::VoxelScene;
@@ -27,7 +29,7 @@ fn cornell() -> &'static (Scene, VoxelScene, Solution) {
 fn image(look: Look, samples: u32) -> Image {
     let (scene, voxels, solution) = cornell();
     let options = ImageOptions {
-        size: RenderOptions {
+        size: ImageSize {
             width: Some(SIDE),
             height: Some(SIDE),
         },
@@ -134,7 +136,7 @@ fn tall_block_hides_the_wall_behind_it() {
         (lum - voxel_lum).abs() < 0.2 * voxel_lum,
         "smooth {pixel:?} vs voxels {voxel_pixel:?}"
     );
-    let wall = voxrad::output::render::render(
+    let wall = voxrad::output::voxel_look::render(
         voxels,
         solution,
         &voxrad::scene::Camera {
@@ -142,7 +144,7 @@ fn tall_block_hides_the_wall_behind_it() {
             look_at: DVec3::new(point.x, point.y, 600.0),
             ..camera.clone()
         },
-        &RenderOptions {
+        &ImageSize {
             width: Some(1),
             height: Some(1),
         },
@@ -157,7 +159,7 @@ fn tall_block_hides_the_wall_behind_it() {
 #[test]
 fn voxel_look_at_one_sample_is_the_plain_ray_cast() {
     let (scene, voxels, solution) = cornell();
-    let size = RenderOptions {
+    let size = ImageSize {
         width: Some(SIDE),
         height: Some(SIDE / 2),
     };

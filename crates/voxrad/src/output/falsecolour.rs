@@ -8,7 +8,7 @@
 //! (van der Walt & Smith, matplotlib 2015, CC0), sampled from its published 256-entry table
 //! and interpolated linearly between the samples.
 
-use crate::output::render::Image;
+use crate::output::image::Image;
 
 /// How irradiance values are scaled onto the colour map.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -91,7 +91,7 @@ pub fn percentile(values: &[f32], p: f32) -> Option<f32> {
     Some(*x)
 }
 
-/// Draw `irradiance` (from [`render_irradiance`](crate::output::render::render_irradiance), with
+/// Draw `irradiance` (from [`render_irradiance`](crate::output::voxel_look::render_irradiance), with
 /// its hit mask) in false colour, with a colour bar at the right edge.
 pub fn false_colour(
     irradiance: &Image,

@@ -6,7 +6,7 @@ use std::path::Path;
 use crate::base::error::{Error, Result};
 use crate::base::files::write_atomic;
 use crate::output::display::Display;
-use crate::output::render::{Image, to_srgb8};
+use crate::output::image::{Image, to_srgb8};
 
 /// Write `image` as an 8-bit sRGB PNG, shown through `display` (exposure, tone curve).
 pub fn write_png(path: &Path, image: &Image, display: &Display) -> Result<()> {

@@ -7,6 +7,8 @@ use std::path::Path;
 use glam::{DVec3, Vec3};
 
 use crate::base::error::{Error, Result};
+use crate::geom::bvh::Bvh;
+use crate::transport::direct_light::ExactDirect;
 use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
@@ -176,4 +178,98 @@ fn facing_side(scene: &VoxelScene, i: usize, normal: Vec3, min_cos: f32) -> Opti
     (0..sides)
         .find(|&s| v.side_normal(s).dot(normal) > min_cos)
         .map(|s| 2 * scene.proxy(i).unwrap_or(i) + s)
+}
+
+/// Interpolation radius (voxels) of the smooth look: wide enough that a point between
+/// voxel centres always has several neighbours on its surface, narrow enough that light
+/// does not bleed far past shadow edges.
+pub(crate) const SMOOTH_RADIUS: f64 = 2.0;
+
+/// Per side, the radiosity less what its reflectance makes of the direct light the shadow
+/// rays gathered: emission plus reflected indirect light.
+pub(crate) fn reflected_only(voxels: &VoxelScene, solution: &Solution) -> Vec<[f32; 3]> {
+    solution
+        .radiosity
+        .iter()
+        .zip(&solution.direct)
+        .enumerate()
+        .map(|(k, (b, h))| {
+            let rho = voxels
+                .side_material(k / 2, k % 2)
+                .map_or([0.0; 3], |m| m.reflectance);
+            [0, 1, 2].map(|c| (b[c] - rho[c] * h[c]).max(0.0))
+        })
+        .collect()
+}
+
+/// Where a ray meets the scene's triangles: the triangle, the point, and the normal of the
+/// side the ray sees.
+pub(crate) struct SurfaceHit {
+    pub triangle: usize,
+    pub t: f64,
+    pub point: DVec3,
+    pub facing: DVec3,
+}
+
+/// The nearest triangle along `origin + t dir` and the side it shows; `None` for a miss
+/// or the black back of a one-sided triangle.
+pub(crate) fn surface_hit(bvh: &Bvh, origin: DVec3, dir: DVec3) -> Option<SurfaceHit> {
+    let hit = bvh.nearest_hit(origin, dir)?;
+    let triangle = &bvh.triangles[hit.triangle];
+    let facing = if triangle.normal.dot(dir) < 0.0 {
+        triangle.normal
+    } else if triangle.two_sided {
+        -triangle.normal
+    } else {
+        return None;
+    };
+    Some(SurfaceHit {
+        triangle: hit.triangle,
+        t: hit.t,
+        point: origin + dir * hit.t,
+        facing,
+    })
+}
+
+/// The small emitters' direct irradiance at `hit`, by `rays` shadow rays jittered by
+/// `key`, on the triangle's shading normal (`corners` from [`Bvh::corner_normals`]), and
+/// the reflectance of the triangle's material.
+pub(crate) fn direct_at(
+    bvh: &Bvh,
+    voxels: &VoxelScene,
+    (lights, corners): (&ExactDirect, &[[DVec3; 3]]),
+    hit: &SurfaceHit,
+    (key, rays): (usize, u32),
+) -> ([f32; 3], [f32; 3]) {
+    let triangle = &bvh.triangles[hit.triangle];
+    let rho = voxels
+        .materials
+        .get(triangle.material as usize)
+        .map_or([0.0; 3], |m| m.reflectance);
+    let shading = bvh.shading_normal(corners, hit.triangle, hit.point);
+    let shading = if hit.facing == triangle.normal {
+        shading
+    } else {
+        -shading
+    };
+    (lights.irradiance((hit.point, shading), key, rays), rho)
+}
+
+/// The radiosity (or, given irradiances, the irradiance) of `solution`'s voxels
+/// interpolated at `hit`, on the hit triangle's surface.
+pub(crate) fn interpolated(
+    voxels: &VoxelScene,
+    solution: &Solution,
+    bvh: &Bvh,
+    hit: &SurfaceHit,
+) -> Option<[f32; 3]> {
+    surface_radiosity(
+        voxels,
+        solution,
+        hit.point,
+        hit.facing.as_vec3(),
+        Some(bvh.triangles[hit.triangle].material),
+        SMOOTH_RADIUS,
+        SMOOTH_RADIUS,
+    )
 }

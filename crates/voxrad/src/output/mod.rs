@@ -1,8 +1,10 @@
 pub mod baked_mesh;
+pub mod camera;
 pub mod display;
 pub mod falsecolour;
 pub mod formats;
 pub mod gltf;
+pub mod image;
 pub mod image_files;
 pub mod lookup;
 pub mod mesh;
@@ -11,8 +13,9 @@ pub mod palette;
 pub mod ply;
 pub mod probe;
 pub mod render;
-pub mod smooth;
 pub mod stats;
 #[cfg(test)]
 pub(crate) mod testing;
+pub mod triangle_look;
 pub mod vox;
+pub mod voxel_look;

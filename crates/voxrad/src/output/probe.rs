@@ -24,7 +24,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::geom::bvh::Bvh;
-use crate::output::smooth::{Look, direct_at, interpolated, reflected_only, surface_hit};
+use crate::output::lookup::{direct_at, interpolated, reflected_only, surface_hit};
+use crate::output::render::Look;
 use crate::scene::Scene;
 use crate::transport::direct_light::ExactDirect;
 use crate::transport::solution::Solution;
@@ -106,8 +107,11 @@ pub fn probe_values(
         return probes
             .iter()
             .map(|p| {
-                let k =
-                    crate::output::render::seen_side(voxels, p.point + p.normal * h, -p.normal)?;
+                let k = crate::output::voxel_look::seen_side(
+                    voxels,
+                    p.point + p.normal * h,
+                    -p.normal,
+                )?;
                 // The first voxel met may be anywhere below: only one at the point reads.
                 let cell = DVec3::from(voxels.voxels[k / 2].pos.map(f64::from)) + 0.5;
                 let centre = voxels.grid.origin + cell * h;

@@ -1,321 +1,275 @@
-//! Ray-cast images of a solution: one primary ray per pixel, first surface voxel hit.
-//!
-//! Radiosity is view-independent (diffuse), so an image needs no shading: a pixel is the
-//! radiance `B / pi` of the voxel side the ray sees. Rays walk the voxel grid cell by cell
-//! (Amanatides & Woo 1987), so what is drawn is exactly the voxel surface that was solved.
+//! Images of a solution in either look ([`Look`]): several samples per pixel
+//! ([`subpixel_offsets`]) averaged (a box filter), which smooths the staircase along
+//! silhouettes, and pixels across high-contrast edges resampled more finely.
 
-use glam::DVec3;
 use rayon::prelude::*;
 
-pub use crate::output::display::{Display, ToneCurve};
-use crate::scene::Camera;
+use crate::output::camera::CameraBasis;
+use crate::output::image::{Image, ImageSize};
+use crate::output::triangle_look::{PIXEL_RAYS, TriangleLook};
+use crate::output::voxel_look::shade;
+use crate::scene::{Camera, Scene};
 use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
-/// A linear-radiance RGB image, row-major from the top row.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Image {
-    pub width: u32,
-    pub height: u32,
-    /// `width * height` pixels; pixel `(x, y)` is at `y * width + x`.
-    pub pixels: Vec<[f32; 3]>,
+/// How an image is reconstructed from the solution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Look {
+    /// The scene's triangles, radiosity interpolated from the voxels of each surface.
+    Smooth,
+    /// The voxels themselves, each side one flat colour (the natural look of voxel art).
+    Voxels,
 }
 
-/// Overrides of the camera's image size.
-///
-/// With only one of the two given, the other follows the camera's aspect ratio, so
-/// `--width 400` on an 800x600 camera gives 400x300 rather than a stretched image.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RenderOptions {
-    pub width: Option<u32>,
-    pub height: Option<u32>,
-}
-
-impl RenderOptions {
-    /// The image size for `camera` with these overrides.
-    pub fn size(&self, camera: &Camera) -> (u32, u32) {
-        let aspect = f64::from(camera.width.max(1)) / f64::from(camera.height.max(1));
-        match (self.width, self.height) {
-            (Some(w), Some(h)) => (w, h),
-            (Some(w), None) => (w, ((f64::from(w) / aspect).round() as u32).max(1)),
-            (None, Some(h)) => (((f64::from(h) * aspect).round() as u32).max(1), h),
-            (None, None) => (camera.width, camera.height),
+impl Look {
+    /// The look a scene gets unless one is asked for: smooth when it is made of triangles
+    /// only; voxels when it has voxel solids (.vox models, volumes), which have no
+    /// triangles to trace.
+    pub fn default_for(scene: &Scene) -> Look {
+        if scene.triangles.is_empty() || !scene.solids.is_empty() {
+            Look::Voxels
+        } else {
+            Look::Smooth
         }
     }
 }
 
-/// Render `solution` of `scene` as seen from `camera`.
+/// Samples per pixel when none are asked for (`--samples`).
+pub const DEFAULT_PIXEL_SAMPLES: u32 = 4;
+
+/// Everything that shapes an image besides the scene, solution and camera.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageOptions {
+    pub size: ImageSize,
+    pub look: Look,
+    /// Samples per pixel, at least 1 (0 is taken as 1).
+    pub samples: u32,
+}
+
+/// A pixel whose samples' luminances spread over more than this fraction of their mean is
+/// resampled with [`REFINE`] times as many samples (at most [`REFINED_SAMPLES`]).
+const REFINE_CONTRAST: f32 = 0.25;
+const REFINE: u32 = 16;
+const REFINED_SAMPLES: u32 = 256;
+
+/// The sub-pixel sample positions for `samples` per pixel, in `[0, 1)^2`.
 ///
-/// Each pixel is the radiance (`B / pi`) of the first voxel side hit by the ray through the
-/// pixel centre: the front side when it faces the ray, else the back side of a two-sided
-/// voxel, else black (the ray sees the unlit back of a one-sided surface). Rays that miss
-/// are black. A degenerate camera (`look_at == position`, `up` parallel to the view) gives
-/// a black image rather than a panic; scene validation is expected to reject those.
-pub fn render(
-    scene: &VoxelScene,
+/// Stratified in x (one sample per column of width `1 / n`) and spread in y by the golden
+/// ratio (a rank-1 Kronecker lattice): a rotated-grid pattern with no two samples on one
+/// row or column, so near-horizontal and near-vertical edges get `n` distinct coverage
+/// levels. Deterministic: the same image every run. One sample is the pixel centre.
+pub fn subpixel_offsets(samples: u32) -> Vec<(f64, f64)> {
+    let n = samples.max(1);
+    let golden = 0.5 * (5f64.sqrt() - 1.0);
+    (0..n)
+        .map(|k| {
+            let x = (f64::from(k) + 0.5) / f64::from(n);
+            let y = (0.5 + f64::from(k) * golden).fract();
+            (x, y)
+        })
+        .collect()
+}
+
+/// Render `solution` of `scene` (voxelised as `voxels`) from `camera`.
+///
+/// With [`Look::Voxels`] and one sample this is exactly
+/// [`crate::output::voxel_look::render`]. With [`Look::Smooth`] each sample is traced
+/// against `scene.triangles`: a front side shows the radiosity of its surface at the hit
+/// point (see [`crate::output::lookup::surface_radiosity`]), the back of a two-sided
+/// triangle that of its back side, the back of a one-sided triangle is black, and so are
+/// misses. Pixels are the mean of their samples.
+pub fn render_image(
+    scene: &Scene,
+    voxels: &VoxelScene,
     solution: &Solution,
     camera: &Camera,
-    options: &RenderOptions,
+    options: &ImageOptions,
 ) -> Image {
-    let (image, _) = trace(scene, camera, options, |side| {
-        // A solution that does not match the scene draws black instead of panicking.
-        solution
-            .radiosity
-            .get(side)
-            .map(|b| b.map(|c| c * std::f32::consts::FRAC_1_PI))
-    });
-    image
-}
-
-/// The irradiance `H` (W/m², RGB) of the voxel side each pixel sees, as [`render`] finds
-/// it, and which pixels see a lit side at all (`false`: a miss, or the unlit back of a
-/// one-sided surface; those pixels are 0). For the false-colour view and its EXR.
-pub fn render_irradiance(
-    scene: &VoxelScene,
-    solution: &Solution,
-    camera: &Camera,
-    options: &RenderOptions,
-) -> (Image, Vec<bool>) {
-    trace(scene, camera, options, |side| {
-        solution.irradiance.get(side).copied()
-    })
-}
-
-/// One primary ray per pixel; `value` gets the index `2 * voxel + side` of the side seen
-/// and gives the pixel's value, `None` (and a black pixel) where it has none.
-fn trace(
-    scene: &VoxelScene,
-    camera: &Camera,
-    options: &RenderOptions,
-    value: impl Fn(usize) -> Option<[f32; 3]> + Sync,
-) -> (Image, Vec<bool>) {
-    let (width, height) = options.size(camera);
-    let n = width as usize * height as usize;
-    let mut pixels = vec![[0.0f32; 3]; n];
-    let mut hit = vec![false; n];
-    if let Some(basis) = CameraBasis::new(camera, width, height) {
-        pixels
-            .par_chunks_mut(width as usize)
-            .zip(hit.par_chunks_mut(width as usize))
-            .enumerate()
-            .for_each(|(y, (row, hits))| {
-                for (x, (pixel, h)) in row.iter_mut().zip(hits).enumerate() {
-                    let dir = basis.ray(x as u32, y as u32);
-                    if let Some(v) = seen_side(scene, camera.position, dir).and_then(&value) {
-                        *pixel = v;
-                        *h = true;
-                    }
-                }
-            });
-    }
-    let image = Image {
+    let (width, height) = options.size.size(camera);
+    let mut image = Image {
         width,
         height,
-        pixels,
+        pixels: vec![[0.0f32; 3]; width as usize * height as usize],
     };
-    (image, hit)
-}
-
-/// The side (`2 * voxel + side`) seen along the ray `origin + t dir`, `t >= 0`.
-pub(crate) fn seen_side(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option<usize> {
-    let i = first_hit(scene, origin, dir)?;
-    let (shown, side) = scene.shown_side(i, -dir.as_vec3())?;
-    Some(2 * shown + side)
-}
-
-/// Radiance (`B / pi`) seen along the ray `origin + t dir`, `t >= 0`: the voxel look of a
-/// single ray, for renderers that shade their own samples.
-pub(crate) fn shade(
-    scene: &VoxelScene,
-    solution: &Solution,
-    origin: DVec3,
-    dir: DVec3,
-) -> [f32; 3] {
-    // A solution that does not match the scene draws black instead of panicking.
-    seen_side(scene, origin, dir)
-        .and_then(|k| solution.radiosity.get(k))
-        .map_or([0.0; 3], |b| b.map(|c| c * std::f32::consts::FRAC_1_PI))
-}
-
-/// The camera's orthonormal frame, scaled so that pixel centres map to ray directions.
-pub(crate) struct CameraBasis {
-    forward: DVec3,
-    right: DVec3,
-    up: DVec3,
-    width: f64,
-    height: f64,
-}
-
-impl CameraBasis {
-    pub(crate) fn new(camera: &Camera, width: u32, height: u32) -> Option<Self> {
-        let forward = (camera.look_at - camera.position).try_normalize()?;
-        let right = forward.cross(camera.up).try_normalize()?;
-        let up = right.cross(forward);
-        let half_height = (camera.fov_deg.to_radians() * 0.5).tan();
-        if !half_height.is_finite() || half_height <= 0.0 || width == 0 || height == 0 {
-            return None;
-        }
-        let aspect = f64::from(width) / f64::from(height);
-        Some(CameraBasis {
-            forward,
-            right: right * half_height * aspect,
-            up: up * half_height,
-            width: f64::from(width),
-            height: f64::from(height),
-        })
+    // A solution that does not match the scene draws black instead of panicking (the
+    // voxel look checks each lookup itself).
+    let mismatched = solution.radiosity.len() < 2 * voxels.voxels.len();
+    let basis = CameraBasis::new(camera, width, height);
+    let Some(basis) = basis.filter(|_| !(mismatched && options.look == Look::Smooth)) else {
+        return image;
+    };
+    let look = match options.look {
+        Look::Smooth => Some(TriangleLook::new(scene, voxels, solution)),
+        Look::Voxels => None,
+    };
+    let sampler = Sampler {
+        basis,
+        origin: camera.position,
+        width: width as usize,
+        look,
+        voxels,
+        solution,
+    };
+    let offsets = subpixel_offsets(options.samples);
+    let contrasted = sampler.sample_all(&mut image.pixels, &offsets);
+    // Pixels across a high-contrast edge (a lamp's rim is a hundred times brighter than
+    // the ceiling around it) are resampled more finely.
+    let refined = options.samples.saturating_mul(REFINE).min(REFINED_SAMPLES);
+    if options.samples >= 2 && refined > options.samples {
+        sampler.refine(&mut image.pixels, &contrasted, &subpixel_offsets(refined));
     }
-
-    /// Unit direction of the ray through the centre of pixel `(x, y)` (y down from the top).
-    fn ray(&self, x: u32, y: u32) -> DVec3 {
-        self.ray_through(f64::from(x) + 0.5, f64::from(y) + 0.5)
-    }
-
-    /// Unit direction of the ray through image point `(px, py)`, in pixels from the
-    /// top-left corner: sub-pixel positions for anti-aliasing.
-    pub(crate) fn ray_through(&self, px: f64, py: f64) -> DVec3 {
-        let sx = 2.0 * px / self.width - 1.0;
-        let sy = 1.0 - 2.0 * py / self.height;
-        (self.forward + sx * self.right + sy * self.up).normalize()
-    }
-}
-
-/// Index of the first occupied voxel along the ray `origin + t dir`, `t >= 0`: a 3D DDA
-/// started where the ray enters the grid bounds.
-///
-/// Occupancy is [`VoxelScene::find`]: a per-column index with a binary search in `z`, which
-/// stays small on grids (up to ~1000^3) where a dense bitset would not.
-fn first_hit(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option<usize> {
-    let grid = &scene.grid;
-    let dims = grid.dims;
-    if dims.contains(&0) || !grid.voxel_size.is_finite() || grid.voxel_size <= 0.0 {
-        return None;
-    }
-    // Work in grid units: voxel (i, j, k) is the unit cube [i, i+1) x [j, j+1) x [k, k+1).
-    let o = grid.to_grid(origin).to_array();
-    let d = (dir / grid.voxel_size).to_array();
-    let size = dims.map(f64::from);
-
-    // Slab test against [0, dims].
-    let (mut t_enter, mut t_exit) = (0.0f64, f64::INFINITY);
-    for a in 0..3 {
-        if d[a] == 0.0 {
-            if o[a] < 0.0 || o[a] >= size[a] {
-                return None;
-            }
-        } else {
-            let (t0, t1) = ((0.0 - o[a]) / d[a], (size[a] - o[a]) / d[a]);
-            t_enter = t_enter.max(t0.min(t1));
-            t_exit = t_exit.min(t0.max(t1));
-        }
-    }
-    if t_enter.is_nan() || t_enter > t_exit {
-        return None;
-    }
-
-    let mut cell = [0i64; 3];
-    let mut step = [0i64; 3];
-    let mut t_max = [f64::INFINITY; 3];
-    let mut t_delta = [f64::INFINITY; 3];
-    for a in 0..3 {
-        let entry = o[a] + d[a] * t_enter;
-        cell[a] = (entry.floor() as i64).clamp(0, i64::from(dims[a]) - 1);
-        if d[a] > 0.0 {
-            step[a] = 1;
-            t_max[a] = (cell[a] as f64 + 1.0 - o[a]) / d[a];
-            t_delta[a] = 1.0 / d[a];
-        } else if d[a] < 0.0 {
-            step[a] = -1;
-            t_max[a] = (cell[a] as f64 - o[a]) / d[a];
-            t_delta[a] = -1.0 / d[a];
-        }
-    }
-
-    loop {
-        if let Some(i) = scene.find(cell) {
-            return Some(i);
-        }
-        // Step along the axis whose next cell boundary is nearest.
-        let a = if t_max[0] < t_max[1] {
-            if t_max[0] < t_max[2] { 0 } else { 2 }
-        } else if t_max[1] < t_max[2] {
-            1
-        } else {
-            2
-        };
-        if t_max[a] > t_exit {
-            return None;
-        }
-        cell[a] += step[a];
-        if cell[a] < 0 || cell[a] >= i64::from(dims[a]) {
-            return None;
-        }
-        t_max[a] += t_delta[a];
-    }
-}
-
-/// The image as 8-bit sRGB, `RGBRGB...` row-major from the top, for PNG output: each
-/// pixel through [`Display::srgb8`].
-pub fn to_srgb8(image: &Image, display: &Display) -> Vec<u8> {
     image
-        .pixels
-        .iter()
-        .flat_map(|&p| display.srgb8(p))
-        .collect()
+}
+
+/// Samples the pixels of one image.
+struct Sampler<'a> {
+    basis: CameraBasis,
+    origin: glam::DVec3,
+    width: usize,
+    /// The smooth look's tracer; the voxel look when `None`.
+    look: Option<TriangleLook<'a>>,
+    voxels: &'a VoxelScene,
+    solution: &'a Solution,
+}
+
+impl Sampler<'_> {
+    /// Pixel `(x, y)` as the mean of the samples at `offsets`, and whether its samples'
+    /// luminances spread over more than [`REFINE_CONTRAST`] of their mean.
+    fn pixel(&self, x: usize, y: usize, offsets: &[(f64, f64)]) -> ([f32; 3], bool) {
+        let mut sum = [0.0f32; 3];
+        let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
+        let rays = PIXEL_RAYS
+            .saturating_mul(self.solution.shadow_rays)
+            .div_ceil(offsets.len() as u32)
+            .max(1);
+        for (k, &(dx, dy)) in offsets.iter().enumerate() {
+            let dir = self.basis.ray_through(x as f64 + dx, y as f64 + dy);
+            // Each sample of each pixel its own jitter, whatever the sample count.
+            let key = (y * self.width + x)
+                * (REFINED_SAMPLES.max(crate::base::limits::MAX_PIXEL_SAMPLES) as usize + 1)
+                + k;
+            let value = match &self.look {
+                Some(look) => look.shade(self.origin, dir, key, rays),
+                None => shade(self.voxels, self.solution, self.origin, dir),
+            };
+            for c in 0..3 {
+                sum[c] += value[c];
+            }
+            let l = value[0] + value[1] + value[2];
+            (lo, hi) = (lo.min(l), hi.max(l));
+        }
+        let mean = sum.map(|c| c / offsets.len() as f32);
+        (
+            mean,
+            hi - lo > REFINE_CONTRAST * (mean[0] + mean[1] + mean[2]),
+        )
+    }
+
+    /// Every pixel at `offsets`; returns which pixels' samples disagree.
+    fn sample_all(&self, pixels: &mut [[f32; 3]], offsets: &[(f64, f64)]) -> Vec<bool> {
+        let w = self.width;
+        let mut contrasted = vec![false; pixels.len()];
+        pixels
+            .par_chunks_mut(w)
+            .zip(contrasted.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(y, (row, flags))| {
+                for x in 0..row.len() {
+                    (row[x], flags[x]) = self.pixel(x, y, offsets);
+                }
+            });
+        contrasted
+    }
+
+    /// Resample at `fine` offsets the pixels whose own samples disagree (`contrasted`) or
+    /// that differ from a neighbour by as much: a thin bright edge can fall between all of
+    /// one pixel's samples.
+    fn refine(&self, pixels: &mut [[f32; 3]], contrasted: &[bool], fine: &[(f64, f64)]) {
+        let w = self.width;
+        let h = pixels.len() / w.max(1);
+        let lum = |p: [f32; 3]| p[0] + p[1] + p[2];
+        let refine: Vec<bool> = (0..pixels.len())
+            .into_par_iter()
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                contrasted[i]
+                    || [(-1i64, 0i64), (1, 0), (0, -1), (0, 1)]
+                        .iter()
+                        .any(|&(dx, dy)| {
+                            let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                            if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                                return false;
+                            }
+                            let (a, b) =
+                                (lum(pixels[i]), lum(pixels[ny as usize * w + nx as usize]));
+                            (a - b).abs() > REFINE_CONTRAST * a.max(b)
+                        })
+            })
+            .collect();
+        pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+            for (x, pixel) in row.iter_mut().enumerate() {
+                if refine[y * w + x] {
+                    *pixel = self.pixel(x, y, fine).0;
+                }
+            }
+        });
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::grid::Grid;
-    use crate::scene::Material;
-    use crate::voxels::model::{NO_MATERIAL, Voxel};
-    use glam::Vec3;
+    use crate::voxels::voxelize::voxelize;
+    use glam::DVec3;
 
-    fn voxel(pos: [u32; 3], normal: Vec3, two_sided: bool) -> Voxel {
-        Voxel {
-            pos,
-            normal,
-            plane: 0,
-            material: [0, if two_sided { 0 } else { NO_MATERIAL }],
-            area: [1.0, if two_sided { 1.0 } else { 0.0 }],
-        }
+    /// A unit quad in the plane z = 0 facing +z, alone in its scene, voxelised.
+    fn quad_scene(two_sided: bool) -> (Scene, VoxelScene) {
+        let mut scene = Scene::new("quad");
+        let m = scene.add_material("m", [0.5; 3], [0.0; 3]);
+        let v = [
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+        ];
+        scene.add_quad(v, m, two_sided);
+        let voxels = voxelize(&scene, 16).unwrap();
+        (scene, voxels)
     }
 
-    fn scene(voxels: Vec<Voxel>, dims: [u32; 3]) -> VoxelScene {
-        let grid = Grid {
-            origin: DVec3::ZERO,
-            voxel_size: 1.0,
-            dims,
-        };
-        let materials = vec![Material {
-            name: "m".into(),
-            reflectance: [0.5; 3],
-            emission: [0.0; 3],
-        }];
-        VoxelScene::new(grid, voxels, materials)
-    }
-
-    fn camera(position: DVec3, look_at: DVec3, width: u32, height: u32) -> Camera {
-        Camera {
-            position,
-            look_at,
-            up: DVec3::Y,
-            fov_deg: 40.0,
-            width,
-            height,
-        }
-    }
-
-    /// A solution where side `s` of voxel `i` has radiosity `pi * (i + 1, s, 0)`.
-    fn solution(n: usize) -> Solution {
+    /// Every front side `pi * (1, 0, 0)`, every back side `pi * (0, 1, 0)`.
+    fn front_red_back_green(voxels: &VoxelScene) -> Solution {
         let pi = std::f32::consts::PI;
         Solution {
-            radiosity: (0..2 * n)
-                .map(|k| [pi * (k / 2 + 1) as f32, pi * (k % 2) as f32, 0.0])
+            radiosity: (0..2 * voxels.voxels.len())
+                .map(|k| {
+                    if k % 2 == 0 {
+                        [pi, 0.0, 0.0]
+                    } else {
+                        [0.0, pi, 0.0]
+                    }
+                })
                 .collect(),
-            irradiance: vec![[0.0; 3]; 2 * n],
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
             ..Solution::default()
         }
+    }
+
+    fn centre_pixel(scene: &Scene, voxels: &VoxelScene, solution: &Solution, z: f64) -> [f32; 3] {
+        let camera = Camera {
+            position: DVec3::new(0.5, 0.5, z),
+            look_at: DVec3::new(0.5, 0.5, 0.0),
+            up: DVec3::Y,
+            fov_deg: 10.0,
+            width: 3,
+            height: 3,
+        };
+        let options = ImageOptions {
+            size: ImageSize::default(),
+            look: Look::Smooth,
+            samples: 4,
+        };
+        render_image(scene, voxels, solution, &camera, &options).pixels[4]
     }
 
     fn approx(a: [f32; 3], b: [f32; 3]) -> bool {
@@ -323,177 +277,251 @@ mod tests {
     }
 
     #[test]
-    fn wall_facing_camera_is_front_radiance() {
-        // A 4x4 wall at z = 0 facing +z, camera on +z looking down -z.
-        let voxels = (0..4)
-            .flat_map(|x| (0..4).map(move |y| voxel([x, y, 0], Vec3::Z, false)))
-            .collect::<Vec<_>>();
-        let n = voxels.len();
-        let s = scene(voxels, [4, 4, 4]);
-        let cam = camera(DVec3::new(2.0, 2.0, 20.0), DVec3::new(2.0, 2.0, 0.0), 8, 6);
-        let img = render(&s, &solution(n), &cam, &RenderOptions::default());
-        assert_eq!((img.width, img.height, img.pixels.len()), (8, 6, 48));
-        // The centre pixels see voxels near (2, 2); all hits are front sides (green = 0).
-        let centre = img.pixels[3 * 8 + 4];
-        assert!(centre[0] > 0.5 && centre[1] == 0.0, "{centre:?}");
-        // Top-left pixel at 40 deg fov from 20 units away misses the 4-unit wall.
-        assert_eq!(img.pixels[0], [0.0; 3]);
+    fn two_sided_back_shows_its_own_radiosity() {
+        let (scene, voxels) = quad_scene(true);
+        let solution = front_red_back_green(&voxels);
+        let front = centre_pixel(&scene, &voxels, &solution, 5.0);
+        assert!(approx(front, [1.0, 0.0, 0.0]), "{front:?}");
+        let back = centre_pixel(&scene, &voxels, &solution, -5.0);
+        assert!(approx(back, [0.0, 1.0, 0.0]), "{back:?}");
     }
 
     #[test]
-    fn exact_voxel_through_centre() {
-        // One voxel in a big grid; the central ray hits it exactly.
-        let s = scene(vec![voxel([5, 6, 7], Vec3::X, true)], [10, 10, 10]);
-        let target = s.grid.center([5, 6, 7]);
-        let sol = solution(1);
-        // From +x: front side.
-        let cam = camera(target + DVec3::new(30.0, 0.0, 0.0), target, 1, 1);
-        let img = render(&s, &sol, &cam, &RenderOptions::default());
-        assert!(
-            approx(img.pixels[0], [1.0, 0.0, 0.0]),
-            "{:?}",
-            img.pixels[0]
-        );
-        // From -x: back side of the two-sided voxel.
-        let cam = camera(target - DVec3::new(30.0, 0.0, 0.0), target, 1, 1);
-        let img = render(&s, &sol, &cam, &RenderOptions::default());
-        assert!(
-            approx(img.pixels[0], [1.0, 1.0, 0.0]),
-            "{:?}",
-            img.pixels[0]
-        );
-        // Camera inside the grid, next to the voxel, negative direction components.
-        let cam = camera(target + DVec3::new(3.0, 0.2, -0.1), target, 1, 1);
-        let img = render(&s, &sol, &cam, &RenderOptions::default());
-        assert!(
-            approx(img.pixels[0], [1.0, 0.0, 0.0]),
-            "{:?}",
-            img.pixels[0]
-        );
+    fn one_sided_back_is_black() {
+        let (scene, voxels) = quad_scene(false);
+        let solution = front_red_back_green(&voxels);
+        let front = centre_pixel(&scene, &voxels, &solution, 5.0);
+        assert!(approx(front, [1.0, 0.0, 0.0]), "{front:?}");
+        assert_eq!(centre_pixel(&scene, &voxels, &solution, -5.0), [0.0; 3]);
     }
 
+    /// Regression: a lamp set into a ceiling, in the same plane, bled into the ceiling
+    /// around it (the interpolation took every voxel of the plane), which haloed the
+    /// Cornell box's lamp by two voxels.
     #[test]
-    fn back_of_one_sided_is_black_and_occludes() {
-        // Two voxels on the same line of sight: the nearer one, seen from behind, hides the other.
-        let voxels = vec![
-            voxel([2, 2, 2], Vec3::X, false),
-            voxel([2, 2, 5], Vec3::Z, false),
-        ];
-        let s = scene(voxels, [6, 6, 6]);
-        let far = s.grid.center([2, 2, 5]);
-        let near = s.grid.center([2, 2, 2]);
-        let cam = camera(near - DVec3::Z * 10.0, far, 1, 1);
-        let img = render(&s, &solution(2), &cam, &RenderOptions::default());
-        // Voxel 0's front faces +x; the ray goes +z: normal . -dir = 0 counts as facing.
-        assert!(
-            approx(img.pixels[0], [1.0, 0.0, 0.0]),
-            "{:?}",
-            img.pixels[0]
-        );
-        let voxels = vec![
-            voxel([2, 2, 2], -Vec3::Z, false),
-            voxel([2, 2, 5], -Vec3::Z, false),
-        ];
-        let s = scene(voxels, [6, 6, 6]);
-        let img = render(
-            &s,
-            &solution(2),
-            &camera(near - DVec3::Z * 10.0, far, 1, 1),
-            &RenderOptions::default(),
-        );
-        assert!(approx(img.pixels[0], [1.0, 0.0, 0.0]));
-        // From +z, both voxels show their unlit backs: the near one (index 1) is black.
-        let img = render(
-            &s,
-            &solution(2),
-            &camera(far + DVec3::Z * 10.0, near, 1, 1),
-            &RenderOptions::default(),
-        );
-        assert_eq!(img.pixels[0], [0.0; 3]);
-    }
-
-    #[test]
-    fn misses_and_degenerate_cameras_are_black() {
-        let s = scene(vec![voxel([0, 0, 0], Vec3::Z, false)], [1, 1, 1]);
-        let sol = solution(1);
-        // Looking away from the grid.
-        let cam = camera(DVec3::new(0.5, 0.5, 5.0), DVec3::new(0.5, 0.5, 10.0), 4, 4);
-        assert!(
-            render(&s, &sol, &cam, &RenderOptions::default())
-                .pixels
-                .iter()
-                .all(|p| *p == [0.0; 3])
-        );
-        // look_at == position, and up parallel to the view direction.
-        let cam = camera(DVec3::ONE, DVec3::ONE, 4, 4);
-        assert_eq!(
-            render(&s, &sol, &cam, &RenderOptions::default())
-                .pixels
-                .len(),
-            16
-        );
-        let cam = camera(DVec3::new(0.5, 5.0, 0.5), DVec3::new(0.5, 0.0, 0.5), 4, 4);
-        assert_eq!(
-            render(&s, &sol, &cam, &RenderOptions::default())
-                .pixels
-                .len(),
-            16
-        );
-        // A solution that is too short does not panic.
-        let cam = camera(DVec3::new(0.5, 0.5, 5.0), DVec3::new(0.5, 0.5, 0.0), 2, 2);
-        let img = render(&s, &Solution::default(), &cam, &RenderOptions::default());
-        assert!(img.pixels.iter().all(|p| *p == [0.0; 3]));
-        // Empty grid.
-        let empty = scene(vec![], [0, 0, 0]);
-        assert_eq!(
-            render(&empty, &sol, &cam, &RenderOptions::default())
-                .pixels
-                .len(),
-            4
-        );
-    }
-
-    #[test]
-    fn dda_visits_diagonal_voxel() {
-        // A ray along the main diagonal from outside the grid hits a voxel on the diagonal.
-        let s = scene(
-            vec![voxel([7, 7, 7], Vec3::ONE.normalize(), false)],
-            [8, 8, 8],
-        );
-        let cam = camera(DVec3::splat(-3.0), DVec3::splat(7.5), 1, 1);
-        let mut c = cam.clone();
-        c.up = DVec3::Z;
-        let img = render(&s, &solution(1), &c, &RenderOptions::default());
-        assert_eq!(img.pixels[0], [0.0; 3], "seen from behind: black");
-        c.position = DVec3::splat(30.0);
-        c.look_at = DVec3::splat(0.0);
-        let img = render(&s, &solution(1), &c, &RenderOptions::default());
-        assert!(approx(img.pixels[0], [1.0, 0.0, 0.0]));
-    }
-
-    #[test]
-    fn size_overrides_keep_aspect() {
-        let cam = camera(DVec3::ZERO, DVec3::Z, 800, 600);
-        let size = |width, height| RenderOptions { width, height }.size(&cam);
-        assert_eq!(size(None, None), (800, 600));
-        assert_eq!(size(Some(400), None), (400, 300));
-        assert_eq!(size(None, Some(60)), (80, 60));
-        assert_eq!(size(Some(10), Some(10)), (10, 10));
-    }
-
-    #[test]
-    fn tone_mapping_scales_and_clamps() {
-        let img = Image {
-            width: 2,
-            height: 1,
-            pixels: vec![[0.0, 0.5, 1.0], [0.25, 4.0, f32::INFINITY]],
+    fn coplanar_materials_do_not_bleed_into_each_other() {
+        let mut scene = Scene::new("ceiling and lamp");
+        let ceiling = scene.add_material("ceiling", [0.5; 3], [0.0; 3]);
+        let lamp = scene.add_material("lamp", [0.5; 3], [10.0; 3]);
+        let quad = |x0: f64, x1: f64| {
+            [
+                DVec3::new(x0, 0.0, 0.0),
+                DVec3::new(x1, 0.0, 0.0),
+                DVec3::new(x1, 1.0, 0.0),
+                DVec3::new(x0, 1.0, 0.0),
+            ]
         };
-        let clamp = |ev| to_srgb8(&img, &Display::clamp(ev));
-        assert_eq!(clamp(0.0), vec![0, 188, 255, 137, 255, 255]);
-        // +1 EV doubles: 0.25 -> 0.5.
-        assert_eq!(clamp(1.0)[3], 188);
-        let aces = to_srgb8(&img, &Display::new(0.0, ToneCurve::Aces));
-        assert_eq!(aces[0], 0);
-        assert_ne!(aces, clamp(0.0));
+        scene.add_quad(quad(0.0, 0.5), ceiling, false);
+        scene.add_quad(quad(0.5, 1.0), lamp, false);
+        let voxels = voxelize(&scene, 16).unwrap();
+        let pi = std::f32::consts::PI;
+        let solution = Solution {
+            radiosity: (0..2 * voxels.voxels.len())
+                .map(|k| {
+                    let m = voxels.voxels[k / 2].material[k % 2];
+                    if m == lamp {
+                        [10.0 * pi; 3]
+                    } else {
+                        [0.1 * pi; 3]
+                    }
+                })
+                .collect(),
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
+            ..Solution::default()
+        };
+        // Half a voxel from the boundary, on either side.
+        for (x, expect) in [(0.47, 0.1), (0.53, 10.0)] {
+            let camera = Camera {
+                position: DVec3::new(x, 0.5, 5.0),
+                look_at: DVec3::new(x, 0.5, 0.0),
+                up: DVec3::Y,
+                fov_deg: 0.05,
+                width: 1,
+                height: 1,
+            };
+            let options = ImageOptions {
+                size: ImageSize::default(),
+                look: Look::Smooth,
+                samples: 1,
+            };
+            let pixel = render_image(&scene, &voxels, &solution, &camera, &options).pixels[0];
+            assert!(approx(pixel, [expect; 3]), "x = {x}: {pixel:?}");
+        }
+    }
+
+    /// Form factor from a point to a parallel rectangle `[x0, x1] x [y0, y1]` at height `c`
+    /// above it (corner decomposition of the standard corner formula).
+    fn point_to_rectangle(
+        p: (f64, f64),
+        (x0, x1): (f64, f64),
+        (y0, y1): (f64, f64),
+        c: f64,
+    ) -> f64 {
+        let corner = |a: f64, b: f64| {
+            let sign = a.signum() * b.signum();
+            let (a, b) = (a.abs(), b.abs());
+            let (ra, rb) = ((a * a + c * c).sqrt(), (b * b + c * c).sqrt());
+            sign * (a / ra * (b / ra).atan() + b / rb * (a / rb).atan())
+                / (2.0 * std::f64::consts::PI)
+        };
+        let (dx0, dx1, dy0, dy1) = (x0 - p.0, x1 - p.0, y0 - p.1, y1 - p.1);
+        corner(dx1, dy1) - corner(dx0, dy1) - corner(dx1, dy0) + corner(dx0, dy0)
+    }
+
+    #[test]
+    fn direct_light_is_exact_where_the_camera_ray_lands() {
+        // A floor under a small lamp, a wall casting a hard shadow on it; nothing else
+        // reflects, so the floor's radiance is rho E F / pi where the lamp is in view.
+        let mut scene = Scene::new("shadow");
+        let floor = scene.add_material("floor", [0.5; 3], [0.0; 3]);
+        let black = scene.add_material("black", [0.0; 3], [0.0; 3]);
+        let lamp = scene.add_material("lamp", [0.0; 3], [40.0; 3]);
+        let quad = |z: f64, (x0, x1): (f64, f64), up: bool| {
+            let (a, b) = (DVec3::new(x0, x0, z), DVec3::new(x1, x1, z));
+            let (p, q) = (DVec3::new(b.x, a.y, z), DVec3::new(a.x, b.y, z));
+            if up { [a, p, b, q] } else { [a, q, b, p] }
+        };
+        scene.add_quad(quad(0.0, (0.0, 1.0), true), floor, false);
+        let (l0, l1, height) = (0.49, 0.51, 0.6);
+        scene.add_quad(quad(height, (l0, l1), false), lamp, false);
+        scene.add_box(DVec3::new(0.6, 0.0, 0.0), DVec3::new(0.62, 1.0, 0.3), black);
+        let voxels = voxelize(&scene, 32).unwrap();
+        let options = crate::transport::options::SolveOptions {
+            scheme: crate::transport::options::Scheme::Direct,
+            ..crate::transport::options::SolveOptions::new(500, 1)
+        };
+        let solution = crate::transport::solve::solve(
+            &voxels,
+            &options,
+            &crate::transport::progress::NoProgress,
+        )
+        .unwrap();
+        assert!(solution.shadow_rays > 0 && !solution.direct.is_empty());
+        let camera = Camera {
+            position: DVec3::new(0.5, 0.5, 10.0),
+            look_at: DVec3::new(0.5, 0.5, 0.0),
+            up: DVec3::Y,
+            fov_deg: 2.0 * (0.5f64 / 10.0).atan().to_degrees(),
+            width: 64,
+            height: 64,
+        };
+        let options = ImageOptions {
+            size: ImageSize::default(),
+            look: Look::Smooth,
+            samples: 1,
+        };
+        let image = render_image(&scene, &voxels, &solution, &camera, &options);
+        let basis = CameraBasis::new(&camera, 64, 64).unwrap();
+        // The wall's far top edge (x = 0.62, z = 0.3) shadows the floor from x = 0.74,
+        // give or take the lamp's half width: 0.73 to 0.75.
+        let mut checked = [0; 2];
+        for px in 0..64 {
+            let dir = basis.ray_through(px as f64 + 0.5, 32.5);
+            let hit = camera.position + dir * (-camera.position.z / dir.z);
+            let pixel = image.pixels[32 * 64 + px][0] as f64;
+            // The lamp's black back hides the floor under it from the camera.
+            let under_lamp = hit.x > l0 - 0.02 && hit.x < l1 + 0.02;
+            let lit = (hit.x < 0.6 || hit.x > 0.76) && !under_lamp;
+            if (0.64..0.72).contains(&hit.x) {
+                assert!(pixel < 1e-6, "umbra at x = {}: {pixel}", hit.x);
+                checked[0] += 1;
+            } else if lit && hit.y > 0.05 {
+                let f = point_to_rectangle((hit.x, hit.y), (l0, l1), (l0, l1), height);
+                let expected = 0.5 * 40.0 * f / std::f64::consts::PI;
+                let error = (pixel - expected).abs() / expected;
+                assert!(error < 0.02, "x = {}: {pixel} for {expected}", hit.x);
+                checked[1] += 1;
+            }
+        }
+        // A voxel is 1/32 wide: the lit pixels from x = 0.76 are within a voxel of the
+        // penumbra, where the voxels' interpolation would mix in the shadow.
+        assert!(checked[0] >= 4 && checked[1] >= 40, "{checked:?}");
+    }
+
+    /// Regression: with 4 samples a pixel that a lamp's edge crosses near its border
+    /// could miss the lamp entirely (the Cornell box's lamp rim was most of the image's
+    /// error against Mitsuba): pixels that disagree with a neighbour are resampled.
+    #[test]
+    fn high_contrast_edges_are_resampled() {
+        let mut scene = Scene::new("lamp edge");
+        let lamp = scene.add_material("lamp", [0.0; 3], [1.0; 3]);
+        // A square whose edges cut pixels of an 8 x 8 image (1/8 wide) part-way: 0.355 is
+        // 0.84 pixels in, 0.655 is 0.24.
+        let (lo, hi) = (0.355, 0.655);
+        scene.add_quad(
+            [
+                DVec3::new(lo, lo, 0.0),
+                DVec3::new(hi, lo, 0.0),
+                DVec3::new(hi, hi, 0.0),
+                DVec3::new(lo, hi, 0.0),
+            ],
+            lamp,
+            false,
+        );
+        let voxels = voxelize(&scene, 16).unwrap();
+        let solution = Solution {
+            radiosity: vec![[100.0; 3]; 2 * voxels.voxels.len()],
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
+            ..Solution::default()
+        };
+        let camera = Camera {
+            position: DVec3::new(0.5, 0.5, 10.0),
+            look_at: DVec3::new(0.5, 0.5, 0.0),
+            up: DVec3::Y,
+            fov_deg: 2.0 * (0.5f64 / 10.0).atan().to_degrees(),
+            width: 8,
+            height: 8,
+        };
+        let image = |samples| {
+            let options = ImageOptions {
+                size: ImageSize::default(),
+                look: Look::Smooth,
+                samples,
+            };
+            render_image(&scene, &voxels, &solution, &camera, &options).pixels
+        };
+        let (coarse, fine) = (image(4), image(REFINED_SAMPLES));
+        let bright = 100.0 / std::f32::consts::PI;
+        for (i, (a, b)) in coarse.iter().zip(&fine).enumerate() {
+            assert!(
+                (a[0] - b[0]).abs() < 0.07 * bright,
+                "pixel {i}: {} with 4 samples, {} with {REFINED_SAMPLES}",
+                a[0],
+                b[0]
+            );
+        }
+    }
+
+    #[test]
+    fn mismatched_solution_draws_black() {
+        let (scene, voxels) = quad_scene(false);
+        let pixel = centre_pixel(&scene, &voxels, &Solution::default(), 5.0);
+        assert_eq!(pixel, [0.0; 3]);
+    }
+
+    #[test]
+    fn offsets_are_stratified_and_deterministic() {
+        assert_eq!(subpixel_offsets(1), vec![(0.5, 0.5)]);
+        assert_eq!(subpixel_offsets(0), subpixel_offsets(1));
+        for n in [2, 4, 9, 16, 256] {
+            let offsets = subpixel_offsets(n);
+            assert_eq!(offsets.len(), n as usize);
+            assert_eq!(offsets, subpixel_offsets(n));
+            let mut rows: Vec<usize> = Vec::new();
+            for (k, &(x, y)) in offsets.iter().enumerate() {
+                assert!((0.0..1.0).contains(&x) && (0.0..1.0).contains(&y));
+                // One sample per column.
+                assert_eq!((x * f64::from(n)) as usize, k);
+                rows.push((y * f64::from(n)) as usize);
+            }
+            rows.sort_unstable();
+            rows.dedup();
+            // Nearly every row too: the golden-ratio sequence fills rows evenly.
+            assert!(
+                rows.len() * 10 >= offsets.len() * 6,
+                "{n}: {} rows",
+                rows.len()
+            );
+        }
     }
 }

@@ -1,0 +1,81 @@
+//! The smooth look: images drawn on the scene's own triangles.
+//!
+//! The voxel look ([`crate::output::voxel_look`]) shows the first voxel a ray meets, so
+//! every voxel is a flat square on screen. Here rays are traced against the original
+//! triangles (through a bounding volume hierarchy, [`Bvh`]) and the radiosity at the hit
+//! point is interpolated from the voxels of the same surface around it, by the same
+//! neighbour rule as the baked mesh ([`crate::output::baked_mesh::bake_mesh`]) with a tent
+//! that fades to zero at its radius, so shading varies continuously across a wall instead
+//! of in voxel-sized steps.
+//!
+//! Where the solve gathered small emitters' light by shadow rays, the direct light is
+//! recomputed where each camera ray lands: the voxels then give only the rest,
+//! `B - rho H_direct`, which varies slowly, and shadows and the shading of curved surfaces
+//! come out as sharp as the triangles.
+
+use glam::DVec3;
+
+use crate::geom::bvh::Bvh;
+use crate::output::lookup::{direct_at, interpolated, reflected_only, surface_hit};
+use crate::scene::Scene;
+use crate::transport::direct_light::ExactDirect;
+use crate::transport::solution::Solution;
+use crate::voxels::model::VoxelScene;
+
+/// A pixel of the smooth look recomputes the direct light with this many times the solve's
+/// shadow rays per side, shared among its samples: a voxel side's estimate is averaged
+/// with its neighbours' by the interpolation, a pixel's is not. Four times as many cut the
+/// Cornell box's image error without the lamp from 2.5 % to 2.0 % (the noise's share);
+/// sixteen times gained 0.05 % more for several seconds more.
+pub(crate) const PIXEL_RAYS: u32 = 4;
+
+/// What the smooth look traces and shades with: the triangles' hierarchy, the small
+/// emitters and the triangles' corner normals when the direct light is recomputed, and
+/// the radiosity the voxels contribute.
+pub(crate) struct TriangleLook<'a> {
+    bvh: Bvh,
+    exact: Option<(ExactDirect, Vec<[DVec3; 3]>)>,
+    voxels: &'a VoxelScene,
+    /// The solution, or without the direct light when it is recomputed per ray.
+    shown: std::borrow::Cow<'a, Solution>,
+}
+
+impl<'a> TriangleLook<'a> {
+    pub(crate) fn new(scene: &Scene, voxels: &'a VoxelScene, solution: &'a Solution) -> Self {
+        let bvh = Bvh::new(&scene.triangles);
+        let exact = ExactDirect::new(voxels, solution)
+            .map(|lights| (lights, bvh.corner_normals(&scene.triangles)));
+        let shown = match &exact {
+            Some(_) => std::borrow::Cow::Owned(Solution {
+                radiosity: reflected_only(voxels, solution),
+                ..Solution::default()
+            }),
+            None => std::borrow::Cow::Borrowed(solution),
+        };
+        TriangleLook {
+            bvh,
+            exact,
+            voxels,
+            shown,
+        }
+    }
+
+    /// Radiance seen along `origin + t dir` on the triangles, interpolated from the voxels,
+    /// with the direct light recomputed at the hit point (when it is) by `rays` shadow rays
+    /// jittered by `key`, on the triangle's shading normal.
+    pub(crate) fn shade(&self, origin: DVec3, dir: DVec3, key: usize, rays: u32) -> [f32; 3] {
+        let Some(hit) = surface_hit(&self.bvh, origin, dir) else {
+            return [0.0; 3];
+        };
+        let Some(mut b) = interpolated(self.voxels, &self.shown, &self.bvh, &hit) else {
+            return [0.0; 3];
+        };
+        if let Some((lights, corners)) = &self.exact {
+            let (h, rho) = direct_at(&self.bvh, self.voxels, (lights, corners), &hit, (key, rays));
+            for c in 0..3 {
+                b[c] += rho[c] * h[c];
+            }
+        }
+        b.map(|c| c * std::f32::consts::FRAC_1_PI)
+    }
+}
