@@ -5,6 +5,7 @@
 //! lives with the solid so that the voxeliser only merges its result with the triangles'.
 
 use std::borrow::Cow;
+use std::collections::HashMap;
 
 use glam::DVec3;
 use rayon::prelude::*;
@@ -27,6 +28,37 @@ pub struct Solid {
 }
 
 impl Solid {
+    /// A solid of the label grid `labels` (x fastest, `dims` cells of `voxel_size` from
+    /// `origin`) whose label `l > 0` is of scene material `material(l)`, or empty where
+    /// that is `None`. Labels of one material share one solid label, numbered in label
+    /// order, so that a segmentation's many labels cost one table entry per material.
+    pub fn from_labels(
+        origin: DVec3,
+        voxel_size: f64,
+        dims: [u32; 3],
+        labels: &[u16],
+        material: impl Fn(u16) -> Option<u32>,
+    ) -> Solid {
+        let mut compact = vec![0u16; 1 << 16];
+        let mut materials = vec![u32::MAX];
+        let mut by_material: HashMap<u32, u16> = HashMap::new();
+        for l in 1..=u16::MAX {
+            if let Some(m) = material(l) {
+                compact[l as usize] = *by_material.entry(m).or_insert_with(|| {
+                    materials.push(m);
+                    (materials.len() - 1) as u16
+                });
+            }
+        }
+        Solid {
+            origin,
+            voxel_size,
+            dims,
+            labels: labels.iter().map(|&l| compact[l as usize]).collect(),
+            materials,
+        }
+    }
+
     /// Index of cell `p` in `labels`.
     pub fn index(&self, p: [u32; 3]) -> usize {
         (p[2] as usize * self.dims[1] as usize + p[1] as usize) * self.dims[0] as usize

@@ -1,0 +1,60 @@
+//! The pinhole camera an image is drawn from.
+
+use glam::DVec3;
+
+/// A pinhole camera.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    pub position: DVec3,
+    pub look_at: DVec3,
+    pub up: DVec3,
+    /// Vertical field of view, degrees.
+    pub fov_deg: f64,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl Camera {
+    /// The default camera: 40 degrees vertical field of view, 512 x 512, on the -z
+    /// side of the box `min..max`, looking at its centre along +z, far enough back
+    /// for the box's x-y extent to fit the view.
+    pub fn looking_at_box(min: DVec3, max: DVec3) -> Camera {
+        Camera::framing(min, max, 40.0)
+    }
+
+    pub(crate) fn framing(min: DVec3, max: DVec3, fov_deg: f64) -> Camera {
+        let centre = (min + max) * 0.5;
+        let half = (max - min) * 0.5;
+        let dist = half.x.max(half.y) / (fov_deg.to_radians() * 0.5).tan() * 1.1;
+        // A flat or empty box still gets a usable camera.
+        let dist = if dist.is_finite() && dist > 0.0 {
+            dist
+        } else {
+            1.0
+        };
+        Camera {
+            position: DVec3::new(centre.x, centre.y, min.z - dist),
+            look_at: centre,
+            up: DVec3::Y,
+            fov_deg,
+            width: 512,
+            height: 512,
+        }
+    }
+}
+
+/// A camera must have a view direction and an up vector not along it.
+pub(crate) fn check_camera(c: &Camera) -> std::result::Result<(), (&'static str, &'static str)> {
+    let dir = c.look_at - c.position;
+    if dir.length().is_nan() || dir.length() <= 0.0 {
+        return Err(("camera.look_at", "must differ from camera.position"));
+    }
+    let sin = dir.normalize().cross(c.up.normalize_or_zero()).length();
+    if sin.is_nan() || sin <= 1e-9 {
+        return Err((
+            "camera.up",
+            "must be non-zero and not along the view direction",
+        ));
+    }
+    Ok(())
+}
