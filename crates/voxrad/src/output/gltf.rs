@@ -5,6 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use base64::Engine as _;
 use gltf_json::accessor::{ComponentType, GenericComponentType, Type};
 use gltf_json::buffer::Target;
 use gltf_json::validation::{Checked::Valid, USize64};
@@ -279,7 +280,7 @@ impl Builder {
             GltfKind::Glb => None,
             GltfKind::Json => Some(format!(
                 "data:application/octet-stream;base64,{}",
-                base64(&self.bin)
+                base64::engine::general_purpose::STANDARD.encode(&self.bin)
             )),
         };
         self.root.push(buffer::Buffer {
@@ -291,29 +292,6 @@ impl Builder {
         });
         (self.root, self.bin)
     }
-}
-
-/// Standard base64 with padding. Written here because it is a dozen lines and the only
-/// use is the embedded `.gltf` buffer: not worth a dependency.
-fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            chunk.get(1).copied().unwrap_or(0),
-            chunk.get(2).copied().unwrap_or(0),
-        ];
-        let n = u32::from(b[0]) << 16 | u32::from(b[1]) << 8 | u32::from(b[2]);
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
 }
 
 #[cfg(test)]
@@ -376,14 +354,5 @@ mod tests {
                 .unwrap();
             assert_eq!(colours[bottom], [0.0; 3]);
         }
-    }
-
-    #[test]
-    fn base64_matches_the_standard() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foo"), "Zm9v");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
     }
 }
