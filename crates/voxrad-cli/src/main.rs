@@ -723,6 +723,7 @@ fn solve_scene(
     let hooks = SolveHooks {
         resume,
         on_state: Some(&mut save),
+        ..SolveHooks::default()
     };
     let bar = (!common.quiet).then(|| Bar::new("solving", start));
     let progress: &dyn Progress = match &bar {

@@ -59,6 +59,7 @@ fn solve_keeping(
     let hooks = SolveHooks {
         resume,
         on_state: Some(&mut keep),
+        ..SolveHooks::default()
     };
     let sol = solve_with(vs, options, &NoProgress, hooks).unwrap();
     (sol, states)
@@ -112,6 +113,7 @@ fn progress_counts_only_the_work_left() {
         let hooks = SolveHooks {
             resume,
             on_state: None,
+            ..SolveHooks::default()
         };
         solve_with(&vs, &o, &count, hooks).unwrap();
         (count.0.into_inner(), count.1.into_inner())
@@ -168,6 +170,7 @@ fn checkpoint_file_resumes_bit_exactly() {
         let hooks = SolveHooks {
             resume: None,
             on_state: Some(&mut save),
+            ..SolveHooks::default()
         };
         solve_with(&vs, &options(conserve, 1), &NoProgress, hooks).unwrap();
         let state = checkpoint::read(&path, &fp, &o).unwrap();
@@ -175,6 +178,7 @@ fn checkpoint_file_resumes_bit_exactly() {
         let hooks = SolveHooks {
             resume: Some(state),
             on_state: None,
+            ..SolveHooks::default()
         };
         assert_same(&full, &solve_with(&vs, &o, &NoProgress, hooks).unwrap());
         // Another direction count or another scene is refused.
@@ -204,6 +208,7 @@ fn a_failing_hook_stops_the_solve() {
     let hooks = SolveHooks {
         resume: None,
         on_state: Some(&mut fail),
+        ..SolveHooks::default()
     };
     let e = solve_with(&vs, &options(false, 5), &NoProgress, hooks).unwrap_err();
     assert!(e.to_string().contains("disk full"));
@@ -219,6 +224,7 @@ fn a_state_of_the_wrong_size_is_refused() {
     let hooks = SolveHooks {
         resume: Some(bad),
         on_state: None,
+        ..SolveHooks::default()
     };
     let e = solve_with(&vs, &options(false, 2), &NoProgress, hooks).unwrap_err();
     assert!(e.is_input() && e.to_string().contains("radiosity"), "{e}");
@@ -226,6 +232,59 @@ fn a_state_of_the_wrong_size_is_refused() {
     let hooks = SolveHooks {
         resume: Some(states[0].clone()),
         on_state: None,
+        ..SolveHooks::default()
     };
     assert!(solve_with(&vs, &options(true, 2), &NoProgress, hooks).is_err());
+}
+
+/// A progress report that sets the cancel flag once `after` units are done.
+struct CancelAfter<'a> {
+    after: u64,
+    flag: &'a std::sync::atomic::AtomicBool,
+    seen: AtomicU64,
+}
+
+impl Progress for CancelAfter<'_> {
+    fn report(&self, done: u64, _total: u64) {
+        self.seen.fetch_max(done, Ordering::Relaxed);
+        if done >= self.after {
+            self.flag.store(true, Ordering::Relaxed);
+        }
+    }
+}
+
+#[test]
+fn a_cancelled_solve_stops_within_a_pass() {
+    let vs = voxelize(&Scene::builtin("cornell").unwrap(), 24).unwrap();
+    for options in [options(false, 50), options(true, 50), direct(false, 50)] {
+        let flag = std::sync::atomic::AtomicBool::new(false);
+        let pairs = voxrad::geom::directions::DirectionSet::with_at_least(200)
+            .pairs
+            .len() as u64;
+        // Set after the first pass's last pair: the next bounce must not finish.
+        let progress = CancelAfter {
+            after: pairs,
+            flag: &flag,
+            seen: AtomicU64::new(0),
+        };
+        let hooks = SolveHooks {
+            cancel: Some(&flag),
+            ..SolveHooks::default()
+        };
+        let err = solve_with(&vs, &options, &progress, hooks).unwrap_err();
+        assert!(matches!(err, voxrad::Error::Cancelled), "{err:?}");
+        let seen = progress.seen.load(Ordering::Relaxed);
+        assert!(
+            seen < 3 * pairs,
+            "{seen} units done after the flag, {pairs} a pass"
+        );
+    }
+    // Set before the start: nothing is swept.
+    let flag = std::sync::atomic::AtomicBool::new(true);
+    let hooks = SolveHooks {
+        cancel: Some(&flag),
+        ..SolveHooks::default()
+    };
+    let err = solve_with(&vs, &options(false, 5), &NoProgress, hooks).unwrap_err();
+    assert!(matches!(err, voxrad::Error::Cancelled));
 }

@@ -12,6 +12,9 @@ pub enum Error {
     /// as a source, so that printing the whole chain does not repeat it.
     #[error("{}: {cause}", path.display())]
     Io { path: PathBuf, cause: IoCause },
+    /// The solve was cancelled (its cancel flag was set) before it finished.
+    #[error("cancelled")]
+    Cancelled,
     /// Anything else (a bug or an environment problem).
     #[error("{0}")]
     Other(String),

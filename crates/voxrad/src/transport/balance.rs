@@ -1,11 +1,12 @@
 //! Receiver and sender scales: every receiver's hemisphere complete, and with
 //! `conserve` every sender's light landing on exactly its area's worth of receivers.
 
+use crate::base::error::Result;
 use crate::transport::prepared::Prepared;
 use crate::transport::sums::{Mode, PassSums};
 
 /// Sweeps of one pass over every direction, as the solvers provide them.
-pub(crate) type Pass<'a> = dyn FnMut(Mode) -> PassSums + 'a;
+pub(crate) type Pass<'a> = dyn FnMut(Mode) -> Result<PassSums> + 'a;
 
 /// Passes over the directions that the balancing of [`balance`] takes with `conserve`:
 /// sender scales four times, receiver scales three times in between.
@@ -29,16 +30,18 @@ pub(crate) struct Scales {
     pub escape_weight: Option<Vec<f32>>,
 }
 
-pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Scales {
+/// The scales of the transport: receivers normalised, and with `conserve` senders
+/// balanced against them by [`BALANCE_PASSES`] passes of `pass`.
+pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Result<Scales> {
     let sides = prep.area.len();
     let mut row: Vec<f32> = (0..sides).map(|k| prep.inv_hemisphere[k / 2]).collect();
     let mut col = vec![1.0f32; sides];
     if !conserve {
-        return Scales {
+        return Ok(Scales {
             row,
             col,
             escape_weight: None,
-        };
+        });
     }
     let mut escape_weight = vec![0.0f32; sides];
     // Alternate sender and receiver scales, ending on the senders: conservation is then
@@ -46,7 +49,7 @@ pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Scale
     let rounds = BALANCE_PASSES.div_ceil(2);
     for round in 0..rounds {
         let weights: Vec<f32> = (0..sides).map(|k| prep.area[k] * row[k]).collect();
-        let sums = pass(Mode::Scatter(&weights));
+        let sums = pass(Mode::Scatter(&weights))?;
         if round == 0 {
             escape_weight = sums.escape;
         }
@@ -62,15 +65,15 @@ pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Scale
             break;
         }
         let values: Vec<[f32; 3]> = col.iter().map(|&c| [c; 3]).collect();
-        let sums = pass(Mode::Gather(&values));
+        let sums = pass(Mode::Gather(&values))?;
         for k in 0..sides {
             let total = sums.acc[k][0] + sums.dark[k] + escape_weight[k];
             row[k] = if total > 0.0 { 1.0 / total } else { 0.0 };
         }
     }
-    Scales {
+    Ok(Scales {
         row,
         col,
         escape_weight: Some(escape_weight),
-    }
+    })
 }

@@ -30,9 +30,11 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use crate::base::error::Result;
 use crate::geom::bvh::Bvh;
 use crate::transport::options::{Scheme, SolveOptions};
 use crate::transport::prepared::{NONE, Prepared};
+use crate::transport::progress::Ticker;
 use crate::voxels::model::VoxelScene;
 
 /// Whether a solve with `options` gathers `prep`'s emitters by shadow rays.
@@ -551,9 +553,11 @@ pub(crate) fn direct_irradiance(
     prep: &Prepared,
     scene: &VoxelScene,
     samples: u32,
-    done: &(dyn Fn(u64) + Sync),
-) -> Option<Vec<[f32; 3]>> {
-    let mut emitters = small_emitters(prep)?;
+    ticker: &Ticker,
+) -> Result<Option<Vec<[f32; 3]>>> {
+    let Some(mut emitters) = small_emitters(prep) else {
+        return Ok(None);
+    };
     let blockers = Blockers::new(prep, scene);
     if matches!(blockers, Blockers::Triangles(_)) {
         let max_pieces = PIECES_PER_SIDE * emitters.len() + EXTRA_PIECES;
@@ -583,13 +587,22 @@ pub(crate) fn direct_irradiance(
             });
             // This voxel's share of the work, rounded so that the shares add up exactly.
             let share = units * (i as u64 + 1) / n as u64 - units * i as u64 / n as u64;
-            if share > 0 {
-                done(share);
-            }
-            sides
+            ticker.tick(share)?;
+            Ok(sides)
         })
-        .collect();
-    Some(per_side.into_iter().flatten().collect())
+        .collect::<Result<_>>()?;
+    Ok(Some(per_side.into_iter().flatten().collect()))
+}
+
+/// The direct light of [`direct_irradiance`] for a solve with `options` (none when the
+/// lines are to carry all the light).
+pub(crate) fn direct_light(
+    prep: &Prepared,
+    scene: &VoxelScene,
+    options: &SolveOptions,
+    ticker: &Ticker,
+) -> Result<Vec<[f32; 3]>> {
+    Ok(direct_irradiance(prep, scene, options.shadow_rays, ticker)?.unwrap_or_default())
 }
 
 #[cfg(test)]

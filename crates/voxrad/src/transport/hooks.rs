@@ -1,5 +1,7 @@
 //! Hooks into a long solve: where it resumes from, and what it calls after each step.
 
+use std::sync::atomic::AtomicBool;
+
 use crate::base::error::Result;
 use crate::transport::state::SolverState;
 
@@ -17,4 +19,8 @@ pub struct SolveHooks<'a> {
     /// Called with the state after the balancing passes (with `conserve`) and after every
     /// bounce, e.g. to save a checkpoint. An error stops the solve and is returned.
     pub on_state: Option<&'a mut OnState<'a>>,
+    /// Set from any thread to stop the solve: it returns [`Error::Cancelled`](crate::Error::Cancelled)
+    /// within a fraction of one pass (the flag is polled after each direction pair and
+    /// each voxel's shadow rays).
+    pub cancel: Option<&'a AtomicBool>,
 }

@@ -27,20 +27,7 @@ pub(crate) fn iterate(
     };
     let mut state = match hooks.resume {
         Some(state) => state,
-        None => {
-            let mut state = SolverState::start(prep);
-            if options.conserve && options.bounces > 0 {
-                let scales = balance(prep, pass, true);
-                state.escape_weight = scales.escape_weight.unwrap_or(state.escape_weight);
-                state.balance = Some(Balance {
-                    row: scales.row,
-                    col: scales.col,
-                });
-                // Seven passes are worth keeping.
-                report(&state)?;
-            }
-            state
-        }
+        None => first_state(prep, options, pass, &mut report)?,
     };
     // Without balancing the scales cost no pass: recomputed, never saved.
     let plain = match state.balance {
@@ -49,7 +36,7 @@ pub(crate) fn iterate(
             col: Vec::new(),
         },
         None => {
-            let scales = balance(prep, pass, false);
+            let scales = balance(prep, pass, false)?;
             Balance {
                 row: scales.row,
                 col: scales.col,
@@ -62,28 +49,7 @@ pub(crate) fn iterate(
     let mut previous: Vec<[f32; 3]> = Vec::new();
     while state.bounces < options.bounces {
         let scales = state.balance.as_ref().unwrap_or(&plain);
-        let sums = if state.balance.is_some() || !prep.direct.is_empty() {
-            // With the direct light computed exactly, the lines carry only reflected light.
-            let exact = !prep.direct.is_empty();
-            let sent: Vec<[f32; 3]> = state
-                .radiosity
-                .iter()
-                .enumerate()
-                .map(|(k, b)| {
-                    let e = if exact {
-                        prep.surfaces[prep.surface[k] as usize].0
-                    } else {
-                        [0.0; 3]
-                    };
-                    let c = state.balance.as_ref().map_or(1.0, |s| s.col[k]);
-                    [0, 1, 2].map(|i| (b[i] - e[i]) * c)
-                })
-                .collect();
-            pass(Mode::Gather(&sent))
-        } else {
-            // Senders unscaled: B itself, no copy.
-            pass(Mode::Gather(&state.radiosity))
-        };
+        let sums = pass(Mode::Gather(&sent(prep, &state)))?;
         previous = if options.remainder {
             std::mem::take(&mut state.irradiance)
         } else {
@@ -97,14 +63,11 @@ pub(crate) fn iterate(
         state.escape_weight = sums.escape;
         state.bounces += 1;
         report(&state)?;
-        if let Some(tolerance) = options.tolerance {
-            let f = &state.bounce_flux;
-            let (now, before) = (f[f.len() - 1], f[f.len() - 2]);
-            let total: f64 = now.iter().sum();
-            let change: f64 = (0..3).map(|c| (now[c] - before[c]).abs()).sum();
-            if total <= 0.0 || change <= tolerance * total {
-                break;
-            }
+        if options
+            .tolerance
+            .is_some_and(|t| settled(&state.bounce_flux, t))
+        {
+            break;
         }
     }
     let remainder = if options.remainder && state.bounces >= 2 && previous.len() == prep.area.len()
@@ -120,17 +83,7 @@ pub(crate) fn iterate(
         .zip(row)
         .map(|(e, r)| e * r)
         .collect();
-    let external = if sky.is_empty() && prep.sun.is_empty() {
-        Vec::new()
-    } else {
-        (0..prep.area.len())
-            .map(|k| {
-                let s = sky.get(k).map_or([0.0; 3], |s| s.map(|x| x * row[k]));
-                let sun = prep.sun.get(k).copied().unwrap_or([0.0; 3]);
-                [0, 1, 2].map(|c| s[c] + sun[c])
-            })
-            .collect()
-    };
+    let external = external(prep, &sky, row);
     Ok(Solution {
         radiosity: state.radiosity,
         irradiance: state.irradiance,
@@ -149,6 +102,77 @@ pub(crate) fn iterate(
         // The solver hands it over: `iterate` only borrows it.
         direct: Vec::new(),
     })
+}
+
+/// The state before the first bounce: B(0) = E, with `conserve` balanced (seven passes,
+/// worth a checkpoint: `report` is called).
+fn first_state(
+    prep: &Prepared,
+    options: &SolveOptions,
+    pass: &mut Pass,
+    report: &mut dyn FnMut(&SolverState) -> Result<()>,
+) -> Result<SolverState> {
+    let mut state = SolverState::start(prep);
+    if options.conserve && options.bounces > 0 {
+        let scales = balance(prep, pass, true)?;
+        state.escape_weight = scales.escape_weight.unwrap_or(state.escape_weight);
+        state.balance = Some(Balance {
+            row: scales.row,
+            col: scales.col,
+        });
+        report(&state)?;
+    }
+    Ok(state)
+}
+
+/// What the senders send this bounce: B, less E when the direct light is computed
+/// exactly (the lines then carry only reflected light), times the senders' scales when
+/// balanced. B itself, with no copy, when neither applies.
+fn sent<'a>(prep: &Prepared, state: &'a SolverState) -> std::borrow::Cow<'a, [[f32; 3]]> {
+    if state.balance.is_none() && prep.direct.is_empty() {
+        return std::borrow::Cow::Borrowed(&state.radiosity);
+    }
+    let exact = !prep.direct.is_empty();
+    std::borrow::Cow::Owned(
+        state
+            .radiosity
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                let e = if exact {
+                    prep.surfaces[prep.surface[k] as usize].0
+                } else {
+                    [0.0; 3]
+                };
+                let c = state.balance.as_ref().map_or(1.0, |s| s.col[k]);
+                [0, 1, 2].map(|i| (b[i] - e[i]) * c)
+            })
+            .collect(),
+    )
+}
+
+/// Whether the last bounce changed the total flux (summed over channels) by at most
+/// `tolerance` of it.
+fn settled(flux: &[[f64; 3]], tolerance: f64) -> bool {
+    let (now, before) = (flux[flux.len() - 1], flux[flux.len() - 2]);
+    let total: f64 = now.iter().sum();
+    let change: f64 = (0..3).map(|c| (now[c] - before[c]).abs()).sum();
+    total <= 0.0 || change <= tolerance * total
+}
+
+/// Per side, the irradiance from outside the scene: the sky's, scaled as the receivers
+/// are (`row`), and the sun's. Empty without either.
+fn external(prep: &Prepared, sky: &[[f32; 3]], row: &[f32]) -> Vec<[f32; 3]> {
+    if sky.is_empty() && prep.sun.is_empty() {
+        return Vec::new();
+    }
+    (0..prep.area.len())
+        .map(|k| {
+            let s = sky.get(k).map_or([0.0; 3], |s| s.map(|x| x * row[k]));
+            let sun = prep.sun.get(k).copied().unwrap_or([0.0; 3]);
+            [0, 1, 2].map(|c| s[c] + sun[c])
+        })
+        .collect()
 }
 
 /// Adds the geometric tail of the series to `state` (see [`Solution::remainder`]).

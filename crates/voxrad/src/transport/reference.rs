@@ -11,13 +11,13 @@ use rayon::prelude::*;
 use crate::Result;
 use crate::geom::directions::DirectionSet;
 use crate::geom::lines::LineFrame;
-use crate::transport::direct_light::uses_direct;
+use crate::transport::direct_light::{direct_light, uses_direct};
 use crate::transport::hooks::SolveHooks;
 use crate::transport::iterate::iterate;
 use crate::transport::options::{SolveOptions, check_options};
 use crate::transport::prepared::Prepared;
+use crate::transport::progress::Ticker;
 use crate::transport::solution::Solution;
-use crate::transport::solve::direct_light;
 use crate::transport::sums::{Mode, PassSums};
 use crate::transport::sun::{lit_sides, sun_line};
 use crate::voxels::model::VoxelScene;
@@ -48,7 +48,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
         prep.sun = lit_sides(&prep, towards, &open, sun);
     }
     if uses_direct(&prep, options) {
-        prep.direct = direct_light(&prep, scene, options, &|_| {});
+        prep.direct = direct_light(&prep, scene, options, &Ticker::silent())?;
     }
     let all: Vec<_> = dirs.all().collect();
     let n = scene.voxels.len();
@@ -56,7 +56,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
     // What each voxel sees in each direction does not change between passes, but the
     // oracle recomputes it anyway: it must stay the plainest possible statement.
     let mut pass = |mode: Mode| {
-        (0..n)
+        let sums = (0..n)
             .into_par_iter()
             .fold(
                 || PassSums::new(2 * n),
@@ -98,7 +98,8 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                     a.add_all(&b);
                     a
                 },
-            )
+            );
+        Ok(sums)
     };
     let solution = iterate(&prep, options, dirs.len(), &mut pass, SolveHooks::default())?;
     Ok(Solution {

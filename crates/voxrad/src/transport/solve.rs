@@ -4,12 +4,12 @@
 use crate::base::error::Result;
 use crate::geom::directions::DirectionSet;
 use crate::transport::balance::BALANCE_PASSES;
-use crate::transport::direct_light::uses_direct;
+use crate::transport::direct_light::{direct_light, uses_direct};
 use crate::transport::hooks::SolveHooks;
 use crate::transport::iterate::iterate;
 use crate::transport::options::{SolveOptions, check_options};
 use crate::transport::prepared::Prepared;
-use crate::transport::progress::Progress;
+use crate::transport::progress::{Progress, Ticker};
 use crate::transport::solution::Solution;
 use crate::transport::sums::Mode;
 use crate::transport::sun::sun_irradiance;
@@ -65,31 +65,21 @@ pub fn solve_with(
         let k = done.fetch_add(units, std::sync::atomic::Ordering::Relaxed) + units;
         progress.report(k, total_work);
     };
+    let ticker = Ticker::new(&report, hooks.cancel);
     if let Some(sun) = &scene.sun {
         // Before the bounces' sweep is allocated: the two never coexist.
         prep.sun = sun_irradiance(&prep, scene.grid.dims, sun)?;
     }
     if direct {
-        prep.direct = direct_light(&prep, scene, options, &report);
+        prep.direct = direct_light(&prep, scene, options, &ticker)?;
     }
     let solution = {
         let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
-        let mut pass = |mode: Mode| sweep.pass(&prep, mode, &report);
+        let mut pass = |mode: Mode| sweep.pass(&prep, mode, &ticker);
         iterate(&prep, options, dirs.len(), &mut pass, hooks)?
     };
     Ok(Solution {
         direct: std::mem::take(&mut prep.direct),
         ..solution
     })
-}
-
-/// The direct light of [`crate::transport::direct_light`], for both solvers.
-pub(crate) fn direct_light(
-    prep: &Prepared,
-    scene: &VoxelScene,
-    options: &SolveOptions,
-    done: &(dyn Fn(u64) + Sync),
-) -> Vec<[f32; 3]> {
-    crate::transport::direct_light::direct_irradiance(prep, scene, options.shadow_rays, done)
-        .unwrap_or_default()
 }

@@ -6,6 +6,7 @@ use glam::Vec3;
 use crate::base::error::Result;
 use crate::geom::directions::DirectionSet;
 use crate::transport::prepared::Prepared;
+use crate::transport::progress::Ticker;
 use crate::transport::sums::Mode;
 use crate::transport::sweep::LineSweep;
 
@@ -61,7 +62,7 @@ pub(crate) fn sun_irradiance(
     };
     let mut sweep = LineSweep::new(prep, dims, &dirs)?;
     let zeros = vec![[0.0f32; 3]; prep.area.len()];
-    let sums = sweep.pass(prep, Mode::Gather(&zeros), &|_| {});
+    let sums = sweep.pass(prep, Mode::Gather(&zeros), &Ticker::silent())?;
     Ok(lit_sides(prep, towards, &sums.escape, sun))
 }
 

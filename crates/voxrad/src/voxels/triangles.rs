@@ -23,11 +23,12 @@ use glam::{DVec3, Vec3};
 
 use crate::base::error::Result;
 use crate::geom::grid::Grid;
+use crate::scene::Material;
 use crate::scene::Scene;
 use crate::voxels::claims::{Claim, cover, key, neighbours, resolve, unkey};
 use crate::voxels::edges::{convex_edge, on_an_edge};
 use crate::voxels::grid_triangle::GridTriangle;
-use crate::voxels::model::{EdgeSurface, NO_PROXY, NO_SURFACE, VoxelScene};
+use crate::voxels::model::{EdgeSurface, NO_PROXY, NO_SURFACE, Voxel, VoxelScene};
 use crate::voxels::planes::{plane_ids, smooth_surface_ids};
 use crate::voxels::proxies::{near_other_surface, nearest_surface_voxel};
 
@@ -40,13 +41,20 @@ pub(crate) fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene
         .collect();
     let planes = plane_ids(&tris);
     let smooth_ids = smooth_surface_ids(&tris, &planes);
+    let mut claims = surface_claims(&tris, &grid);
+    add_backings(&mut claims, &tris, &planes, &grid);
+    let built = Built::from_claims(&claims, &tris, &planes, &smooth_ids, &grid);
+    Ok(built.into_scene(grid, scene.materials.clone(), &planes))
+}
 
-    // Surface claims: every (voxel, triangle) whose closed cube and triangle meet.
+/// Every (voxel, triangle) whose closed cube and triangle meet, by voxel key and then
+/// triangle.
+fn surface_claims(tris: &[GridTriangle], grid: &Grid) -> Vec<(u64, Claim)> {
     let mut claims: Vec<(u64, Claim)> = Vec::new();
     for (ti, t) in tris.iter().enumerate() {
-        t.for_each_touched_voxel(&grid, |p, area, dist| {
+        t.for_each_touched_voxel(grid, |p, area, dist| {
             claims.push((
-                key(p, &grid),
+                key(p, grid),
                 Claim {
                     tri: ti as u32,
                     dist,
@@ -57,8 +65,18 @@ pub(crate) fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene
         });
     }
     claims.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.tri.cmp(&b.1.tri)));
+    claims
+}
 
-    // Backings around voxels shared by non-coplanar surfaces.
+/// Adds the backings around voxels shared by non-coplanar surfaces: each one-sided
+/// surface through such a voxel claims the empty 26-neighbours behind it, under its
+/// footprint, for its nearest triangle. The claims stay sorted.
+fn add_backings(
+    claims: &mut Vec<(u64, Claim)>,
+    tris: &[GridTriangle],
+    planes: &[u32],
+    grid: &Grid,
+) {
     let surface: HashSet<u64> = claims.iter().map(|c| c.0).collect();
     let mut backing: HashMap<u64, Claim> = HashMap::new();
     for group in claims.chunk_by(|a, b| a.0 == b.0) {
@@ -69,7 +87,7 @@ pub(crate) fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene
         {
             continue;
         }
-        let p = unkey(group[0].0, &grid);
+        let p = unkey(group[0].0, grid);
         for c in group {
             let t = &tris[c.1.tri as usize];
             if t.two_sided {
@@ -79,7 +97,7 @@ pub(crate) fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene
                 if !grid.contains(n) {
                     continue;
                 }
-                let k = key(n, &grid);
+                let k = key(n, grid);
                 if surface.contains(&k) {
                     continue;
                 }
@@ -103,122 +121,165 @@ pub(crate) fn voxelize_triangles(scene: &Scene, grid: Grid) -> Result<VoxelScene
     }
     claims.extend(backing);
     claims.sort_unstable_by(|a, b| a.0.cmp(&b.0).then(a.1.tri.cmp(&b.1.tri)));
+}
 
-    // Claims are in key order, which is (x, y, z) order: voxel indices are final here.
-    let mut voxels = Vec::new();
-    let mut coverage = Vec::new();
-    let mut height = Vec::new();
-    let mut back_height = Vec::new();
-    let mut needs_proxy = Vec::new();
-    let mut smooth = Vec::new();
-    let mut owner_smooth = Vec::new();
-    // Edge voxels: (voxel, [(normal, height, plane)] of each surface through it).
-    type EdgeClaims = Vec<(Vec3, f32, u32, f32)>;
-    let mut edges: Vec<(u32, EdgeClaims, Option<[Vec3; 2]>)> = Vec::new();
-    for group in claims.chunk_by(|a, b| a.0 == b.0) {
-        let pos = unkey(group[0].0, &grid);
-        let (voxel, owner) = resolve(pos, group, &tris, &planes);
-        let owner = owner as usize;
-        let centre = DVec3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64) + 0.5;
-        let h = tris[owner].normal.dot(centre) - tris[owner].offset;
-        height.push(h as f32);
-        // The back side's own plane: the opposite face of a thin slab, or the same plane.
-        let back = group
-            .iter()
-            .map(|c| c.1)
-            .filter(|c| !c.backing && tris[c.tri as usize].normal.dot(tris[owner].normal) < -0.5)
-            .min_by(|a, b| a.dist.total_cmp(&b.dist).then(a.tri.cmp(&b.tri)));
-        back_height.push(match back {
-            Some(c) if !tris[owner].two_sided => {
-                let t = &tris[c.tri as usize];
-                (t.normal.dot(centre) - t.offset) as f32
-            }
-            _ => -h as f32,
-        });
-        let edge = on_an_edge(group, &tris);
-        let backing = group.iter().all(|c| c.1.backing);
-        needs_proxy.push(backing || edge);
-        // A backing voxel lies inside the body: a line reaching it has crossed the
-        // surface, so it stays an occluder; so does an edge, where surfaces meet.
-        owner_smooth.push(smooth_ids[owner]);
-        smooth.push(if backing || edge {
-            NO_SURFACE
-        } else {
-            smooth_ids[owner]
-        });
-        // Where surfaces meet, the voxel is not a free edge: it covers the whole line.
-        coverage.push(if edge { 1.0 } else { cover(pos, group, &tris) });
-        if edge {
-            // Every surface through an edge voxel, for deciding which side a viewer sees.
-            let mut sides: EdgeClaims = Vec::new();
-            for c in group.iter().filter(|c| !c.1.backing) {
-                let t = &tris[c.1.tri as usize];
-                let plane = planes[c.1.tri as usize];
-                match sides.iter_mut().find(|s| s.2 == plane) {
-                    Some(side) => side.3 += c.1.area as f32,
-                    None => sides.push((
-                        t.normal.as_vec3(),
-                        (t.normal.dot(centre) - t.offset) as f32,
-                        plane,
-                        c.1.area as f32,
-                    )),
-                }
-            }
-            let leaves = convex_edge(group, &tris, &planes, &sides);
-            edges.push((voxels.len() as u32, sides, leaves));
-        }
-        voxels.push(voxel);
-    }
-    let mut vs = VoxelScene::new(grid, voxels, scene.materials.clone());
-    vs.coverage = coverage;
-    vs.height = height;
-    vs.back_height = back_height;
-    vs.smooth = smooth;
-    let owner_planes: Vec<u32> = vs.voxels.iter().map(|v| v.plane).collect();
-    // An edge voxel belongs to no single plane: nobody passes through it as their own.
-    let first_free = planes.iter().max().map_or(0, |m| m + 1);
-    for (plane, (i, _, _)) in (first_free..).zip(&edges) {
-        vs.voxels[*i as usize].plane = plane;
-    }
-    vs.edges = edges
-        .into_iter()
-        .map(|(i, sides, leaves)| {
-            let surfaces = sides
-                .into_iter()
-                .enumerate()
-                .map(|(k, (normal, height, plane, area))| EdgeSurface {
-                    normal,
-                    height,
-                    area,
-                    leaves_along: leaves.map_or(Vec3::ZERO, |l| l[k]),
-                    plane,
-                    proxy: nearest_surface_voxel(
-                        &vs,
-                        i as usize,
-                        (plane, NO_SURFACE, normal),
-                        &needs_proxy,
-                        (&owner_planes, &owner_smooth),
-                    )
-                    .map_or(NO_PROXY, |j| j as u32),
+/// Every surface through an edge voxel: `(normal, height of the centre over its plane,
+/// plane, area inside the voxel)`, one entry per plane.
+type EdgeClaims = Vec<(Vec3, f32, u32, f32)>;
+
+/// The voxels the claims make, in key order, which is (x, y, z) order: voxel indices
+/// are final here. Per voxel what [`VoxelScene`] keeps, and what its proxies are found by.
+#[derive(Default)]
+struct Built {
+    voxels: Vec<Voxel>,
+    coverage: Vec<f32>,
+    height: Vec<f32>,
+    back_height: Vec<f32>,
+    smooth: Vec<u32>,
+    /// Backing and edge voxels show another voxel's radiosity.
+    needs_proxy: Vec<bool>,
+    /// The smooth surface of the voxel's owning triangle, even where `smooth` has none.
+    owner_smooth: Vec<u32>,
+    /// Edge voxels: the voxel, its surfaces, and where each face leaves a convex edge.
+    edges: Vec<(u32, EdgeClaims, Option<[Vec3; 2]>)>,
+}
+
+impl Built {
+    fn from_claims(
+        claims: &[(u64, Claim)],
+        tris: &[GridTriangle],
+        planes: &[u32],
+        smooth_ids: &[u32],
+        grid: &Grid,
+    ) -> Built {
+        let mut b = Built::default();
+        for group in claims.chunk_by(|a, b| a.0 == b.0) {
+            let pos = unkey(group[0].0, grid);
+            let (voxel, owner) = resolve(pos, group, tris, planes);
+            let owner = owner as usize;
+            let centre = DVec3::new(pos[0] as f64, pos[1] as f64, pos[2] as f64) + 0.5;
+            let h = tris[owner].normal.dot(centre) - tris[owner].offset;
+            b.height.push(h as f32);
+            // The back side's own plane: the opposite face of a thin slab, or the same plane.
+            let back = group
+                .iter()
+                .map(|c| c.1)
+                .filter(|c| {
+                    !c.backing && tris[c.tri as usize].normal.dot(tris[owner].normal) < -0.5
                 })
-                .collect();
-            (i, surfaces)
-        })
-        .collect();
-    // A partly covered voxel next to another surface is not on a free edge: the line's
-    // uncovered part meets that surface right there.
-    for i in 0..vs.voxels.len() {
-        if vs.coverage[i] < 1.0 && near_other_surface(&vs, i, &owner_planes) {
-            vs.coverage[i] = 1.0;
+                .min_by(|a, b| a.dist.total_cmp(&b.dist).then(a.tri.cmp(&b.tri)));
+            b.back_height.push(match back {
+                Some(c) if !tris[owner].two_sided => {
+                    let t = &tris[c.tri as usize];
+                    (t.normal.dot(centre) - t.offset) as f32
+                }
+                _ => -h as f32,
+            });
+            let edge = on_an_edge(group, tris);
+            let backing = group.iter().all(|c| c.1.backing);
+            b.needs_proxy.push(backing || edge);
+            // A backing voxel lies inside the body: a line reaching it has crossed the
+            // surface, so it stays an occluder; so does an edge, where surfaces meet.
+            b.owner_smooth.push(smooth_ids[owner]);
+            b.smooth.push(if backing || edge {
+                NO_SURFACE
+            } else {
+                smooth_ids[owner]
+            });
+            // Where surfaces meet, the voxel is not a free edge: it covers the whole line.
+            b.coverage
+                .push(if edge { 1.0 } else { cover(pos, group, tris) });
+            if edge {
+                let sides = edge_claims(group, tris, planes, centre);
+                let leaves = convex_edge(group, tris, planes, &sides);
+                b.edges.push((b.voxels.len() as u32, sides, leaves));
+            }
+            b.voxels.push(voxel);
+        }
+        b
+    }
+
+    /// The voxel scene: edge voxels on planes of their own, each edge surface's proxy,
+    /// the free edges' coverage, and the proxies of backing and edge voxels.
+    fn into_scene(self, grid: Grid, materials: Vec<Material>, planes: &[u32]) -> VoxelScene {
+        let mut vs = VoxelScene::new(grid, self.voxels, materials);
+        vs.coverage = self.coverage;
+        vs.height = self.height;
+        vs.back_height = self.back_height;
+        vs.smooth = self.smooth;
+        let (needs_proxy, owner_smooth) = (self.needs_proxy, self.owner_smooth);
+        let owner_planes: Vec<u32> = vs.voxels.iter().map(|v| v.plane).collect();
+        // An edge voxel belongs to no single plane: nobody passes through it as their own.
+        let first_free = planes.iter().max().map_or(0, |m| m + 1);
+        for (plane, (i, _, _)) in (first_free..).zip(&self.edges) {
+            vs.voxels[*i as usize].plane = plane;
+        }
+        let owners = (&owner_planes[..], &owner_smooth[..]);
+        vs.edges = self
+            .edges
+            .into_iter()
+            .map(|(i, sides, leaves)| {
+                let surfaces = sides
+                    .into_iter()
+                    .enumerate()
+                    .map(|(k, (normal, height, plane, area))| EdgeSurface {
+                        normal,
+                        height,
+                        area,
+                        leaves_along: leaves.map_or(Vec3::ZERO, |l| l[k]),
+                        plane,
+                        proxy: nearest_surface_voxel(
+                            &vs,
+                            i as usize,
+                            (plane, NO_SURFACE, normal),
+                            &needs_proxy,
+                            owners,
+                        )
+                        .map_or(NO_PROXY, |j| j as u32),
+                    })
+                    .collect();
+                (i, surfaces)
+            })
+            .collect();
+        // A partly covered voxel next to another surface is not on a free edge: the line's
+        // uncovered part meets that surface right there.
+        for i in 0..vs.voxels.len() {
+            if vs.coverage[i] < 1.0 && near_other_surface(&vs, i, &owner_planes) {
+                vs.coverage[i] = 1.0;
+            }
+        }
+        for i in 0..vs.voxels.len() {
+            if needs_proxy[i] {
+                let surface = (owner_planes[i], owner_smooth[i], vs.voxels[i].normal);
+                vs.proxy[i] = nearest_surface_voxel(&vs, i, surface, &needs_proxy, owners)
+                    .map_or(NO_PROXY, |j| j as u32);
+            }
+        }
+        vs
+    }
+}
+
+/// Every surface through the edge voxel at `centre` whose claims are `group`, for
+/// deciding which side a viewer sees.
+fn edge_claims(
+    group: &[(u64, Claim)],
+    tris: &[GridTriangle],
+    planes: &[u32],
+    centre: DVec3,
+) -> EdgeClaims {
+    let mut sides: EdgeClaims = Vec::new();
+    for c in group.iter().filter(|c| !c.1.backing) {
+        let t = &tris[c.1.tri as usize];
+        let plane = planes[c.1.tri as usize];
+        match sides.iter_mut().find(|s| s.2 == plane) {
+            Some(side) => side.3 += c.1.area as f32,
+            None => sides.push((
+                t.normal.as_vec3(),
+                (t.normal.dot(centre) - t.offset) as f32,
+                plane,
+                c.1.area as f32,
+            )),
         }
     }
-    for i in 0..vs.voxels.len() {
-        if needs_proxy[i] {
-            let surface = (owner_planes[i], owner_smooth[i], vs.voxels[i].normal);
-            let owners = (&owner_planes[..], &owner_smooth[..]);
-            vs.proxy[i] = nearest_surface_voxel(&vs, i, surface, &needs_proxy, owners)
-                .map_or(NO_PROXY, |j| j as u32);
-        }
-    }
-    Ok(vs)
+    sides
 }

@@ -8,10 +8,12 @@
 
 use rayon::prelude::*;
 
+use crate::base::error::Result;
 use crate::geom::directions::{Direction, DirectionSet};
 use crate::geom::lines::LineFrame;
 use crate::geom::order::Orders;
 use crate::transport::prepared::{NONE, Prepared};
+use crate::transport::progress::Ticker;
 use crate::transport::sums::{Mode, PassSums};
 
 mod entry;
@@ -106,21 +108,21 @@ impl<'d> LineSweep<'d> {
         }
     }
 
-    /// One pass over every direction; `done(units)` after each unit of work, one unit a
-    /// direction pair.
+    /// One pass over every direction, ticking `ticker` after each unit of work, one unit a
+    /// direction pair; it stops with [`Error::Cancelled`](crate::Error::Cancelled) when the ticker says so.
     ///
     /// The result does not depend on the number of threads: a gather splits each direction's
     /// lines into a fixed number of blocks that write disjoint receivers and adds the
     /// directions in order; a scatter splits directions into a fixed number of chunks whose
     /// sums are added in a fixed order.
-    pub fn pass(&mut self, prep: &Prepared, mode: Mode, done: &(dyn Fn(u64) + Sync)) -> PassSums {
+    pub fn pass(&mut self, prep: &Prepared, mode: Mode, ticker: &Ticker) -> Result<PassSums> {
         match mode {
-            Mode::Gather(values) => self.gather(prep, values, done),
-            Mode::Scatter(_) => self.scatter(prep, mode, done),
+            Mode::Gather(values) => self.gather(prep, values, ticker),
+            Mode::Scatter(_) => self.scatter(prep, mode, ticker),
         }
     }
 
-    fn scatter(&mut self, prep: &Prepared, mode: Mode, done: &(dyn Fn(u64) + Sync)) -> PassSums {
+    fn scatter(&mut self, prep: &Prepared, mode: Mode, ticker: &Ticker) -> Result<PassSums> {
         if self.workers.is_empty() {
             // Only `conserve` scatters: the workers' sums are allocated when it does.
             let workers = rayon::current_num_threads().max(1).min(self.chunks.len());
@@ -139,22 +141,22 @@ impl<'d> LineSweep<'d> {
                     for d in dirs.iter() {
                         sweeper.pair(prep, orders, dims, d, mode);
                     }
-                    done(dirs.len() as u64);
                 });
+            ticker.tick(wave.iter().map(|dirs| dirs.len() as u64).sum())?;
             // Fixed order of addition: independent of the thread count.
             for sweeper in &self.workers[..wave.len()] {
                 total.add_all(&sweeper.sums);
             }
         }
-        total
+        Ok(total)
     }
 
     fn gather(
         &mut self,
         prep: &Prepared,
         values: &[[f32; 3]],
-        done: &(dyn Fn(u64) + Sync),
-    ) -> PassSums {
+        ticker: &Ticker,
+    ) -> Result<PassSums> {
         // What each voxel shows this pass travels with its record (a backing voxel shows
         // its surface's), so a receiver reads one cache line of the voxel it sees.
         self.records.par_iter_mut().enumerate().for_each(|(i, r)| {
@@ -227,7 +229,7 @@ impl<'d> LineSweep<'d> {
                     sweep.block::<false>(lines, stamp);
                 }
             });
-            done(1);
+            ticker.tick(1)?;
         }
         if measure {
             self.geometry = Some(std::mem::take(&mut self.measuring));
@@ -249,7 +251,7 @@ impl<'d> LineSweep<'d> {
                 sums.escape[k] = g.escape[side];
             }
         }
-        sums
+        Ok(sums)
     }
 
     fn next_stamp(&mut self) -> u32 {
