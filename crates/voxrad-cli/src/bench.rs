@@ -108,9 +108,9 @@ pub fn run_row(args: &RowArgs) -> anyhow::Result<()> {
         Ok((voxels, voxelize, solution, t.elapsed().as_secs_f64()))
     })?;
     let row = json!({
-        "voxels": voxels.voxels.len(),
-        "directions": solution.directions,
-        "bounces": solution.bounces,
+        "voxels": voxels.voxels().len(),
+        "directions": solution.directions(),
+        "bounces": solution.bounces(),
         "threads": args.threads,
         "voxelize_seconds": voxelize,
         "solve_seconds": solve,

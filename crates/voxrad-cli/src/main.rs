@@ -689,9 +689,9 @@ fn solve_scene(
     let t = Instant::now();
     let voxels = voxrad::voxels::voxelize::voxelize(&scene, settings.resolution)?;
     let voxelize = t.elapsed().as_secs_f64();
-    let count = voxels.voxels.len() as u64;
+    let count = voxels.voxels().len() as u64;
     too_many(count, "voxelised to")?;
-    let estimated_bytes = needed(count, voxels.grid.dims);
+    let estimated_bytes = needed(count, voxels.grid().dims);
     check_memory(
         &scene.name,
         estimated_bytes,
@@ -736,11 +736,11 @@ fn solve_scene(
     }
     let solution = solution?;
     let solve = t.elapsed().as_secs_f64();
-    if common.remainder && solution.remainder.is_none() && !common.quiet {
+    if common.remainder && solution.remainder().is_none() && !common.quiet {
         eprintln!(
             "warning: --remainder: the decay is measured from the last two bounces of this \
              run, which computed {}; nothing was added",
-            solution.bounces - resumed_at.unwrap_or(0)
+            solution.bounces() - resumed_at.unwrap_or(0)
         );
     }
 
@@ -870,18 +870,18 @@ fn finish(
     };
     if let Some(path) = &common.stats {
         let stats = Stats {
-            voxels: solved.voxels.voxels.len(),
-            directions: solved.solution.directions,
-            shadow_rays: solved.solution.shadow_rays,
-            bounces: solved.solution.bounces,
+            voxels: solved.voxels.voxels().len(),
+            directions: solved.solution.directions(),
+            shadow_rays: solved.solution.shadow_rays(),
+            bounces: solved.solution.bounces(),
             resolution: solved.resolution,
-            voxel_size: solved.voxels.grid.voxel_size,
+            voxel_size: solved.voxels.grid().voxel_size,
             seconds,
             peak_rss_bytes: voxrad::base::memory::peak_rss_bytes(),
             estimated_bytes: solved.estimated_bytes,
-            bounce_flux: solved.solution.bounce_flux.clone(),
+            bounce_flux: solved.solution.bounce_flux().to_vec(),
             bounce_residual: solved.solution.bounce_residuals(),
-            remainder: solved.solution.remainder,
+            remainder: solved.solution.remainder(),
             power: Some(solved.solution.power_balance(&solved.voxels)),
             false_colour,
         };
@@ -904,9 +904,9 @@ fn finish(
         eprintln!(
             "{}: {} voxels, {} directions, {} bounces{resumed}; voxelize {:.2} s, solve {:.2} s, total {:.2} s{scale}; wrote {files}",
             solved.scene.name,
-            solved.voxels.voxels.len(),
-            solved.solution.directions,
-            solved.solution.bounces,
+            solved.voxels.voxels().len(),
+            solved.solution.directions(),
+            solved.solution.bounces(),
             seconds.voxelize,
             seconds.solve,
             seconds.total,

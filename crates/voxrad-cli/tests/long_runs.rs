@@ -344,7 +344,7 @@ fn max_voxels_refuses_oversized_voxelisations() {
     let guess = voxrad::voxels::estimate::estimate_voxels(&scene, 16).unwrap();
     let count = voxrad::voxels::voxelize::voxelize(&scene, 16)
         .unwrap()
-        .voxels
+        .voxels()
         .len() as u64;
     // Refused on the estimate, before voxelising.
     let below = (guess / 2).to_string();

@@ -40,7 +40,7 @@ fn gather_pass(c: &mut Criterion) {
                 // Voxel-visits of a pass: every voxel, every direction pair.
                 let pairs = DirectionSet::with_at_least(1000).pairs.len();
                 group.throughput(Throughput::Elements(
-                    ((voxels.voxels.len() * pairs) as u64 * bounces as u64).max(1),
+                    ((voxels.voxels().len() * pairs) as u64 * bounces as u64).max(1),
                 ));
                 let pool = pool(t);
                 group.bench_with_input(

@@ -42,8 +42,8 @@ fn main() {
     println!(
         "Built-in Cornell box, resolution {resolution} ({} voxels), {bounces} bounces; \
          reference: direct, {} directions, 1024 shadow rays ({seconds:.0} s).\n",
-        voxels.voxels.len(),
-        reference.directions
+        voxels.voxels().len(),
+        reference.directions()
     );
     println!("| directions | plain: rel. RMS | p99 | solve s | direct: rel. RMS | p99 | solve s |");
     println!("|---:|---:|---:|---:|---:|---:|---:|");
@@ -58,7 +58,7 @@ fn main() {
         let (rd, pd) = error(&voxels, &direct, &reference);
         println!(
             "| {} | {:.2} % | {:.1} % | {tp:.1} | {:.2} % | {:.1} % | {td:.1} |",
-            plain.directions,
+            plain.directions(),
             100.0 * rp,
             100.0 * pp,
             100.0 * rd,
@@ -86,17 +86,17 @@ fn luminance(c: [f32; 3]) -> f64 {
 /// Relative RMS and 99th percentile of the relative difference of `b` against `reference`.
 fn error(scene: &VoxelScene, b: &Solution, reference: &Solution) -> (f64, f64) {
     let mut sides = Vec::new();
-    for (i, v) in scene.voxels.iter().enumerate() {
+    for (i, v) in scene.voxels().iter().enumerate() {
         for s in 0..2 {
             let Some(m) = scene.side_material(i, s) else {
                 continue;
             };
             let k = 2 * i + s;
-            let r = luminance(reference.radiosity[k]);
+            let r = luminance(reference.radiosity()[k]);
             if v.area[s] <= 0.0 || m.emission.iter().any(|&e| e > 0.0) || r <= 0.0 {
                 continue;
             }
-            sides.push((v.area[s] as f64, luminance(b.radiosity[k]), r));
+            sides.push((v.area[s] as f64, luminance(b.radiosity()[k]), r));
         }
     }
     let area: f64 = sides.iter().map(|s| s.0).sum();

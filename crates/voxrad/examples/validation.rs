@@ -79,8 +79,8 @@ fn furnace_errors() {
                 run(&s, res, dirs, k)
             };
             let expect = (1.0 - 0.6f64.powi(k as i32 + 1)) / 0.4;
-            let worst = (0..vs.voxels.len())
-                .map(|i| (sol.radiosity[2 * i][0] as f64 - expect).abs() / expect)
+            let worst = (0..vs.voxels().len())
+                .map(|i| (sol.radiosity()[2 * i][0] as f64 - expect).abs() / expect)
                 .fold(0.0, f64::max);
             row += &format!(" {worst:.1e} |");
         }
@@ -223,15 +223,15 @@ fn oracle() {
     let fast = solve(&vs, &opts, &NoProgress).expect("solve");
     let slow = solve_reference(&vs, &opts).expect("reference");
     let scale = slow
-        .radiosity
+        .radiosity()
         .iter()
         .flatten()
         .fold(0.0f32, |m, x| m.max(*x));
     let diff = fast
-        .radiosity
+        .radiosity()
         .iter()
         .flatten()
-        .zip(slow.radiosity.iter().flatten())
+        .zip(slow.radiosity().iter().flatten())
         .map(|(a, b)| (a - b).abs() / scale)
         .fold(0.0f32, f32::max);
     let one = rayon::ThreadPoolBuilder::new()
@@ -239,11 +239,11 @@ fn oracle() {
         .build()
         .expect("pool")
         .install(|| solve(&vs, &opts, &NoProgress).expect("solve"));
-    let same = one.radiosity == fast.radiosity;
+    let same = one.radiosity() == fast.radiosity();
     println!(
         "Cornell box, resolution 24 ({} voxels), {} directions, 3 bounces: largest |fast - reference| / max B = {diff:.1e}; 1 thread and {} threads bit-identical: {same}.",
-        vs.voxels.len(),
-        fast.directions,
+        vs.voxels().len(),
+        fast.directions(),
         rayon::current_num_threads()
     );
 }

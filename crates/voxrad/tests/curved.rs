@@ -17,10 +17,10 @@ const CENTRE: DVec3 = DVec3::splat(0.5);
 /// voxels, not the backings that only block.
 fn irradiances(vs: &VoxelScene, sol: &Solution, material: u32) -> Vec<f32> {
     let mut out = Vec::new();
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
             if v.material[s] == material && v.area[s] > 0.0 {
-                out.push(sol.irradiance[2 * i + s][0]);
+                out.push(sol.irradiance()[2 * i + s][0]);
             }
         }
     }
@@ -122,15 +122,15 @@ fn solid_sphere_under_a_small_lamp_is_lit_up_to_its_terminator() {
         ..SolveOptions::new(500, 1)
     };
     let (vs, sol) = common::run_with(&s, n, options);
-    assert!(sol.shadow_rays > 0);
+    assert!(sol.shadow_rays() > 0);
     // Per band of the true normal's cosine towards the lamp: (gathered, expected).
     let mut bands = [(0.0, 0.0); 3];
     let mut underside = 0.0f32;
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         if v.material[0] != grey || v.area[0] <= 0.0 {
             continue;
         }
-        let p = vs.grid.origin + (DVec3::from(v.pos.map(f64::from)) + 0.5) * vs.grid.voxel_size;
+        let p = vs.grid().origin + (DVec3::from(v.pos.map(f64::from)) + 0.5) * vs.grid().voxel_size;
         // The ball's surface near the voxel: the cells' outer faces, half a cell past
         // the radius their centres are within.
         let normal = (p - c).normalize();
@@ -138,7 +138,7 @@ fn solid_sphere_under_a_small_lamp_is_lit_up_to_its_terminator() {
         let cos = normal.dot(d.normalize());
         let form = 16.0 * cos.max(0.0) * (d.y / d.length())
             / (std::f64::consts::PI * d.length_squared() + 16.0);
-        let h = sol.irradiance[2 * i][0] as f64;
+        let h = sol.irradiance()[2 * i][0] as f64;
         let band = if cos > 0.5 {
             0
         } else if cos > 0.2 {
@@ -206,8 +206,12 @@ fn hollow_curved_wall_keeps_its_inside_dark() {
     for scheme in [Scheme::Plain, Scheme::Direct] {
         let (s, inside, options) = hollow_sphere(scheme);
         let (vs, sol) = common::run_with(&s, RESOLUTION, options);
-        assert_eq!(sol.bounces, 4, "{scheme:?}");
-        assert_eq!(sol.shadow_rays > 0, scheme == Scheme::Direct, "{scheme:?}");
+        assert_eq!(sol.bounces(), 4, "{scheme:?}");
+        assert_eq!(
+            sol.shadow_rays() > 0,
+            scheme == Scheme::Direct,
+            "{scheme:?}"
+        );
         let h = irradiances(&vs, &sol, inside);
         assert!(h.len() > 2000, "{scheme:?}: {} sides", h.len());
         let max = h.iter().copied().fold(0.0f32, f32::max);

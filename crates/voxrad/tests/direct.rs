@@ -30,7 +30,7 @@ fn run_rays(
 ) -> (VoxelScene, Solution) {
     let mut vs = voxelize(scene, resolution).expect("voxelise");
     if walk {
-        vs.occluders.clear();
+        vs = vs.without_occluders();
     }
     let sol = solve(&vs, &options, &NoProgress).expect("solve");
     (vs, sol)
@@ -66,16 +66,16 @@ fn floor_errors(options: SolveOptions, walk: bool) -> (f64, f64) {
     let (scene, floor) = lamp_over_floor();
     let (vs, sol) = run_rays(&scene, 64, options, walk);
     let (mut worst, mut sum, mut count) = (0.0f64, 0.0, 0);
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         if v.material[0] != floor || v.area[0] <= 0.0 {
             continue;
         }
-        let p = vs.grid.center(v.pos);
+        let p = vs.grid().center(v.pos);
         if p.x.abs() > 1.5 || p.y.abs() > 1.5 {
             continue;
         }
         let exact = point_to_rectangle(-0.2 - p.x, 0.2 - p.x, -0.2 - p.y, 0.2 - p.y, 1.0);
-        let got = sol.irradiance[2 * i][0] as f64;
+        let got = sol.irradiance()[2 * i][0] as f64;
         worst = worst.max((got - exact).abs() / exact);
         sum += (got - exact) / exact;
         count += 1;
@@ -114,22 +114,22 @@ fn the_scheme_is_used_only_for_small_emitters() {
     let (scene, _) = lamp_over_floor();
     let (_, sol) = run_with(&scene, 32, direct(200, 1));
     assert_eq!(
-        sol.shadow_rays,
+        sol.shadow_rays(),
         voxrad::transport::options::DEFAULT_SHADOW_RAYS
     );
     // Every wall of a furnace emits: the lines carry it, and it stays exact.
     let (vs, sol) = run_with(&furnace(1.0, 0.5), 12, direct(300, 3));
-    assert_eq!(sol.shadow_rays, 0);
+    assert_eq!(sol.shadow_rays(), 0);
     let expected = 1.0 + 0.5 + 0.25 + 0.125;
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         if v.area[0] > 0.0 {
-            let b = sol.radiosity[2 * i][0];
+            let b = sol.radiosity()[2 * i][0];
             assert!((b - expected).abs() < 1e-4, "furnace voxel {i}: {b}");
         }
     }
     // The plain scheme never shoots them.
     let (_, sol) = run_with(&scene, 32, SolveOptions::new(200, 1));
-    assert_eq!(sol.shadow_rays, 0);
+    assert_eq!(sol.shadow_rays(), 0);
 }
 
 #[test]
@@ -156,7 +156,7 @@ fn shadow_rays_do_not_pass_walls() {
                 s.add_quad(square(DVec3::ZERO, facing, 3.0), w, two_sided);
                 for (res, walk) in [(24, false), (37, false), (24, true), (37, true)] {
                     let (vs, sol) = run_rays(&s, res, direct(300, 3), walk);
-                    assert!(sol.shadow_rays > 0, "the lamp is small");
+                    assert!(sol.shadow_rays() > 0, "the lamp is small");
                     let leaked = max_irradiance(&vs, &sol, r);
                     assert_eq!(leaked, 0.0, "normal {n}, facing {facing}, res {res}");
                     // The test can fail: the wall's side towards the lamp is lit.
@@ -188,7 +188,7 @@ fn closed_box_keeps_a_small_lamp_out() {
     );
     for (res, walk) in [(20, false), (33, false), (20, true), (33, true)] {
         let (vs, sol) = run_rays(&s, res, direct(600, 3), walk);
-        assert!(sol.shadow_rays > 0);
+        assert!(sol.shadow_rays() > 0);
         assert_eq!(max_irradiance(&vs, &sol, inner), 0.0, "resolution {res}");
         assert!(max_irradiance(&vs, &sol, shell) > 0.0);
     }
@@ -204,7 +204,7 @@ fn direct_light_lands_exactly_where_the_lamp_sends_it() {
     }
     for (res, walk) in [(24, false), (40, false), (24, true), (40, true)] {
         let (vs, sol) = run_rays(&room, res, direct(300, 1), walk);
-        assert!(sol.shadow_rays > 0, "the lamp is 1.5 % of the walls");
+        assert!(sol.shadow_rays() > 0, "the lamp is 1.5 % of the walls");
         let pb = sol.power_balance(&vs);
         let rel = (pb.absorbed[0] - pb.emitted[0]).abs() / pb.emitted[0];
         assert!(
@@ -256,5 +256,5 @@ fn direct_light_does_not_depend_on_the_thread_count() {
             })
     };
     let one = on(1);
-    assert_eq!(one.irradiance, on(3).irradiance);
+    assert_eq!(one.irradiance(), on(3).irradiance());
 }

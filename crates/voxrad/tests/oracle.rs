@@ -102,16 +102,16 @@ fn assert_close(
     tol: f32,
 ) -> Result<(), TestCaseError> {
     let scale = a
-        .radiosity
+        .radiosity()
         .iter()
         .flatten()
         .fold(1e-6f32, |m, x| m.max(x.abs()));
-    for (k, (x, y)) in a.radiosity.iter().zip(&b.radiosity).enumerate() {
+    for (k, (x, y)) in a.radiosity().iter().zip(b.radiosity()).enumerate() {
         for c in 0..3 {
             prop_assert!(
                 (x[c] - y[c]).abs() <= tol * scale,
                 "side {k} of voxel {:?}: {} vs {}",
-                vs.voxels[k / 2].pos,
+                vs.voxels()[k / 2].pos,
                 x[c],
                 y[c]
             );
@@ -146,8 +146,8 @@ proptest! {
         // whose divisions carry it further.
         let tol = if conserve { 3e-4 } else { 1e-5 };
         assert_close(&vs, &fast, &slow, tol)?;
-        let scale = slow.irradiance.iter().flatten().fold(1e-6f32, |m, x| m.max(x.abs()));
-        for (x, y) in fast.irradiance.iter().zip(&slow.irradiance) {
+        let scale = slow.irradiance().iter().flatten().fold(1e-6f32, |m, x| m.max(x.abs()));
+        for (x, y) in fast.irradiance().iter().zip(slow.irradiance()) {
             for c in 0..3 {
                 prop_assert!((x[c] - y[c]).abs() <= tol * scale, "irradiance {} vs {}", x[c], y[c]);
             }
@@ -169,7 +169,7 @@ fn curved_meshes_agree_with_reference() {
     common::add_icosphere(&mut s, (DVec3::new(0.35, 0.4, 0.5), 0.22), 3, white, false);
     common::add_icosphere(&mut s, (DVec3::new(0.7, 0.6, 0.45), 0.2), 3, white, true);
     let vs = voxelize(&s, 28).unwrap();
-    let smooth = (0..vs.voxels.len())
+    let smooth = (0..vs.voxels().len())
         .filter(|&i| vs.smooth_surface(i).is_some())
         .count();
     assert!(smooth > 1000, "{smooth} voxels on smooth surfaces");
@@ -212,7 +212,7 @@ fn convex_edges_agree_with_reference() {
         irradiance: [0.5; 3],
     });
     let vs = voxelize(&s, 30).unwrap();
-    let convex = (0..vs.voxels.len())
+    let convex = (0..vs.voxels().len())
         .filter(|&i| {
             vs.edge_surfaces(i)
                 .is_some_and(|e| e.iter().all(|s| s.leaves_along != glam::Vec3::ZERO))
@@ -234,7 +234,7 @@ fn agrees_with_reference(vs: &VoxelScene, directions: u32) {
         };
         let fast = solve(vs, &opts, &NoProgress).unwrap();
         let slow = solve_reference(vs, &opts).unwrap();
-        assert_eq!(fast.shadow_rays > 0, scheme == Scheme::Direct);
+        assert_eq!(fast.shadow_rays() > 0, scheme == Scheme::Direct);
         let tol = if conserve { 3e-4 } else { 1e-5 };
         assert_close(vs, &fast, &slow, tol).unwrap();
     }
@@ -262,24 +262,17 @@ fn thread_count_does_not_change_the_result() {
         let one = on(1);
         for threads in [2, 3, 7] {
             let many = on(threads);
-            assert_eq!(one.radiosity, many.radiosity, "{threads} threads, {opts:?}");
             assert_eq!(
-                one.irradiance, many.irradiance,
+                one.radiosity(),
+                many.radiosity(),
                 "{threads} threads, {opts:?}"
             );
-            assert_eq!(one.escape, many.escape, "{threads} threads, {opts:?}");
+            assert_eq!(
+                one.irradiance(),
+                many.irradiance(),
+                "{threads} threads, {opts:?}"
+            );
+            assert_eq!(one.escape(), many.escape(), "{threads} threads, {opts:?}");
         }
     }
-}
-
-/// Regression: the parallel sweep relies on the voxels' order; a scene whose public
-/// fields were reordered must be refused, not raced over.
-#[test]
-fn reordered_voxels_are_refused() {
-    let scene = Scene::builtin("cornell").expect("built-in cornell");
-    let mut vs = voxelize(&scene, 16).unwrap();
-    assert!(solve(&vs, &SolveOptions::new(100, 1), &NoProgress).is_ok());
-    vs.voxels.reverse();
-    let err = solve(&vs, &SolveOptions::new(100, 1), &NoProgress).unwrap_err();
-    assert!(err.to_string().contains("sorted by position"), "{err}");
 }

@@ -34,14 +34,14 @@ fn irradiance_at(
     c: usize,
 ) -> f32 {
     let (i, _) = vs
-        .voxels
+        .voxels()
         .iter()
         .enumerate()
         .filter(|(_, v)| v.normal.y > 0.9 && v.area[0] > 0.0)
-        .map(|(i, v)| (i, vs.grid.center(v.pos).distance(p)))
+        .map(|(i, v)| (i, vs.grid().center(v.pos).distance(p)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .expect("a floor voxel");
-    sol.irradiance[2 * i][c]
+    sol.irradiance()[2 * i][c]
 }
 
 #[test]
@@ -128,12 +128,12 @@ fn sun_shadow(from: f64) {
         "{beside} vs {direct}"
     );
     // The lit area is the floor minus the box's foot and shadow: count lit floor voxels.
-    let floor_voxels: Vec<usize> = (0..vs.voxels.len())
-        .filter(|&i| vs.voxels[i].material[0] == m && vs.voxels[i].area[0] > 0.0)
+    let floor_voxels: Vec<usize> = (0..vs.voxels().len())
+        .filter(|&i| vs.voxels()[i].material[0] == m && vs.voxels()[i].area[0] > 0.0)
         .collect();
     let dark = floor_voxels
         .iter()
-        .filter(|&&i| sol.irradiance[2 * i][0] < 0.5 * direct)
+        .filter(|&&i| sol.irradiance()[2 * i][0] < 0.5 * direct)
         .count() as f64;
     // Foot 0.2 x 0.2 plus shadow 0.3 x 0.2 = 0.1 of the unit floor, up to a voxel's rim.
     let fraction = dark / floor_voxels.len() as f64;
@@ -169,11 +169,11 @@ fn solids_are_lit_by_sky_and_sun() {
     let pb = sol.power_balance(&vs);
     assert!(pb.received[0] > 0.0, "{pb:?}");
     // The middle of the top face sees the whole sky and the sun overhead.
-    let centre = vs.grid.to_grid(DVec3::new(6.5, 6.5, 2.5)).floor();
+    let centre = vs.grid().to_grid(DVec3::new(6.5, 6.5, 2.5)).floor();
     let top = vs
         .find(centre.to_array().map(|c| c as i64))
         .expect("a voxel on the top face");
-    let h = sol.irradiance[2 * top][0];
+    let h = sol.irradiance()[2 * top][0];
     let want = std::f32::consts::PI * l + 2.0;
     assert!((h / want - 1.0).abs() < 0.01, "{h} vs {want}");
 }

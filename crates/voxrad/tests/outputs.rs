@@ -11,7 +11,7 @@ fn ply_exports_surface_voxels_not_backings() {
     let scene = Scene::builtin("furnace").unwrap();
     let vs = voxelize(&scene, 12).unwrap();
     let sol = solve(&vs, &SolveOptions::new(200, 1), &NoProgress).unwrap();
-    let backings = (0..vs.voxels.len())
+    let backings = (0..vs.voxels().len())
         .filter(|&i| vs.proxy(i).is_some() && vs.edge_surfaces(i).is_none())
         .count();
     assert!(backings > 0, "a closed box has backings at its edges");
@@ -33,7 +33,7 @@ fn ply_exports_surface_voxels_not_backings() {
         .parse()
         .unwrap();
     // The furnace's walls are one-sided: one vertex per voxel that is not a backing.
-    assert_eq!(count, vs.voxels.len() - backings);
+    assert_eq!(count, vs.voxels().len() - backings);
     let body = text.split("end_header\n").nth(1).unwrap();
     assert_eq!(body.lines().count(), count);
 }

@@ -19,8 +19,8 @@ fn furnace_matches_the_geometric_series_for_every_voxel() {
                 run(&scene, 14, 600, k)
             };
             let expect = e as f64 * (1.0 - (rho as f64).powi(k as i32 + 1)) / (1.0 - rho as f64);
-            for (i, v) in vs.voxels.iter().enumerate() {
-                let b = sol.radiosity[2 * i][0] as f64;
+            for (i, v) in vs.voxels().iter().enumerate() {
+                let b = sol.radiosity()[2 * i][0] as f64;
                 assert!(
                     (b - expect).abs() <= 0.005 * expect,
                     "conserve {conserve}, bounce {k}: voxel {:?} has B = {b}, expected {expect}",
@@ -46,9 +46,9 @@ fn tilted_furnace_is_exact_too() {
     // Where oblique walls meet, a few voxels only graze the surface (a corner of their
     // cube); the area-weighted mean must be exact and no voxel carrying area far off.
     let (mut sum, mut area) = (0.0, 0.0);
-    let full = vs.grid.voxel_size * vs.grid.voxel_size;
-    for (i, v) in vs.voxels.iter().enumerate() {
-        let b = sol.radiosity[2 * i][0] as f64;
+    let full = vs.grid().voxel_size * vs.grid().voxel_size;
+    for (i, v) in vs.voxels().iter().enumerate() {
+        let b = sol.radiosity()[2 * i][0] as f64;
         sum += v.area[0] as f64 * b;
         area += v.area[0] as f64;
         if v.area[0] as f64 >= 0.25 * full {
@@ -130,11 +130,11 @@ fn a_glowing_box_lights_the_floor_as_its_true_size() {
     s.add_box(lo, hi, glow);
     let (vs, sol) = run(&s, 64, 2000, 1);
     let (mut got, mut exact) = (0.0, 0.0);
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         if v.material[0] != floor || v.area[0] <= 0.0 {
             continue;
         }
-        let mut p = vs.grid.center(v.pos);
+        let mut p = vs.grid().center(v.pos);
         p.y = 0.0;
         if p.x.abs() > 1.9 || p.z.abs() > 1.9 {
             continue; // the floor's own rim
@@ -143,7 +143,7 @@ fn a_glowing_box_lights_the_floor_as_its_true_size() {
             .iter()
             .map(|face| point_to_polygon(p, DVec3::Y, face))
             .sum();
-        got += v.area[0] as f64 * sol.irradiance[2 * i][0] as f64;
+        got += v.area[0] as f64 * sol.irradiance()[2 * i][0] as f64;
         exact += v.area[0] as f64 * f;
     }
     let ratio = got / exact;
@@ -394,9 +394,9 @@ fn exchange_is_reciprocal() {
         let (vs, sol) = run(&s, 64, 4000, 1);
         let receiver = if emitting_big { small } else { big };
         let (mut power, mut area) = (0.0, 0.0);
-        for (i, v) in vs.voxels.iter().enumerate() {
+        for (i, v) in vs.voxels().iter().enumerate() {
             if v.material[0] == receiver {
-                power += v.area[0] as f64 * sol.irradiance[2 * i][0] as f64;
+                power += v.area[0] as f64 * sol.irradiance()[2 * i][0] as f64;
                 area += v.area[0] as f64;
             }
         }
@@ -451,7 +451,7 @@ fn tolerance_stops_when_the_flux_settles() {
     let sol =
         voxrad::transport::solve::solve(&vs, &options, &voxrad::transport::progress::NoProgress)
             .unwrap();
-    assert_eq!(sol.bounces, 8, "{:?}", sol.bounce_residuals());
+    assert_eq!(sol.bounces(), 8, "{:?}", sol.bounce_residuals());
     let residuals = sol.bounce_residuals();
     assert_eq!(residuals.len(), 8);
     assert!(
@@ -485,10 +485,10 @@ fn remainder_completes_the_geometric_series() {
             .unwrap();
     let converged = e as f64 / (1.0 - rho as f64);
     let truncated = e as f64 * (1.0 - (rho as f64).powi(5)) / (1.0 - rho as f64);
-    let r = sol.remainder.expect("a remainder estimate");
+    let r = sol.remainder().expect("a remainder estimate");
     assert!((r.ratio[0] - rho as f64).abs() < 1e-3, "{r:?}");
-    for (i, _) in vs.voxels.iter().enumerate() {
-        let b = sol.radiosity[2 * i][0] as f64;
+    for (i, _) in vs.voxels().iter().enumerate() {
+        let b = sol.radiosity()[2 * i][0] as f64;
         assert!(
             (b / converged - 1.0).abs() < 5e-3,
             "B = {b}, converged {converged}"
@@ -496,7 +496,7 @@ fn remainder_completes_the_geometric_series() {
     }
     // Without it, four bounces miss 8 % of the light.
     assert!(truncated / converged < 0.93);
-    let flux = sol.bounce_flux.last().unwrap()[0] + r.flux[0];
+    let flux = sol.bounce_flux().last().unwrap()[0] + r.flux[0];
     let area = vs.total_area();
     assert!((flux / (area * converged) - 1.0).abs() < 5e-3);
 }

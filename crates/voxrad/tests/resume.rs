@@ -34,15 +34,15 @@ fn direct(conserve: bool, bounces: u32) -> SolveOptions {
 }
 
 fn assert_same(a: &Solution, b: &Solution) {
-    assert_eq!(a.radiosity, b.radiosity);
-    assert_eq!(a.irradiance, b.irradiance);
-    assert_eq!(a.escape, b.escape);
-    assert_eq!(a.bounce_flux, b.bounce_flux);
-    assert_eq!((a.directions, a.bounces), (b.directions, b.bounces));
+    assert_eq!(a.radiosity(), b.radiosity());
+    assert_eq!(a.irradiance(), b.irradiance());
+    assert_eq!(a.escape(), b.escape());
+    assert_eq!(a.bounce_flux(), b.bounce_flux());
+    assert_eq!((a.directions(), a.bounces()), (b.directions(), b.bounces()));
     // Regression: a resume with no bounce left reported 0 shadow rays.
-    assert_eq!(a.shadow_rays, b.shadow_rays);
+    assert_eq!(a.shadow_rays(), b.shadow_rays());
     // Regression: ... and handed on no direct light, so its render interpolated it.
-    assert_eq!(a.direct, b.direct);
+    assert_eq!(a.direct(), b.direct());
 }
 
 /// Solve, keeping every state reported.

@@ -78,23 +78,28 @@ fn hollow_emitting_box_leaks_nothing() {
     let native = s.native_resolution().expect("one lattice");
     assert_eq!(native, 32);
     let (vs, sol) = run(&s, native, 800, 6);
-    assert!((vs.grid.voxel_size - 0.25).abs() < 1e-12);
+    assert!((vs.grid().voxel_size - 0.25).abs() < 1e-12);
     let (mut lit_inside, mut outer, mut floors) = (0, 0, 0);
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         let m = v.material[0];
         if m == light {
             lit_inside += 1;
-            assert_eq!(sol.escape[2 * i], 0.0, "cavity voxel {:?} sees out", v.pos);
+            assert_eq!(
+                sol.escape()[2 * i],
+                0.0,
+                "cavity voxel {:?} sees out",
+                v.pos
+            );
         } else if m == grey {
             outer += 1;
             assert_eq!(
-                sol.radiosity[2 * i],
+                sol.radiosity()[2 * i],
                 [0.0; 3],
                 "outer voxel {:?} is lit",
                 v.pos
             );
             assert_eq!(
-                sol.irradiance[2 * i],
+                sol.irradiance()[2 * i],
                 [0.0; 3],
                 "outer voxel {:?} is lit",
                 v.pos
@@ -104,7 +109,7 @@ fn hollow_emitting_box_leaks_nothing() {
             floors += 1;
             for s in 0..2 {
                 assert_eq!(
-                    sol.irradiance[2 * i + s],
+                    sol.irradiance()[2 * i + s],
                     [0.0; 3],
                     "floor {:?} is lit",
                     v.pos
@@ -174,15 +179,15 @@ fn sphere_lit_from_outside_balances_its_energy() {
     assert!((out / pb.emitted[0] - 1.0).abs() < 0.05);
     // Top lit, bottom dark (nothing below it to bounce light up).
     let (mut top, mut bottom) = (0.0f32, 0.0f32);
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         if v.material[0] != white {
             continue;
         }
         if v.normal.z > 0.9 {
-            top = top.max(sol.irradiance[2 * i][0]);
+            top = top.max(sol.irradiance()[2 * i][0]);
         }
         if v.normal.z < -0.5 {
-            bottom = bottom.max(sol.irradiance[2 * i][0]);
+            bottom = bottom.max(sol.irradiance()[2 * i][0]);
         }
     }
     assert!(top > 0.0 && bottom == 0.0, "top {top}, bottom {bottom}");
@@ -216,13 +221,13 @@ fn every_shared_vox_file_loads_and_voxelises() {
              {} materials",
             path.file_name().unwrap().to_string_lossy(),
             v.dims,
-            vs.voxels.len(),
+            vs.voxels().len(),
             scene.materials.len()
         );
-        assert_eq!(guess, vs.voxels.len() as u64);
-        assert!(!vs.voxels.is_empty());
+        assert_eq!(guess, vs.voxels().len() as u64);
+        assert!(!vs.voxels().is_empty());
         assert!(
-            vs.voxels
+            vs.voxels()
                 .iter()
                 .all(|v| v.area[0].is_finite() && v.normal.is_normalized())
         );
@@ -456,9 +461,9 @@ fn volume_objects_load_and_refuse_bad_fields() {
     );
     assert_eq!(s.settings.resolution, 4);
     let vs = voxelize(&s, s.settings.resolution).unwrap();
-    assert_eq!(vs.voxels.len(), 2);
+    assert_eq!(vs.voxels().len(), 2);
     assert!(
-        vs.voxels
+        vs.voxels()
             .iter()
             .all(|v| v.material[1] == NO_MATERIAL || v.two_sided())
     );
@@ -469,7 +474,7 @@ fn volume_objects_load_and_refuse_bad_fields() {
     // An explicit resolution resamples.
     let s = write_scene(dir.path(), &format!("[voxels]\nresolution = 8\n{ok}")).unwrap();
     let vs = voxelize(&s, s.settings.resolution).unwrap();
-    assert!((vs.grid.voxel_size - 0.25).abs() < 1e-9);
+    assert!((vs.grid().voxel_size - 0.25).abs() < 1e-9);
 
     let bad = |text: String, needle: &str| {
         let e = write_scene(dir.path(), &text).unwrap_err();
@@ -626,18 +631,18 @@ fn a_solid_cubes_flat_top_receives_the_form_factor() {
         (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * std::f64::consts::PI)
     };
     let (mut top, mut worst) = (0, 0.0f64);
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         if v.material[0] != white || v.normal.z != 1.0 {
             continue;
         }
         top += 1;
-        let c = vs.grid.center(v.pos);
-        let h = 24.0 - (c.z + 0.5 * vs.grid.voxel_size);
+        let c = vs.grid().center(v.pos);
+        let h = 24.0 - (c.z + 0.5 * vs.grid().voxel_size);
         let f = corner(c.x + 12.0, c.y + 12.0, h)
             + corner(28.0 - c.x, c.y + 12.0, h)
             + corner(c.x + 12.0, 28.0 - c.y, h)
             + corner(28.0 - c.x, 28.0 - c.y, h);
-        let got = sol.irradiance[2 * i][0] as f64;
+        let got = sol.irradiance()[2 * i][0] as f64;
         worst = worst.max((got / f - 1.0).abs());
     }
     println!(
@@ -824,8 +829,8 @@ fn downsampling_keeps_a_plate_thinner_than_a_voxel() {
     // Resolutions at which no output centre fell in the plate (1 surface voxel was left).
     for r in [31, 33, 37, 45, 47, 16, 64, 99] {
         let vs = voxelize(&s, r).unwrap();
-        let on_plate = vs.voxels.iter().filter(|v| v.material[0] == 0).count();
-        let side = (100.0 / vs.grid.voxel_size).floor() as usize;
+        let on_plate = vs.voxels().iter().filter(|v| v.material[0] == 0).count();
+        let side = (100.0 / vs.grid().voxel_size).floor() as usize;
         println!("plate at resolution {r}: {on_plate} surface voxels ({side}^2 expected)");
         assert!(on_plate >= side * side, "resolution {r}: {on_plate} voxels");
     }
@@ -839,9 +844,9 @@ fn upsampling_keeps_a_plate_too() {
     s.solids.push(plate(20));
     for r in [21, 29, 41, 57] {
         let vs = voxelize(&s, r).unwrap();
-        let on_plate = vs.voxels.iter().filter(|v| v.material[0] == 0).count();
+        let on_plate = vs.voxels().iter().filter(|v| v.material[0] == 0).count();
         // Centres on the plate's rim may fall just outside it: a row less each way.
-        let side = (20.0 / vs.grid.voxel_size).floor() as usize - 1;
+        let side = (20.0 / vs.grid().voxel_size).floor() as usize - 1;
         assert!(on_plate >= side * side, "resolution {r}: {on_plate} voxels");
     }
 }
@@ -902,9 +907,9 @@ fn radiosity_stats(
     material: u32,
 ) -> (f64, f64, f64) {
     let (mut sum, mut area, mut all) = (0.0, 0.0, Vec::new());
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         if v.material[0] == material && v.area[0] > 0.0 {
-            let b = sol.radiosity[2 * i][0] as f64;
+            let b = sol.radiosity()[2 * i][0] as f64;
             sum += v.area[0] as f64 * b;
             area += v.area[0] as f64;
             all.push(b);

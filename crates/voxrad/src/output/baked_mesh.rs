@@ -36,7 +36,7 @@ const CREASE_COS: f64 = 0.8;
 /// colours blend across a surface. A two-sided triangle is written once, with the
 /// radiosity of its front.
 pub fn bake_mesh(scene: &Scene, voxels: &VoxelScene, solution: &Solution, spacing: f64) -> Mesh {
-    let step = spacing.max(0.1) * voxels.grid.voxel_size;
+    let step = spacing.max(0.1) * voxels.grid().voxel_size;
     // Pass 1: every triangle's lattice points, welded by position into groups.
     let mut group_of: HashMap<[u64; 3], u32> = HashMap::new();
     let mut points: Vec<DVec3> = Vec::new();
@@ -236,7 +236,7 @@ mod tests {
                 [472.0, 406.0],
             ],
         ];
-        let voxel = voxels.grid.voxel_size as f32;
+        let voxel = voxels.grid().voxel_size as f32;
         let under_block = |x: f32, z: f32| {
             footprints.iter().any(|quad: &[[f32; 2]; 4]| {
                 (0..4).all(|e| {

@@ -20,14 +20,14 @@ pub fn exported(scene: &VoxelScene, i: usize) -> bool {
 
 /// That `solution` has a value for every side of `scene` (a mismatch is a bug, not input).
 pub(crate) fn check_solution(path: &Path, scene: &VoxelScene, solution: &Solution) -> Result<()> {
-    let sides = 2 * scene.voxels.len();
+    let sides = 2 * scene.voxels().len();
     if solution.radiosity.len() < sides || solution.irradiance.len() < sides {
         return Err(Error::Other(format!(
             "{}: solution has {} radiosity and {} irradiance values for {} voxels",
             path.display(),
             solution.radiosity.len(),
             solution.irradiance.len(),
-            scene.voxels.len()
+            scene.voxels().len()
         )));
     }
     Ok(())
@@ -45,7 +45,7 @@ const AXES: [Vec3; 6] = [
 /// The radiosity a single-coloured voxel shows: the mean of the distinct sides it shows
 /// from the six axis directions (both sides of a two-sided plate, each surface of an edge).
 pub fn voxel_radiosity(scene: &VoxelScene, solution: &Solution, i: usize) -> [f32; 3] {
-    let v = &scene.voxels[i];
+    let v = &scene.voxels()[i];
     let mut shown: Vec<(usize, usize)> = AXES
         .iter()
         .copied()
@@ -93,7 +93,7 @@ pub(crate) fn surface_radiosity(
     radius: f64,
     support: f64,
 ) -> Option<[f32; 3]> {
-    let g = scene.grid.to_grid(p);
+    let g = scene.grid().to_grid(p);
     let n = normal.as_dvec3();
     // Calls `found(distance, radiosity)` for each matching side within `radius` voxels.
     // No list is collected: the render calls this for every sample of every pixel.
@@ -115,7 +115,7 @@ pub(crate) fn surface_radiosity(
                         let Some(k) = facing_side(scene, i, normal, min_cos) else {
                             continue;
                         };
-                        if material.is_none_or(|m| scene.voxels[k / 2].material[k % 2] == m) {
+                        if material.is_none_or(|m| scene.voxels()[k / 2].material[k % 2] == m) {
                             found(d, solution.radiosity[k]);
                         }
                     }
@@ -173,7 +173,7 @@ fn facing_side(scene: &VoxelScene, i: usize, normal: Vec3, min_cos: f32) -> Opti
             return Some(2 * s.proxy as usize);
         }
     }
-    let v = &scene.voxels[i];
+    let v = &scene.voxels()[i];
     let sides = if v.two_sided() { 2 } else { 1 };
     (0..sides)
         .find(|&s| v.side_normal(s).dot(normal) > min_cos)
@@ -243,7 +243,7 @@ pub(crate) fn direct_at(
 ) -> ([f32; 3], [f32; 3]) {
     let triangle = &bvh.triangles[hit.triangle];
     let rho = voxels
-        .materials
+        .materials()
         .get(triangle.material as usize)
         .map_or([0.0; 3], |m| m.reflectance);
     let shading = bvh.shading_normal(corners, hit.triangle, hit.point);

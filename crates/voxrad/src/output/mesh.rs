@@ -25,10 +25,10 @@ pub struct Mesh {
 /// keeps its own colour): the radiosity of the side the voxel shows towards the face's
 /// normal, and zero where it shows none (the unlit back of a one-sided surface).
 pub fn voxel_surface(scene: &VoxelScene, solution: &Solution) -> Mesh {
-    let grid = &scene.grid;
+    let grid = &scene.grid();
     let mut mesh = Mesh::default();
-    for i in (0..scene.voxels.len()).filter(|&i| exported(scene, i)) {
-        let p = scene.voxels[i].pos;
+    for i in (0..scene.voxels().len()).filter(|&i| exported(scene, i)) {
+        let p = scene.voxels()[i].pos;
         for axis in 0..3 {
             for positive in [false, true] {
                 let mut q = p.map(i64::from);

@@ -29,7 +29,7 @@ pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<
     check_solution(dir, scene, solution)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut rows: Vec<(usize, usize)> = Vec::new();
-    for (i, v) in scene.voxels.iter().enumerate() {
+    for (i, v) in scene.voxels().iter().enumerate() {
         if exported(scene, i) {
             rows.push((i, 0));
             if v.two_sided() {
@@ -48,13 +48,19 @@ pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<
             NPY_FILES[0],
             "<f4",
             3,
-            f32_rows(&|i, _| scene.grid.center(scene.voxels[i].pos).as_vec3().to_array()),
+            f32_rows(&|i, _| {
+                scene
+                    .grid()
+                    .center(scene.voxels()[i].pos)
+                    .as_vec3()
+                    .to_array()
+            }),
         ),
         (
             NPY_FILES[1],
             "<f4",
             3,
-            f32_rows(&|i, s| scene.voxels[i].side_normal(s).to_array()),
+            f32_rows(&|i, s| scene.voxels()[i].side_normal(s).to_array()),
         ),
         (
             NPY_FILES[2],
@@ -149,7 +155,7 @@ mod tests {
     #[test]
     fn npy_arrays_read_back() {
         let (mut scene, solution) = scene_of([4, 4, 4], &[[0, 0, 0], [1, 0, 0], [3, 3, 3]]);
-        scene.voxels[1].material[1] = 0; // two-sided: two rows
+        scene.voxels_mut()[1].material[1] = 0; // two-sided: two rows
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("arrays");
         write_npy(&out, &scene, &solution).unwrap();

@@ -29,7 +29,7 @@ pub fn write_ply(
     // Backing voxels are blockers behind a surface, not part of it: not exported.
     let exported = |i: usize| crate::output::lookup::exported(scene, i);
     let count: usize = scene
-        .voxels
+        .voxels()
         .iter()
         .enumerate()
         .filter(|(i, _)| exported(*i))
@@ -60,12 +60,12 @@ pub fn write_ply(
         writeln!(w, "end_header")?;
 
         for (i, voxel) in scene
-            .voxels
+            .voxels()
             .iter()
             .enumerate()
             .filter(|(i, _)| exported(*i))
         {
-            let centre = scene.grid.center(voxel.pos).as_vec3().to_array();
+            let centre = scene.grid().center(voxel.pos).as_vec3().to_array();
             for s in 0..if voxel.two_sided() { 2 } else { 1 } {
                 let normal = voxel.side_normal(s).to_array();
                 let b = solution.radiosity[2 * i + s];

@@ -98,8 +98,8 @@ pub fn probe_values(
     solution: &Solution,
     probes: &[Probe],
 ) -> Vec<Option<ProbeValue>> {
-    let h = voxels.grid.voxel_size;
-    let sides = 2 * voxels.voxels.len();
+    let h = voxels.grid().voxel_size;
+    let sides = 2 * voxels.voxels().len();
     if solution.radiosity.len() < sides || solution.irradiance.len() < sides {
         return vec![None; probes.len()];
     }
@@ -113,8 +113,8 @@ pub fn probe_values(
                     -p.normal,
                 )?;
                 // The first voxel met may be anywhere below: only one at the point reads.
-                let cell = DVec3::from(voxels.voxels[k / 2].pos.map(f64::from)) + 0.5;
-                let centre = voxels.grid.origin + cell * h;
+                let cell = DVec3::from(voxels.voxels()[k / 2].pos.map(f64::from)) + 0.5;
+                let centre = voxels.grid().origin + cell * h;
                 if (centre - p.point).length() > 2.0 * h {
                     return None;
                 }

@@ -93,7 +93,7 @@ pub fn render_image(
     };
     // A solution that does not match the scene draws black instead of panicking (the
     // voxel look checks each lookup itself).
-    let mismatched = solution.radiosity.len() < 2 * voxels.voxels.len();
+    let mismatched = solution.radiosity.len() < 2 * voxels.voxels().len();
     let basis = CameraBasis::new(camera, width, height);
     let Some(basis) = basis.filter(|_| !(mismatched && options.look == Look::Smooth)) else {
         return image;
@@ -241,7 +241,7 @@ mod tests {
     fn front_red_back_green(voxels: &VoxelScene) -> Solution {
         let pi = std::f32::consts::PI;
         Solution {
-            radiosity: (0..2 * voxels.voxels.len())
+            radiosity: (0..2 * voxels.voxels().len())
                 .map(|k| {
                     if k % 2 == 0 {
                         [pi, 0.0, 0.0]
@@ -250,7 +250,7 @@ mod tests {
                     }
                 })
                 .collect(),
-            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels().len()],
             ..Solution::default()
         }
     }
@@ -316,9 +316,9 @@ mod tests {
         let voxels = voxelize(&scene, 16).unwrap();
         let pi = std::f32::consts::PI;
         let solution = Solution {
-            radiosity: (0..2 * voxels.voxels.len())
+            radiosity: (0..2 * voxels.voxels().len())
                 .map(|k| {
-                    let m = voxels.voxels[k / 2].material[k % 2];
+                    let m = voxels.voxels()[k / 2].material[k % 2];
                     if m == lamp {
                         [10.0 * pi; 3]
                     } else {
@@ -326,7 +326,7 @@ mod tests {
                     }
                 })
                 .collect(),
-            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels().len()],
             ..Solution::default()
         };
         // Half a voxel from the boundary, on either side.
@@ -460,8 +460,8 @@ mod tests {
         );
         let voxels = voxelize(&scene, 16).unwrap();
         let solution = Solution {
-            radiosity: vec![[100.0; 3]; 2 * voxels.voxels.len()],
-            irradiance: vec![[0.0; 3]; 2 * voxels.voxels.len()],
+            radiosity: vec![[100.0; 3]; 2 * voxels.voxels().len()],
+            irradiance: vec![[0.0; 3]; 2 * voxels.voxels().len()],
             ..Solution::default()
         };
         let camera = Camera {

@@ -30,7 +30,7 @@ pub(crate) fn scene_of(dims: [u32; 3], positions: &[[u32; 3]]) -> (VoxelScene, S
         emission: [0.0; 3],
     }];
     let scene = VoxelScene::new(grid, voxels, materials);
-    let n = scene.voxels.len();
+    let n = scene.voxels().len();
     let solution = Solution {
         radiosity: (0..2 * n).map(|k| [(k / 2) as f32; 3]).collect(),
         irradiance: (0..2 * n).map(|k| [k as f32, 0.0, 1.0]).collect(),

@@ -33,9 +33,9 @@ pub fn vox_position(dims: [u32; 3], p: [u32; 3]) -> [u32; 3] {
 pub fn vox_data(scene: &VoxelScene, solution: &Solution, display: &Display) -> dot_vox::DotVoxData {
     use dot_vox::{Color, Dict, Frame, Layer, Model, SceneNode, ShapeModel, Size, Voxel};
 
-    let dims = scene.grid.dims;
+    let dims = scene.grid().dims;
     let world_dims = [dims[0], dims[2], dims[1]];
-    let kept: Vec<usize> = (0..scene.voxels.len())
+    let kept: Vec<usize> = (0..scene.voxels().len())
         .filter(|&i| exported(scene, i))
         .collect();
     let colours: Vec<[u8; 3]> = kept
@@ -47,7 +47,7 @@ pub fn vox_data(scene: &VoxelScene, solution: &Solution, display: &Display) -> d
     // Voxels by model, models in order of their chunk coordinates (deterministic).
     let mut chunks: BTreeMap<[u32; 3], Vec<Voxel>> = BTreeMap::new();
     for (k, &i) in kept.iter().enumerate() {
-        let p = vox_position(dims, scene.voxels[i].pos);
+        let p = vox_position(dims, scene.voxels()[i].pos);
         let chunk = p.map(|c| c / VOX_MODEL_SIZE);
         let local = p.map(|c| (c % VOX_MODEL_SIZE) as u8);
         chunks.entry(chunk).or_default().push(Voxel {

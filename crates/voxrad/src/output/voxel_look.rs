@@ -113,7 +113,7 @@ pub(crate) fn shade(
 /// Occupancy is [`VoxelScene::find`]: a per-column index with a binary search in `z`, which
 /// stays small on grids (up to ~1000^3) where a dense bitset would not.
 fn first_hit(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option<usize> {
-    let grid = &scene.grid;
+    let grid = &scene.grid();
     let dims = grid.dims;
     if dims.contains(&0) || !grid.voxel_size.is_finite() || grid.voxel_size <= 0.0 {
         return None;
@@ -262,7 +262,7 @@ mod tests {
     fn exact_voxel_through_centre() {
         // One voxel in a big grid; the central ray hits it exactly.
         let s = scene(vec![voxel([5, 6, 7], Vec3::X, true)], [10, 10, 10]);
-        let target = s.grid.center([5, 6, 7]);
+        let target = s.grid().center([5, 6, 7]);
         let sol = solution(1);
         // From +x: front side.
         let cam = camera(target + DVec3::new(30.0, 0.0, 0.0), target, 1, 1);
@@ -298,8 +298,8 @@ mod tests {
             voxel([2, 2, 5], Vec3::Z, false),
         ];
         let s = scene(voxels, [6, 6, 6]);
-        let far = s.grid.center([2, 2, 5]);
-        let near = s.grid.center([2, 2, 2]);
+        let far = s.grid().center([2, 2, 5]);
+        let near = s.grid().center([2, 2, 2]);
         let cam = camera(near - DVec3::Z * 10.0, far, 1, 1);
         let img = render(&s, &solution(2), &cam, &ImageSize::default());
         // Voxel 0's front faces +x; the ray goes +z: normal . -dir = 0 counts as facing.

@@ -71,8 +71,8 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     if options.scheme == crate::transport::options::Scheme::Direct {
         // Exact shadow rays see the triangles themselves, finer than the voxels.
         h.u32(options.shadow_rays);
-        h.u64(scene.occluders.len() as u64);
-        for t in &scene.occluders {
+        h.u64(scene.occluders().len() as u64);
+        for t in scene.occluders() {
             t.vertices
                 .iter()
                 .flat_map(|v| v.to_array())
@@ -81,32 +81,32 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
             h.bytes(&[t.two_sided as u8]);
         }
     }
-    let grid = &scene.grid;
+    let grid = &scene.grid();
     grid.dims.iter().for_each(|&d| h.u32(d));
     h.f64(grid.voxel_size);
     grid.origin.to_array().iter().for_each(|&c| h.f64(c));
-    h.u64(scene.materials.len() as u64);
-    for m in &scene.materials {
+    h.u64(scene.materials().len() as u64);
+    for m in scene.materials() {
         m.reflectance
             .iter()
             .chain(&m.emission)
             .for_each(|&c| h.f32(c));
     }
     // Light from outside changes every bounce's answer.
-    h.bytes(&[scene.sky.is_some() as u8, scene.sun.is_some() as u8]);
-    if let Some(sky) = &scene.sky {
+    h.bytes(&[scene.sky().is_some() as u8, scene.sun().is_some() as u8]);
+    if let Some(sky) = &scene.sky() {
         sky.zenith
             .iter()
             .chain(&sky.horizon)
             .for_each(|&c| h.f32(c));
         sky.up.to_array().iter().for_each(|&c| h.f64(c));
     }
-    if let Some(sun) = &scene.sun {
+    if let Some(sun) = &scene.sun() {
         sun.direction.to_array().iter().for_each(|&c| h.f64(c));
         sun.irradiance.iter().for_each(|&c| h.f32(c));
     }
-    h.u64(scene.voxels.len() as u64);
-    for (i, v) in scene.voxels.iter().enumerate() {
+    h.u64(scene.voxels().len() as u64);
+    for (i, v) in scene.voxels().iter().enumerate() {
         v.pos.iter().for_each(|&c| h.u32(c));
         v.normal.to_array().iter().for_each(|&c| h.f32(c));
         h.u32(v.plane);
@@ -131,7 +131,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     }
     Fingerprint {
         hash: h.0,
-        voxels: scene.voxels.len() as u64,
+        voxels: scene.voxels().len() as u64,
         directions,
         conserve: options.conserve,
     }

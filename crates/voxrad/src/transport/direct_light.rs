@@ -124,12 +124,12 @@ fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
 /// area and length keeps a long sliver to a number of pieces linear in its length. `None`
 /// past `max_pieces` (many overlapping emitting triangles): the voxels then stand for them.
 fn triangle_emitters(scene: &VoxelScene, max_pieces: usize) -> Option<Vec<Emitter>> {
-    let grid = &scene.grid;
+    let grid = &scene.grid();
     let h2 = (grid.voxel_size * grid.voxel_size) as f32;
     let mut emitters = Vec::new();
     let mut pending = Vec::new();
-    for t in &scene.occluders {
-        let Some(m) = scene.materials.get(t.material as usize) else {
+    for t in scene.occluders() {
+        let Some(m) = scene.materials().get(t.material as usize) else {
             continue;
         };
         if !m.emission.iter().any(|&c| c > 0.0) {
@@ -348,17 +348,17 @@ enum Blockers {
 
 impl Blockers {
     fn new(prep: &Prepared, scene: &VoxelScene) -> Blockers {
-        if scene.occluders.is_empty() {
-            return Blockers::Voxels(Occupancy::new(prep, scene.grid.dims));
+        if scene.occluders().is_empty() {
+            return Blockers::Voxels(Occupancy::new(prep, scene.grid().dims));
         }
         Blockers::Triangles(Blockers::triangles(scene))
     }
 
     /// The hierarchy over the scene's triangles, in grid units.
     fn triangles(scene: &VoxelScene) -> Bvh {
-        let grid = &scene.grid;
+        let grid = &scene.grid();
         let in_grid: Vec<_> = scene
-            .occluders
+            .occluders()
             .iter()
             .map(|t| crate::geom::triangle::Triangle {
                 vertices: t.vertices.map(|v| grid.to_grid(v)),
@@ -504,16 +504,16 @@ impl ExactDirect {
         scene: &VoxelScene,
         solution: &crate::transport::solution::Solution,
     ) -> Option<Self> {
-        if scene.occluders.is_empty()
+        if scene.occluders().is_empty()
             || solution.direct.is_empty()
             || solution.direct.len() != solution.radiosity.len()
         {
             return None;
         }
-        let emitting_sides = (0..scene.voxels.len())
+        let emitting_sides = (0..scene.voxels().len())
             .flat_map(|i| [(i, 0), (i, 1)])
             .filter(|&(i, s)| {
-                scene.voxels[i].area[s] > 0.0
+                scene.voxels()[i].area[s] > 0.0
                     && scene
                         .side_material(i, s)
                         .is_some_and(|m| m.emission.iter().any(|&c| c > 0.0))
@@ -522,9 +522,9 @@ impl ExactDirect {
         let max_pieces = PIECES_PER_SIDE * emitting_sides + EXTRA_PIECES;
         let pieces = triangle_emitters(scene, max_pieces).filter(|p| !p.is_empty())?;
         Some(ExactDirect {
-            lights: Lights::new(pieces, scene.grid.voxel_size),
+            lights: Lights::new(pieces, scene.grid().voxel_size),
             bvh: Blockers::triangles(scene),
-            grid: scene.grid,
+            grid: *scene.grid(),
         })
     }
 
@@ -565,7 +565,7 @@ pub(crate) fn direct_irradiance(
             emitters = pieces;
         }
     }
-    let lights = Lights::new(emitters, scene.grid.voxel_size);
+    let lights = Lights::new(emitters, scene.grid().voxel_size);
     let samples = samples.max(1);
     let n = prep.pos.len();
     let units = work_units(samples);
@@ -654,8 +654,10 @@ mod tests {
             }
             // A thousand copies of it exceed the cap: the voxels stand in.
             let mut copies = voxels.clone();
-            let sliver = *copies.occluders.last().unwrap();
-            copies.occluders.extend(std::iter::repeat_n(sliver, 1000));
+            let sliver = *copies.occluders().last().unwrap();
+            copies
+                .occluders_mut()
+                .extend(std::iter::repeat_n(sliver, 1000));
             assert!(
                 triangle_emitters(&copies, cap).is_none(),
                 "resolution {resolution}"

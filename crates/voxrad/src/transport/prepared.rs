@@ -55,7 +55,7 @@ pub(crate) struct Prepared {
 
 impl Prepared {
     pub fn new(scene: &VoxelScene, dirs: &DirectionSet) -> Prepared {
-        let n = scene.voxels.len();
+        let n = scene.voxels().len();
         let mut surfaces = vec![([0.0; 3], [0.0; 3])];
         let mut index = std::collections::HashMap::new();
         let mut surface = vec![0u32; 2 * n];
@@ -70,7 +70,7 @@ impl Prepared {
                 }
             }
         }
-        let normal: Vec<Vec3> = scene.voxels.iter().map(|v| v.normal).collect();
+        let normal: Vec<Vec3> = scene.voxels().iter().map(|v| v.normal).collect();
         let inv_hemisphere = inverse_hemisphere_sums(&normal, dirs);
         let mut edge = vec![NONE; n];
         let mut edge_surfaces = Vec::new();
@@ -83,14 +83,14 @@ impl Prepared {
             }
         }
         Prepared {
-            pos: scene.voxels.iter().map(|v| v.pos).collect(),
+            pos: scene.voxels().iter().map(|v| v.pos).collect(),
             normal,
             inv_hemisphere,
-            plane: scene.voxels.iter().map(|v| v.plane).collect(),
+            plane: scene.voxels().iter().map(|v| v.plane).collect(),
             smooth: (0..n)
                 .map(|i| scene.smooth_surface(i).unwrap_or(NONE))
                 .collect(),
-            two_sided: scene.voxels.iter().map(|v| v.two_sided()).collect(),
+            two_sided: scene.voxels().iter().map(|v| v.two_sided()).collect(),
             surface,
             surfaces,
             proxy: (0..n)
@@ -104,7 +104,7 @@ impl Prepared {
             edge_surfaces,
             silhouettes,
             area: Vec::new(),
-            sky: scene.sky,
+            sky: scene.sky().copied(),
             sun: Vec::new(),
             direct: Vec::new(),
         }
@@ -330,9 +330,9 @@ fn inverse_hemisphere_sums(normals: &[Vec3], dirs: &DirectionSet) -> Vec<f32> {
 /// that each material keeps exactly its own area (an emitting wall keeps its emission up
 /// to its edges). A black back receives on its front's area.
 pub(crate) fn effective_areas(scene: &VoxelScene) -> Vec<f32> {
-    let n = scene.voxels.len();
+    let n = scene.voxels().len();
     let mut area = vec![0.0f32; 2 * n];
-    for (i, v) in scene.voxels.iter().enumerate() {
+    for (i, v) in scene.voxels().iter().enumerate() {
         let owner = scene.proxy(i).unwrap_or(i);
         let back = if v.two_sided() { v.area[1] } else { v.area[0] };
         match scene.edge_surfaces(i) {
@@ -344,7 +344,7 @@ pub(crate) fn effective_areas(scene: &VoxelScene) -> Vec<f32> {
                         s.proxy as usize
                     };
                     area[2 * to] += s.area;
-                    if !scene.voxels[to].two_sided() {
+                    if !scene.voxels()[to].two_sided() {
                         area[2 * to + 1] += s.area;
                     }
                 }
@@ -387,8 +387,8 @@ mod tests {
         let dirs = DirectionSet::with_at_least(50);
         let prep = Prepared::new(&vs, &dirs);
         let (mut near, mut far) = (0, 0);
-        for a in (0..vs.voxels.len()).filter(|&a| prep.silhouette(a).is_some()) {
-            for b in 0..vs.voxels.len() {
+        for a in (0..vs.voxels().len()).filter(|&a| prep.silhouette(a).is_some()) {
+            for b in 0..vs.voxels().len() {
                 let planes = prep.silhouette(a).unwrap().planes;
                 if a == b || prep.edge[b] != NONE || !planes.contains(&prep.plane[b]) {
                     continue;

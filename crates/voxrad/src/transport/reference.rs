@@ -27,12 +27,12 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
     check_options(options)?;
     let dirs = DirectionSet::with_at_least(options.directions);
     let mut prep = Prepared::new(scene, &dirs);
-    if let Some(sun) = &scene.sun {
+    if let Some(sun) = &scene.sun() {
         // The sun's line from every voxel, walked to the end: lit when nothing is met,
         // and as far as it passes a convex edge's outline with nothing past it.
         let line = sun_line(sun.direction);
         let towards = line.unit.as_vec3();
-        let open: Vec<f32> = (0..2 * scene.voxels.len())
+        let open: Vec<f32> = (0..2 * scene.voxels().len())
             .map(|k| match prep.receiving(k / 2, towards) {
                 Some((side, cos)) if side == k % 2 => match seen_along(scene, &prep, k / 2, line.v)
                 {
@@ -51,7 +51,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
         prep.direct = direct_light(&prep, scene, options, &Ticker::silent())?;
     }
     let all: Vec<_> = dirs.all().collect();
-    let n = scene.voxels.len();
+    let n = scene.voxels().len();
 
     // What each voxel sees in each direction does not change between passes, but the
     // oracle recomputes it anyway: it must stay the plainest possible statement.
@@ -129,7 +129,7 @@ fn next_run(scene: &VoxelScene, prep: &Prepared, i: usize, sigma: [i32; 3]) -> O
     let p = prep.pos[i].map(|c| c as i64);
     let key = frame.key(p);
     let step = if sigma[frame.d] > 0 { 1 } else { -1 };
-    let len = scene.grid.dims[frame.d] as i64;
+    let len = scene.grid().dims[frame.d] as i64;
     let mut t = p[frame.d] + step;
     let mut previous = i;
     while (0..len).contains(&t) {

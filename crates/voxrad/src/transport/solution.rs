@@ -8,35 +8,35 @@ use crate::voxels::model::VoxelScene;
 #[derive(Clone, Debug, Default)]
 pub struct Solution {
     /// Radiosity B (exitance), linear RGB.
-    pub radiosity: Vec<[f32; 3]>,
+    pub(crate) radiosity: Vec<[f32; 3]>,
     /// Irradiance H (incident), so that B = E + rho H. For a one-sided voxel, index
     /// `2 * i + 1` holds what its black back face receives.
-    pub irradiance: Vec<[f32; 3]>,
+    pub(crate) irradiance: Vec<[f32; 3]>,
     /// The part of the irradiance arriving from outside the scene (sky and sun), per side;
     /// empty when the scene has neither (or no bounce was computed).
-    pub external: Vec<[f32; 3]>,
+    pub(crate) external: Vec<[f32; 3]>,
     /// Cosine-weighted fraction of each side's hemisphere through which nothing is seen.
-    pub escape: Vec<f32>,
+    pub(crate) escape: Vec<f32>,
     /// Total power leaving all surfaces, after each bounce (index 0 is B(0) = E).
-    pub bounce_flux: Vec<[f64; 3]>,
+    pub(crate) bounce_flux: Vec<[f64; 3]>,
     /// Number of sphere directions used (sigma and -sigma both counted).
-    pub directions: usize,
+    pub(crate) directions: usize,
     /// Bounces computed (fewer than asked when the tolerance stopped the iteration).
-    pub bounces: u32,
+    pub(crate) bounces: u32,
     /// With [`SolveOptions::remainder`]: per channel, the ratio `q` of the last two
     /// bounces' flux increments and the flux added for the bounces not computed. The
     /// increments of a Jacobi iteration from B(0) = E shrink geometrically by about the
     /// scene's mean reflectance per bounce, so the rest of the series is the last
     /// increment times q / (1 - q); each side's irradiance gets its own last increment
     /// times that factor. `radiosity` and `irradiance` include it; `bounce_flux` does not.
-    pub remainder: Option<Remainder>,
+    pub(crate) remainder: Option<Remainder>,
     /// Shadow rays per side that gathered the small emitters' light ([`Scheme::Direct`]);
     /// 0 when the lines carried all of it.
-    pub shadow_rays: u32,
+    pub(crate) shadow_rays: u32,
     /// Per side, the part of `irradiance` those shadow rays gathered straight from the
     /// small emitters (a renderer can recompute it exactly where its rays land); empty
     /// when the lines carried all the light.
-    pub direct: Vec<[f32; 3]>,
+    pub(crate) direct: Vec<[f32; 3]>,
 }
 
 /// The estimate of the bounces not computed; see [`Solution::remainder`].
@@ -47,6 +47,66 @@ pub struct Remainder {
 }
 
 impl Solution {
+    /// Per side, the radiosity B (exitance, W/m², linear RGB): side `s` of voxel `i` at
+    /// `2 * i + s`, zero for absent back sides.
+    pub fn radiosity(&self) -> &[[f32; 3]] {
+        &self.radiosity
+    }
+
+    /// Per side, the irradiance H (W/m², linear RGB), so that B = E + rho H. For a
+    /// one-sided voxel, index `2 * i + 1` holds what its black back face receives.
+    pub fn irradiance(&self) -> &[[f32; 3]] {
+        &self.irradiance
+    }
+
+    /// Per side, the part of the irradiance arriving from outside the scene (sky and
+    /// sun); empty when the scene has neither, or no bounce was computed.
+    pub fn external(&self) -> &[[f32; 3]] {
+        &self.external
+    }
+
+    /// Per side, the cosine-weighted fraction of its hemisphere through which nothing is
+    /// seen.
+    pub fn escape(&self) -> &[f32] {
+        &self.escape
+    }
+
+    /// Total power leaving all surfaces after each bounce (index 0 is B(0) = E), per
+    /// channel, without the [`remainder`](Self::remainder).
+    pub fn bounce_flux(&self) -> &[[f64; 3]] {
+        &self.bounce_flux
+    }
+
+    /// Sphere directions used, sigma and -sigma both counted.
+    pub fn directions(&self) -> usize {
+        self.directions
+    }
+
+    /// Bounces computed: fewer than asked when the tolerance stopped the iteration.
+    pub fn bounces(&self) -> u32 {
+        self.bounces
+    }
+
+    /// With [`SolveOptions::remainder`](crate::transport::options::SolveOptions::remainder):
+    /// the estimate of the bounces not computed, already added to the radiosity and
+    /// irradiance.
+    pub fn remainder(&self) -> Option<Remainder> {
+        self.remainder
+    }
+
+    /// Shadow rays per side that gathered the small emitters' light; 0 when the
+    /// directions carried all of it.
+    pub fn shadow_rays(&self) -> u32 {
+        self.shadow_rays
+    }
+
+    /// Per side, the part of the irradiance that shadow rays gathered straight from the
+    /// small emitters (a renderer can recompute it exactly where its rays land); empty
+    /// when the directions carried all the light.
+    pub fn direct(&self) -> &[[f32; 3]] {
+        &self.direct
+    }
+
     /// Per bounce `k >= 1`, the change of each channel's total flux relative to it:
     /// `(F_k - F_(k-1)) / F_k`. B grows monotonically from B(0) = E (every term of the
     /// iteration is non-negative), so this is also the area-weighted L1 residual
@@ -93,7 +153,7 @@ impl Solution {
             escaped: [0.0; 3],
         };
         let areas = effective_areas(scene);
-        for (i, v) in scene.voxels.iter().enumerate() {
+        for (i, v) in scene.voxels().iter().enumerate() {
             for s in 0..2 {
                 let k = 2 * i + s;
                 let a = areas[k] as f64;

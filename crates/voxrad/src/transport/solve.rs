@@ -40,7 +40,7 @@ pub fn solve_with(
 ) -> Result<Solution> {
     check_options(options)?;
     if let Some(state) = &hooks.resume {
-        state.check(2 * scene.voxels.len(), options)?;
+        state.check(2 * scene.voxels().len(), options)?;
     }
     let dirs = DirectionSet::with_at_least(options.directions);
     let mut prep = Prepared::new(scene, &dirs);
@@ -66,15 +66,15 @@ pub fn solve_with(
         progress.report(k, total_work);
     };
     let ticker = Ticker::new(&report, hooks.cancel);
-    if let Some(sun) = &scene.sun {
+    if let Some(sun) = &scene.sun() {
         // Before the bounces' sweep is allocated: the two never coexist.
-        prep.sun = sun_irradiance(&prep, scene.grid.dims, sun)?;
+        prep.sun = sun_irradiance(&prep, scene.grid().dims, sun)?;
     }
     if direct {
         prep.direct = direct_light(&prep, scene, options, &ticker)?;
     }
     let solution = {
-        let mut sweep = LineSweep::new(&prep, scene.grid.dims, &dirs)?;
+        let mut sweep = LineSweep::new(&prep, scene.grid().dims, &dirs)?;
         let mut pass = |mode: Mode| sweep.pass(&prep, mode, &ticker);
         iterate(&prep, options, dirs.len(), &mut pass, hooks)?
     };

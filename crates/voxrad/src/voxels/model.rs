@@ -77,16 +77,17 @@ impl Voxel {
 /// The voxelised scene: surface voxels sorted lexicographically by `(x, y, z)`.
 #[derive(Clone, Debug)]
 pub struct VoxelScene {
-    pub grid: Grid,
-    pub voxels: Vec<Voxel>,
-    pub materials: Vec<Material>,
+    grid: Grid,
+    /// Sorted by position, one per cell: `find` and the sweep's slice orders rely on it.
+    pub(super) voxels: Vec<Voxel>,
+    materials: Vec<Material>,
     /// The scene's sky and sun (light from outside it), as the solver needs them.
-    pub sky: Option<Sky>,
-    pub sun: Option<Sun>,
+    pub(super) sky: Option<Sky>,
+    pub(super) sun: Option<Sun>,
     /// The triangles the voxels were made from, in world units, against which the direct
     /// scheme's shadow rays test exact visibility; empty when the scene has voxel solids
     /// (their voxels are the geometry, and rays walk the grid instead).
-    pub occluders: Vec<crate::geom::triangle::Triangle>,
+    pub(super) occluders: Vec<crate::geom::triangle::Triangle>,
     /// `voxels[columns[x * dims_y + y]..columns[x * dims_y + y + 1]]` is the column `(x, y)`.
     pub(super) columns: Vec<u32>,
     /// Per voxel: for a backing voxel, the surface voxel whose radiosity it shows; else NONE.
@@ -233,6 +234,74 @@ impl VoxelScene {
         vs.edges = edges;
         vs.smooth = smooth;
         vs
+    }
+
+    /// The grid the voxels lie on.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The surface voxels, sorted lexicographically by position, one per cell.
+    pub fn voxels(&self) -> &[Voxel] {
+        &self.voxels
+    }
+
+    /// The number of surface voxels.
+    pub fn len(&self) -> usize {
+        self.voxels.len()
+    }
+
+    /// Whether there are no surface voxels.
+    pub fn is_empty(&self) -> bool {
+        self.voxels.is_empty()
+    }
+
+    /// The scene's materials, which [`Voxel::material`] indexes.
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+
+    /// The sky: light arriving from outside the scene along every escaping direction.
+    pub fn sky(&self) -> Option<&Sky> {
+        self.sky.as_ref()
+    }
+
+    /// The sun: a directional light with exact hard shadows.
+    pub fn sun(&self) -> Option<&Sun> {
+        self.sun.as_ref()
+    }
+
+    /// The scene's triangles, in world units, against which shadow rays test exact
+    /// visibility; empty when the scene has voxel solids, whose voxels are the geometry.
+    pub fn occluders(&self) -> &[crate::geom::triangle::Triangle] {
+        &self.occluders
+    }
+
+    /// The voxels to edit in place, for tests that change a voxel's sides (never its
+    /// position, which the tables index).
+    #[cfg(test)]
+    pub(crate) fn voxels_mut(&mut self) -> &mut [Voxel] {
+        &mut self.voxels
+    }
+
+    /// The occluders to edit, for tests.
+    #[cfg(test)]
+    pub(crate) fn occluders_mut(&mut self) -> &mut Vec<crate::geom::triangle::Triangle> {
+        &mut self.occluders
+    }
+
+    /// These voxels with no triangles to test shadow rays against: the direct light's rays
+    /// then walk the voxel grid, as they do for scenes of voxel solids.
+    pub fn without_occluders(mut self) -> VoxelScene {
+        self.occluders = Vec::new();
+        self
+    }
+
+    /// This voxel scene lit from outside by `sky` and `sun` (each optional).
+    pub fn with_light(mut self, sky: Option<Sky>, sun: Option<Sun>) -> VoxelScene {
+        self.sky = sky;
+        self.sun = sun;
+        self
     }
 
     /// The side of voxel `i` seen from direction `towards_viewer` (unit, from the voxel to

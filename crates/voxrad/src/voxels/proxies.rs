@@ -33,7 +33,7 @@ pub(crate) fn nearest_surface_voxel(
     (planes, smooths): (&[u32], &[u32]),
 ) -> Option<usize> {
     let p = vs.voxels[i].pos.map(|c| c as i64);
-    let full = (vs.grid.voxel_size * vs.grid.voxel_size) as f32;
+    let full = (vs.grid().voxel_size * vs.grid().voxel_size) as f32;
     let mut fallback: Option<(i64, usize)> = None;
     for reach in [1i64, 2, 3, 4] {
         let mut best: Option<(i64, usize)> = None;

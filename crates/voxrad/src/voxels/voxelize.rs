@@ -188,11 +188,11 @@ mod tests {
             false,
         );
         let vs = voxelize(&s, 32).unwrap();
-        let h = vs.grid.voxel_size;
+        let h = vs.grid().voxel_size;
         let mut ids = HashSet::new();
         let (mut curved, mut flat) = (0, 0);
         for (i, v) in vs.voxels.iter().enumerate() {
-            let c = vs.grid.origin + (DVec3::from(v.pos.map(f64::from)) + 0.5) * h;
+            let c = vs.grid().origin + (DVec3::from(v.pos.map(f64::from)) + 0.5) * h;
             let on_arc = ((c - DVec3::new(0.5, 0.1, c.z)).length() - 0.4).abs() < 1.5 * h;
             let id = vs.smooth_surface(i);
             if on_arc && vs.proxy(i).is_none() && c.x > 0.5 + h && c.y > 0.1 + h {
@@ -346,7 +346,7 @@ mod tests {
         let vs = voxelize(&s, 32).unwrap();
         let hidden = (0..vs.voxels.len())
             .filter(|&i| {
-                let out = vs.grid.center(vs.voxels[i].pos).normalize().as_vec3();
+                let out = vs.grid().center(vs.voxels[i].pos).normalize().as_vec3();
                 // A voxel with area faces outwards: it must show some surface's front.
                 vs.voxels[i].area[0] > 0.0 && vs.shown_side(i, out).is_none()
             })
@@ -394,7 +394,7 @@ mod tests {
             "{}",
             area(ceiling)
         );
-        let centre = vs.grid.to_grid(DVec3::new(0.51, 0.995, 0.51)).floor();
+        let centre = vs.grid().to_grid(DVec3::new(0.51, 0.995, 0.51)).floor();
         let lamp_voxel = vs.find(centre.to_array().map(|c| c as i64));
         let v = vs.voxels[lamp_voxel.expect("a voxel at the lamp's centre")];
         assert_eq!(v.material[0], lamp);

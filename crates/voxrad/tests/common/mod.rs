@@ -42,10 +42,10 @@ pub fn run_with(scene: &Scene, resolution: u32, options: SolveOptions) -> (Voxel
 /// Area-weighted mean irradiance (channel 0) over the sides whose material is `material`.
 pub fn mean_irradiance(vs: &VoxelScene, sol: &Solution, material: u32) -> f64 {
     let (mut sum, mut area) = (0.0, 0.0);
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
             if v.material[s] == material && v.area[s] > 0.0 {
-                sum += v.area[s] as f64 * sol.irradiance[2 * i + s][0] as f64;
+                sum += v.area[s] as f64 * sol.irradiance()[2 * i + s][0] as f64;
                 area += v.area[s] as f64;
             }
         }
@@ -56,10 +56,10 @@ pub fn mean_irradiance(vs: &VoxelScene, sol: &Solution, material: u32) -> f64 {
 /// Largest irradiance (any channel) over every side of `material`, backing voxels included.
 pub fn max_irradiance(vs: &VoxelScene, sol: &Solution, material: u32) -> f32 {
     let mut m = 0.0f32;
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
             if v.material[s] == material {
-                m = m.max(sol.irradiance[2 * i + s].into_iter().fold(0.0, f32::max));
+                m = m.max(sol.irradiance()[2 * i + s].into_iter().fold(0.0, f32::max));
             }
         }
     }
@@ -164,10 +164,10 @@ pub fn closed_room() -> Scene {
 /// Area-weighted mean irradiance of channel `c` over the sides of `material`.
 pub fn mean_irradiance_channel(vs: &VoxelScene, sol: &Solution, material: u32, c: usize) -> f64 {
     let (mut sum, mut area) = (0.0, 0.0);
-    for (i, v) in vs.voxels.iter().enumerate() {
+    for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
             if v.material[s] == material && v.area[s] > 0.0 {
-                sum += v.area[s] as f64 * sol.irradiance[2 * i + s][c] as f64;
+                sum += v.area[s] as f64 * sol.irradiance()[2 * i + s][c] as f64;
                 area += v.area[s] as f64;
             }
         }

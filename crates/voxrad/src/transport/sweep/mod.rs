@@ -62,9 +62,9 @@ const BLOCK_ROWS: i64 = 4;
 
 impl<'d> LineSweep<'d> {
     /// The sweep of `prep`'s voxels on a grid of `dims`. Its parallel blocks rely on the
-    /// voxels being sorted by position inside the grid and on 16-bit coordinates; a
-    /// [`VoxelScene`](crate::voxels::model::VoxelScene) is made so, but its fields are public,
-    /// so this is checked (O(N)) rather than assumed.
+    /// voxels being sorted by position inside the grid and on 16-bit coordinates. A
+    /// [`VoxelScene`](crate::voxels::model::VoxelScene) keeps them so behind private
+    /// fields; being unsafe to get wrong, it is checked anyway (O(N)).
     pub fn new(
         prep: &Prepared,
         dims: [u32; 3],
