@@ -19,7 +19,7 @@ fn irradiances(vs: &VoxelScene, sol: &Solution, material: u32) -> Vec<f32> {
     let mut out = Vec::new();
     for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
-            if v.material[s] == material && v.area[s] > 0.0 {
+            if v.material.side(s) == Some(material) && v.area[s] > 0.0 {
                 out.push(sol.irradiance()[2 * i + s][0]);
             }
         }
@@ -127,7 +127,7 @@ fn solid_sphere_under_a_small_lamp_is_lit_up_to_its_terminator() {
     let mut bands = [(0.0, 0.0); 3];
     let mut underside = 0.0f32;
     for (i, v) in vs.voxels().iter().enumerate() {
-        if v.material[0] != grey || v.area[0] <= 0.0 {
+        if v.material.front() != grey || v.area[0] <= 0.0 {
             continue;
         }
         let p = vs.grid().origin + (DVec3::from(v.pos.map(f64::from)) + 0.5) * vs.grid().voxel_size;

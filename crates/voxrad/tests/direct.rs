@@ -67,7 +67,7 @@ fn floor_errors(options: SolveOptions, walk: bool) -> (f64, f64) {
     let (vs, sol) = run_rays(&scene, 64, options, walk);
     let (mut worst, mut sum, mut count) = (0.0f64, 0.0, 0);
     for (i, v) in vs.voxels().iter().enumerate() {
-        if v.material[0] != floor || v.area[0] <= 0.0 {
+        if v.material.front() != floor || v.area[0] <= 0.0 {
             continue;
         }
         let p = vs.grid().center(v.pos);

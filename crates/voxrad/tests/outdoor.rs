@@ -129,7 +129,7 @@ fn sun_shadow(from: f64) {
     );
     // The lit area is the floor minus the box's foot and shadow: count lit floor voxels.
     let floor_voxels: Vec<usize> = (0..vs.voxels().len())
-        .filter(|&i| vs.voxels()[i].material[0] == m && vs.voxels()[i].area[0] > 0.0)
+        .filter(|&i| vs.voxels()[i].material.front() == m && vs.voxels()[i].area[0] > 0.0)
         .collect();
     let dark = floor_voxels
         .iter()

@@ -131,7 +131,7 @@ fn a_glowing_box_lights_the_floor_as_its_true_size() {
     let (vs, sol) = run(&s, 64, 2000, 1);
     let (mut got, mut exact) = (0.0, 0.0);
     for (i, v) in vs.voxels().iter().enumerate() {
-        if v.material[0] != floor || v.area[0] <= 0.0 {
+        if v.material.front() != floor || v.area[0] <= 0.0 {
             continue;
         }
         let mut p = vs.grid().center(v.pos);
@@ -395,7 +395,7 @@ fn exchange_is_reciprocal() {
         let receiver = if emitting_big { small } else { big };
         let (mut power, mut area) = (0.0, 0.0);
         for (i, v) in vs.voxels().iter().enumerate() {
-            if v.material[0] == receiver {
+            if v.material.front() == receiver {
                 power += v.area[0] as f64 * sol.irradiance()[2 * i][0] as f64;
                 area += v.area[0] as f64;
             }

@@ -11,7 +11,6 @@ use glam::DVec3;
 use voxrad::scene::Scene;
 use voxrad::scene::solid::Solid;
 use voxrad::voxels::estimate::estimate_voxels;
-use voxrad::voxels::model::NO_MATERIAL;
 use voxrad::voxels::voxelize::voxelize;
 
 fn data_dir() -> Option<PathBuf> {
@@ -81,7 +80,7 @@ fn hollow_emitting_box_leaks_nothing() {
     assert!((vs.grid().voxel_size - 0.25).abs() < 1e-12);
     let (mut lit_inside, mut outer, mut floors) = (0, 0, 0);
     for (i, v) in vs.voxels().iter().enumerate() {
-        let m = v.material[0];
+        let m = v.material.front();
         if m == light {
             lit_inside += 1;
             assert_eq!(
@@ -180,7 +179,7 @@ fn sphere_lit_from_outside_balances_its_energy() {
     // Top lit, bottom dark (nothing below it to bounce light up).
     let (mut top, mut bottom) = (0.0f32, 0.0f32);
     for (i, v) in vs.voxels().iter().enumerate() {
-        if v.material[0] != white {
+        if v.material.front() != white {
             continue;
         }
         if v.normal.z > 0.9 {
@@ -465,7 +464,7 @@ fn volume_objects_load_and_refuse_bad_fields() {
     assert!(
         vs.voxels()
             .iter()
-            .all(|v| v.material[1] == NO_MATERIAL || v.two_sided())
+            .all(|v| v.material.back().is_none() || v.two_sided())
     );
     // With `default`, label 9 gets a material too.
     let with_default = ok.replace("2 = \"tissue\" }", "2 = \"tissue\", default = \"bone\" }");
@@ -632,7 +631,7 @@ fn a_solid_cubes_flat_top_receives_the_form_factor() {
     };
     let (mut top, mut worst) = (0, 0.0f64);
     for (i, v) in vs.voxels().iter().enumerate() {
-        if v.material[0] != white || v.normal.z != 1.0 {
+        if v.material.front() != white || v.normal.z != 1.0 {
             continue;
         }
         top += 1;
@@ -829,7 +828,11 @@ fn downsampling_keeps_a_plate_thinner_than_a_voxel() {
     // Resolutions at which no output centre fell in the plate (1 surface voxel was left).
     for r in [31, 33, 37, 45, 47, 16, 64, 99] {
         let vs = voxelize(&s, r).unwrap();
-        let on_plate = vs.voxels().iter().filter(|v| v.material[0] == 0).count();
+        let on_plate = vs
+            .voxels()
+            .iter()
+            .filter(|v| v.material.front() == 0)
+            .count();
         let side = (100.0 / vs.grid().voxel_size).floor() as usize;
         println!("plate at resolution {r}: {on_plate} surface voxels ({side}^2 expected)");
         assert!(on_plate >= side * side, "resolution {r}: {on_plate} voxels");
@@ -844,7 +847,11 @@ fn upsampling_keeps_a_plate_too() {
     s.solids.push(plate(20));
     for r in [21, 29, 41, 57] {
         let vs = voxelize(&s, r).unwrap();
-        let on_plate = vs.voxels().iter().filter(|v| v.material[0] == 0).count();
+        let on_plate = vs
+            .voxels()
+            .iter()
+            .filter(|v| v.material.front() == 0)
+            .count();
         // Centres on the plate's rim may fall just outside it: a row less each way.
         let side = (20.0 / vs.grid().voxel_size).floor() as usize - 1;
         assert!(on_plate >= side * side, "resolution {r}: {on_plate} voxels");
@@ -908,7 +915,7 @@ fn radiosity_stats(
 ) -> (f64, f64, f64) {
     let (mut sum, mut area, mut all) = (0.0, 0.0, Vec::new());
     for (i, v) in vs.voxels().iter().enumerate() {
-        if v.material[0] == material && v.area[0] > 0.0 {
+        if v.material.front() == material && v.area[0] > 0.0 {
             let b = sol.radiosity()[2 * i][0] as f64;
             sum += v.area[0] as f64 * b;
             area += v.area[0] as f64;

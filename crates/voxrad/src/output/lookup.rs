@@ -115,7 +115,9 @@ pub(crate) fn surface_radiosity(
                         let Some(k) = facing_side(scene, i, normal, min_cos) else {
                             continue;
                         };
-                        if material.is_none_or(|m| scene.voxels()[k / 2].material[k % 2] == m) {
+                        if material
+                            .is_none_or(|m| scene.voxels()[k / 2].material.side(k % 2) == Some(m))
+                        {
                             found(d, solution.radiosity[k]);
                         }
                     }
@@ -165,12 +167,12 @@ fn facing_side(scene: &VoxelScene, i: usize, normal: Vec3, min_cos: f32) -> Opti
     if let Some(surfaces) = scene.edge_surfaces(i) {
         let best = surfaces
             .iter()
-            .filter(|s| s.proxy != u32::MAX && s.normal.dot(normal) > min_cos)
+            .filter(|s| s.proxy.is_some() && s.normal.dot(normal) > min_cos)
             .max_by(|a, b| a.normal.dot(normal).total_cmp(&b.normal.dot(normal)));
         // On a curved, finely cut mesh most surfaces through an edge voxel have no voxel
         // of their own: the voxel's own sides stand for them.
         if let Some(s) = best {
-            return Some(2 * s.proxy as usize);
+            return s.proxy.map(|p| 2 * p as usize);
         }
     }
     let v = &scene.voxels()[i];

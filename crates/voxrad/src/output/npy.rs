@@ -132,6 +132,7 @@ pub fn npy_header(descr: &str, shape: [usize; 2]) -> Vec<u8> {
 mod tests {
     use super::*;
     use crate::output::testing::scene_of;
+    use crate::voxels::model::SideMaterials;
 
     /// Parse an NPY v1.0 file: (descr, shape, data).
     fn parse_npy(bytes: &[u8]) -> (String, Vec<usize>, &[u8]) {
@@ -155,7 +156,7 @@ mod tests {
     #[test]
     fn npy_arrays_read_back() {
         let (mut scene, solution) = scene_of([4, 4, 4], &[[0, 0, 0], [1, 0, 0], [3, 3, 3]]);
-        scene.voxels_mut()[1].material[1] = 0; // two-sided: two rows
+        scene.voxels_mut()[1].material = SideMaterials::two_sided(0, 0); // two-sided: two rows
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("arrays");
         write_npy(&out, &scene, &solution).unwrap();

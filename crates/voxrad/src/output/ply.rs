@@ -100,7 +100,7 @@ mod tests {
     use super::*;
     use crate::geom::grid::Grid;
     use crate::scene::Material;
-    use crate::voxels::model::{NO_MATERIAL, Voxel};
+    use crate::voxels::model::{SideMaterials, Voxel};
     use glam::{DVec3, Vec3};
 
     fn scene() -> (VoxelScene, Solution) {
@@ -108,7 +108,7 @@ mod tests {
             pos,
             normal: Vec3::Y,
             plane: 0,
-            material: [0, if two_sided { 0 } else { NO_MATERIAL }],
+            material: SideMaterials::new(0, two_sided.then_some(0)),
             area: [1.0, 0.0],
         };
         let grid = Grid {

@@ -318,8 +318,8 @@ mod tests {
         let solution = Solution {
             radiosity: (0..2 * voxels.voxels().len())
                 .map(|k| {
-                    let m = voxels.voxels()[k / 2].material[k % 2];
-                    if m == lamp {
+                    let m = voxels.voxels()[k / 2].material.side(k % 2);
+                    if m == Some(lamp) {
                         [10.0 * pi; 3]
                     } else {
                         [0.1 * pi; 3]

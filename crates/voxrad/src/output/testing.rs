@@ -5,7 +5,7 @@ use glam::{DVec3, Vec3};
 use crate::geom::grid::Grid;
 use crate::scene::Material;
 use crate::transport::solution::Solution;
-use crate::voxels::model::{NO_MATERIAL, Voxel, VoxelScene};
+use crate::voxels::model::{SideMaterials, Voxel, VoxelScene};
 
 /// One-sided +y voxels at `positions`; voxel `k` has radiosity `(k, k, k)` on both sides.
 pub(crate) fn scene_of(dims: [u32; 3], positions: &[[u32; 3]]) -> (VoxelScene, Solution) {
@@ -15,7 +15,7 @@ pub(crate) fn scene_of(dims: [u32; 3], positions: &[[u32; 3]]) -> (VoxelScene, S
             pos,
             normal: Vec3::Y,
             plane: 0,
-            material: [0, NO_MATERIAL],
+            material: SideMaterials::one_sided(0),
             area: [1.0, 0.0],
         })
         .collect();

@@ -186,7 +186,7 @@ mod tests {
     use super::*;
     use crate::geom::grid::Grid;
     use crate::scene::Material;
-    use crate::voxels::model::{NO_MATERIAL, Voxel};
+    use crate::voxels::model::{SideMaterials, Voxel};
     use glam::Vec3;
 
     fn voxel(pos: [u32; 3], normal: Vec3, two_sided: bool) -> Voxel {
@@ -194,7 +194,7 @@ mod tests {
             pos,
             normal,
             plane: 0,
-            material: [0, if two_sided { 0 } else { NO_MATERIAL }],
+            material: SideMaterials::new(0, two_sided.then_some(0)),
             area: [1.0, if two_sided { 1.0 } else { 0.0 }],
         }
     }

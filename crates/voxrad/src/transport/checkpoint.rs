@@ -111,7 +111,8 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
         v.normal.to_array().iter().for_each(|&c| h.f32(c));
         h.u32(v.plane);
         h.u32(scene.smooth_surface(i).unwrap_or(u32::MAX));
-        v.material.iter().for_each(|&m| h.u32(m));
+        h.u32(v.material.front());
+        h.u32(v.material.back().unwrap_or(u32::MAX));
         v.area.iter().for_each(|&a| h.f32(a));
         h.u32(scene.proxy(i).map_or(u32::MAX, |p| p as u32));
         h.f32(scene.coverage(i));
@@ -123,7 +124,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
                 s.normal.to_array().iter().for_each(|&c| h.f32(c));
                 h.f32(s.height);
                 h.f32(s.area);
-                h.u32(s.proxy);
+                h.u32(s.proxy.unwrap_or(u32::MAX));
                 s.leaves_along.to_array().iter().for_each(|&c| h.f32(c));
                 h.u32(s.plane);
             }

@@ -234,15 +234,14 @@ impl Prepared {
         if self.edge[q] != NONE {
             let surfaces = &self.edge_surfaces[self.edge[q] as usize];
             if let Some(outline) = &self.silhouettes[self.edge[q] as usize] {
-                let src = [0, 1].map(|k| 2 * surfaces[k].proxy as usize);
+                let src = outline.proxies.map(|p| 2 * p as usize);
                 return outline.shown(outline.offset, src, light, facing);
             }
             // With no voxel of a facing surface to show (the rim of a slab thinner than a
             // voxel, lit on the other side), the edge is black: never a path for light.
             return surfaces
                 .iter()
-                .filter(|s| s.proxy != NONE)
-                .map(|s| (facing(s.normal, s.height), s.proxy as usize))
+                .filter_map(|s| Some((facing(s.normal, s.height), s.proxy? as usize)))
                 .max_by(|x, y| x.0.total_cmp(&y.0))
                 .filter(|b| b.0 >= 0.0)
                 .map(|(_, proxy)| Shown::one(2 * proxy, self.coverage[q]));
@@ -338,11 +337,7 @@ pub(crate) fn effective_areas(scene: &VoxelScene) -> Vec<f32> {
         match scene.edge_surfaces(i) {
             Some(surfaces) => {
                 for s in surfaces {
-                    let to = if s.proxy == NONE {
-                        owner
-                    } else {
-                        s.proxy as usize
-                    };
+                    let to = s.proxy.map_or(owner, |p| p as usize);
                     area[2 * to] += s.area;
                     if !scene.voxels()[to].two_sided() {
                         area[2 * to + 1] += s.area;

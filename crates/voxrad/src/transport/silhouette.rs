@@ -3,7 +3,6 @@
 
 use glam::Vec3;
 
-use crate::transport::prepared::NONE;
 use crate::transport::shown::Shown;
 
 /// A convex edge of a body as a voxel on it sees it: the edge's direction, the direction
@@ -27,6 +26,8 @@ pub(crate) struct Silhouette {
     axis: Vec3,
     leaves: [Vec3; 2],
     pub(crate) offset: Vec3,
+    /// The voxels of the two faces whose radiosity the edge shows.
+    pub(crate) proxies: [u32; 2],
 }
 
 impl Silhouette {
@@ -80,9 +81,7 @@ impl Silhouette {
         if a.leaves_along == Vec3::ZERO || b.leaves_along == Vec3::ZERO {
             return None;
         }
-        if a.proxy == NONE || b.proxy == NONE {
-            return None;
-        }
+        let proxies = [a.proxy?, b.proxy?];
         // The centre's offset from the edge: the vector across it whose components along
         // the two normals are the centre's heights over the two planes.
         let k = a.normal.dot(b.normal);
@@ -95,6 +94,7 @@ impl Silhouette {
             axis: a.normal.cross(b.normal).normalize(),
             leaves: [a.leaves_along, b.leaves_along],
             offset: alpha * a.normal + beta * b.normal,
+            proxies,
         })
     }
 
@@ -162,7 +162,7 @@ mod tests {
             normal,
             height,
             area: 1.0,
-            proxy: 0,
+            proxy: Some(0),
             leaves_along,
             plane,
         };

@@ -5,7 +5,7 @@ use glam::DVec3;
 
 use crate::geom::grid::Grid;
 use crate::voxels::grid_triangle::GridTriangle;
-use crate::voxels::model::{NO_MATERIAL, Voxel};
+use crate::voxels::model::{SideMaterials, Voxel};
 
 /// Fraction of the voxel's footprint covered by its surface claims, each measured in the
 /// projection along its own dominant normal axis (capped at 1). Backing voxels count as
@@ -112,7 +112,7 @@ pub(crate) fn resolve(
         pos,
         normal: t.normal.as_vec3(),
         plane: planes[owner.tri as usize],
-        material: [t.material, back.unwrap_or(NO_MATERIAL)],
+        material: SideMaterials::new(t.material, back),
         area: area.map(|a| a as f32),
     };
     (voxel, owner.tri)

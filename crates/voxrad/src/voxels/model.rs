@@ -9,9 +9,6 @@ use glam::Vec3;
 use crate::geom::grid::Grid;
 use crate::scene::{Material, Sky, Sun};
 
-/// Marks an absent back side.
-pub const NO_MATERIAL: u32 = u32::MAX;
-
 /// No proxy (see [`VoxelScene::proxy`]).
 pub(crate) const NO_PROXY: u32 = u32::MAX;
 /// No curved smooth surface (see [`VoxelScene::smooth_surface`]).
@@ -25,10 +22,10 @@ pub struct EdgeSurface {
     pub height: f32,
     /// Area of this surface inside the edge voxel, scene units squared.
     pub area: f32,
-    /// The voxel of this surface whose radiosity the edge voxel shows for it (`u32::MAX`
-    /// when the surface has no voxel of its own nearby, as on the rim of a thin slab: it
-    /// is then never shown).
-    pub proxy: u32,
+    /// The voxel of this surface whose radiosity the edge voxel shows for it; `None` when
+    /// the surface has no voxel of its own nearby, as on the rim of a thin slab: it is
+    /// then never shown.
+    pub proxy: Option<u32>,
     /// On a convex edge of two one-sided surfaces (a box's): the unit direction in this
     /// surface's plane, square to the edge, in which the surface leaves it. Zero elsewhere
     /// (concave edges, corners, crossings), where the voxel covers every line through it.
@@ -57,15 +54,57 @@ pub struct Voxel {
     pub normal: Vec3,
     /// Id of the geometric plane the voxel's surface lies in (coplanar surfaces share it).
     pub plane: u32,
-    /// Material of the front and back side; `NO_MATERIAL` for an absent back side.
-    pub material: [u32; 2],
+    /// The material of each side; the back only for two-sided surfaces.
+    pub material: SideMaterials,
     /// Surface area carried by each side, in scene units squared (0 for a backing voxel).
     pub area: [f32; 2],
 }
 
+/// The materials of a voxel's two sides, indices into the scene's materials: the
+/// front always, the back only on two-sided surfaces (a thin slab, a two-sided quad).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SideMaterials([u32; 2]);
+
+impl SideMaterials {
+    /// Marks the absent back side, in the compact two-word layout.
+    const ABSENT: u32 = u32::MAX;
+
+    /// A one-sided voxel of `front`; its back is black.
+    pub fn one_sided(front: u32) -> SideMaterials {
+        SideMaterials([front, Self::ABSENT])
+    }
+
+    /// A voxel lit on both sides.
+    pub fn two_sided(front: u32, back: u32) -> SideMaterials {
+        SideMaterials([front, back])
+    }
+
+    /// `front`, with `back` when there is one.
+    pub fn new(front: u32, back: Option<u32>) -> SideMaterials {
+        SideMaterials([front, back.unwrap_or(Self::ABSENT)])
+    }
+
+    /// The front side's material.
+    pub fn front(&self) -> u32 {
+        self.0[0]
+    }
+
+    /// The back side's material, if the voxel is two-sided.
+    pub fn back(&self) -> Option<u32> {
+        self.side(1)
+    }
+
+    /// Side `s`'s material (0 front, 1 back), if that side exists.
+    pub fn side(&self, s: usize) -> Option<u32> {
+        let m = self.0[s];
+        (m != Self::ABSENT).then_some(m)
+    }
+}
+
 impl Voxel {
+    /// Whether both sides are lit surfaces (else the back is black).
     pub fn two_sided(&self) -> bool {
-        self.material[1] != NO_MATERIAL
+        self.material.back().is_some()
     }
 
     /// Normal of side `s` (0 front, 1 back).
@@ -220,7 +259,7 @@ impl VoxelScene {
             .filter(|(i, _)| remap[*i as usize] != NO_PROXY)
             .map(|(i, mut surfaces)| {
                 for s in &mut surfaces {
-                    s.proxy = moved(s.proxy);
+                    s.proxy = s.proxy.map(moved).filter(|&q| q != NO_PROXY);
                 }
                 (remap[i as usize], surfaces)
             })
@@ -325,7 +364,7 @@ impl VoxelScene {
         if let Some(surfaces) = self.edge_surfaces(i) {
             let best = surfaces
                 .iter()
-                .filter(|s| s.proxy != NO_PROXY)
+                .filter(|s| s.proxy.is_some())
                 .max_by(|a, b| {
                     a.normal
                         .dot(towards_viewer)
@@ -333,7 +372,7 @@ impl VoxelScene {
                 });
             return best
                 .filter(|b| b.normal.dot(towards_viewer) >= 0.0)
-                .map(|b| (b.proxy as usize, 0));
+                .and_then(|b| Some((b.proxy? as usize, 0)));
         }
         let side = self.side_facing(i, towards_viewer)?;
         Some((self.proxy(i).unwrap_or(i), side))
@@ -398,8 +437,8 @@ impl VoxelScene {
 
     /// Material of side `s` of voxel `i`, if that side exists.
     pub fn side_material(&self, i: usize, s: usize) -> Option<&Material> {
-        let m = self.voxels[i].material[s];
-        (m != NO_MATERIAL).then(|| &self.materials[m as usize])
+        let m = self.voxels[i].material.side(s)?;
+        Some(&self.materials[m as usize])
     }
 
     /// Total surface area (both sides of two-sided surfaces counted).

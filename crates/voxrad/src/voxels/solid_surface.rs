@@ -33,7 +33,7 @@ use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::scene::solid::Solid;
-use crate::voxels::model::{NO_MATERIAL, SurfaceVoxel, Voxel};
+use crate::voxels::model::{SideMaterials, SurfaceVoxel, Voxel};
 
 /// Radius, in voxels, of the ball the normal and the height are estimated over: large
 /// enough to average a staircase out, small against the features of real models.
@@ -201,7 +201,7 @@ fn estimate(
                     pos,
                     normal,
                     plane: 0,
-                    material: [material, material],
+                    material: SideMaterials::two_sided(material, material),
                     area: [side(1.0), side(-1.0)],
                 },
                 height: -0.5,
@@ -280,7 +280,7 @@ fn estimate(
                 pos,
                 normal,
                 plane: 0,
-                material: [material, NO_MATERIAL],
+                material: SideMaterials::one_sided(material),
                 area: [area, 0.0],
             },
             height: height as f32,
@@ -403,7 +403,7 @@ mod tests {
         assert!(
             voxels
                 .iter()
-                .all(|e| e.voxel.voxel.material[1] == NO_MATERIAL)
+                .all(|e| e.voxel.voxel.material.back().is_none())
         );
         // The area estimator against 4 pi r^2 (the voxelised ball's radius is r to
         // within half a voxel).
@@ -454,7 +454,12 @@ mod tests {
             .collect();
         assert!(!wall.is_empty());
         for e in &wall {
-            assert_eq!(e.voxel.material, [7, 7], "{:?}", e.voxel.pos);
+            assert_eq!(
+                e.voxel.material,
+                SideMaterials::two_sided(7, 7),
+                "{:?}",
+                e.voxel.pos
+            );
             assert_eq!(e.voxel.normal.x.abs(), 1.0);
             assert_eq!(e.voxel.area, [0.25, 0.25]);
         }

@@ -235,7 +235,7 @@ impl Built {
                             &needs_proxy,
                             owners,
                         )
-                        .map_or(NO_PROXY, |j| j as u32),
+                        .map(|j| j as u32),
                     })
                     .collect();
                 (i, surfaces)

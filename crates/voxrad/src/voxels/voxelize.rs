@@ -267,7 +267,7 @@ mod tests {
             "coplanar quads share a plane"
         );
         assert!((vs.total_area() - 1.0).abs() < 1e-5);
-        assert!(vs.voxels.iter().any(|v| v.material[0] == light));
+        assert!(vs.voxels.iter().any(|v| v.material.front() == light));
     }
 
     #[test]
@@ -382,7 +382,7 @@ mod tests {
         let area = |m: u32| -> f64 {
             vs.voxels
                 .iter()
-                .filter(|v| v.material[0] == m)
+                .filter(|v| v.material.front() == m)
                 .map(|v| v.area[0] as f64)
                 .sum()
         };
@@ -397,7 +397,7 @@ mod tests {
         let centre = vs.grid().to_grid(DVec3::new(0.51, 0.995, 0.51)).floor();
         let lamp_voxel = vs.find(centre.to_array().map(|c| c as i64));
         let v = vs.voxels[lamp_voxel.expect("a voxel at the lamp's centre")];
-        assert_eq!(v.material[0], lamp);
+        assert_eq!(v.material.front(), lamp);
     }
 
     #[test]

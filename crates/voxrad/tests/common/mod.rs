@@ -44,7 +44,7 @@ pub fn mean_irradiance(vs: &VoxelScene, sol: &Solution, material: u32) -> f64 {
     let (mut sum, mut area) = (0.0, 0.0);
     for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
-            if v.material[s] == material && v.area[s] > 0.0 {
+            if v.material.side(s) == Some(material) && v.area[s] > 0.0 {
                 sum += v.area[s] as f64 * sol.irradiance()[2 * i + s][0] as f64;
                 area += v.area[s] as f64;
             }
@@ -58,7 +58,7 @@ pub fn max_irradiance(vs: &VoxelScene, sol: &Solution, material: u32) -> f32 {
     let mut m = 0.0f32;
     for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
-            if v.material[s] == material {
+            if v.material.side(s) == Some(material) {
                 m = m.max(sol.irradiance()[2 * i + s].into_iter().fold(0.0, f32::max));
             }
         }
@@ -166,7 +166,7 @@ pub fn mean_irradiance_channel(vs: &VoxelScene, sol: &Solution, material: u32, c
     let (mut sum, mut area) = (0.0, 0.0);
     for (i, v) in vs.voxels().iter().enumerate() {
         for s in 0..2 {
-            if v.material[s] == material && v.area[s] > 0.0 {
+            if v.material.side(s) == Some(material) && v.area[s] > 0.0 {
                 sum += v.area[s] as f64 * sol.irradiance()[2 * i + s][c] as f64;
                 area += v.area[s] as f64;
             }
