@@ -95,18 +95,19 @@ pub fn stop_child() {
 pub fn run_row(args: &RowArgs) -> anyhow::Result<()> {
     let scene = Scene::load(&args.scene)?;
     let options = SolveOptions::new(args.directions, args.bounces);
-    let (voxels, voxelize, solution, solve) = crate::with_threads(Some(args.threads), || {
-        let t = Instant::now();
-        let voxels = voxrad::voxels::voxelize::voxelize(&scene, args.resolution)?;
-        let voxelize = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let solution = if args.reference {
-            voxrad::transport::reference::solve_reference(&voxels, &options)?
-        } else {
-            voxrad::transport::solve::solve(&voxels, &options, &NoProgress)?
-        };
-        Ok((voxels, voxelize, solution, t.elapsed().as_secs_f64()))
-    })?;
+    let (voxels, voxelize, solution, solve) =
+        crate::commands::with_threads(Some(args.threads), || {
+            let t = Instant::now();
+            let voxels = voxrad::voxels::voxelize::voxelize(&scene, args.resolution)?;
+            let voxelize = t.elapsed().as_secs_f64();
+            let t = Instant::now();
+            let solution = if args.reference {
+                voxrad::transport::reference::solve_reference(&voxels, &options)?
+            } else {
+                voxrad::transport::solve::solve(&voxels, &options, &NoProgress)?
+            };
+            Ok((voxels, voxelize, solution, t.elapsed().as_secs_f64()))
+        })?;
     let row = json!({
         "voxels": voxels.voxels().len(),
         "directions": solution.directions(),

@@ -3,6 +3,7 @@
 pub mod base;
 pub mod geom;
 pub mod output;
+pub mod pipeline;
 pub mod scene;
 pub mod transport;
 pub mod voxels;

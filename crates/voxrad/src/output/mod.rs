@@ -1,3 +1,4 @@
+pub mod arrays;
 pub mod baked_mesh;
 pub mod camera;
 pub mod display;

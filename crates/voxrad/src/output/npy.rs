@@ -4,7 +4,8 @@ use std::path::Path;
 
 use crate::base::error::{Error, Result};
 use crate::base::files::write_atomic;
-use crate::output::lookup::{check_solution, exported};
+use crate::output::arrays::SideArrays;
+use crate::output::lookup::check_solution;
 use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
@@ -28,58 +29,27 @@ pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<
     check_npy_dir(dir)?;
     check_solution(dir, scene, solution)?;
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let mut rows: Vec<(usize, usize)> = Vec::new();
-    for (i, v) in scene.voxels().iter().enumerate() {
-        if exported(scene, i) {
-            rows.push((i, 0));
-            if v.two_sided() {
-                rows.push((i, 1));
-            }
-        }
-    }
+    let rows = SideArrays::new(scene, solution);
     let n = rows.len();
-    let f32_rows = |f: &dyn Fn(usize, usize) -> [f32; 3]| -> Vec<u8> {
+    let bytes = |rows: &[[f32; 3]]| -> Vec<u8> {
         rows.iter()
-            .flat_map(|&(i, s)| f(i, s).into_iter().flat_map(f32::to_le_bytes))
+            .flatten()
+            .flat_map(|f| f.to_le_bytes())
             .collect()
     };
     let arrays: [(&str, &str, usize, Vec<u8>); 5] = [
-        (
-            NPY_FILES[0],
-            "<f4",
-            3,
-            f32_rows(&|i, _| {
-                scene
-                    .grid()
-                    .center(scene.voxels()[i].pos)
-                    .as_vec3()
-                    .to_array()
-            }),
-        ),
-        (
-            NPY_FILES[1],
-            "<f4",
-            3,
-            f32_rows(&|i, s| scene.voxels()[i].side_normal(s).to_array()),
-        ),
-        (
-            NPY_FILES[2],
-            "<f4",
-            3,
-            f32_rows(&|i, s| solution.radiosity[2 * i + s]),
-        ),
-        (
-            NPY_FILES[3],
-            "<f4",
-            3,
-            f32_rows(&|i, s| solution.irradiance[2 * i + s]),
-        ),
+        (NPY_FILES[0], "<f4", 3, bytes(&rows.positions)),
+        (NPY_FILES[1], "<f4", 3, bytes(&rows.normals)),
+        (NPY_FILES[2], "<f4", 3, bytes(&rows.radiosity)),
+        (NPY_FILES[3], "<f4", 3, bytes(&rows.irradiance)),
         (
             NPY_FILES[4],
             "<u4",
             2,
-            rows.iter()
-                .flat_map(|&(i, s)| [i as u32, s as u32].into_iter().flat_map(u32::to_le_bytes))
+            rows.voxel_side
+                .iter()
+                .flatten()
+                .flat_map(|i| i.to_le_bytes())
                 .collect(),
         ),
     ];

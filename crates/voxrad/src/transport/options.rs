@@ -2,6 +2,7 @@
 
 use crate::base::error::{Error, Result};
 use crate::base::limits::{MAX_BOUNCES, MAX_DIRECTIONS, MAX_SHADOW_RAYS};
+use crate::scene::Settings;
 
 /// Shadow rays per receiving side when none are asked for (`--shadow-rays`).
 pub const DEFAULT_SHADOW_RAYS: u32 = 64;
@@ -52,6 +53,23 @@ impl SolveOptions {
             tolerance: None,
             remainder: false,
             scheme: Scheme::Plain,
+            shadow_rays: DEFAULT_SHADOW_RAYS,
+        }
+    }
+}
+
+impl From<&Settings> for SolveOptions {
+    /// A scene's `[solver]` settings (directions, bounces, `conserve`), solved as
+    /// `voxrad solve` does by default: [`Scheme::Direct`] with [`DEFAULT_SHADOW_RAYS`],
+    /// no tolerance, no remainder.
+    fn from(settings: &Settings) -> SolveOptions {
+        SolveOptions {
+            directions: settings.directions,
+            bounces: settings.bounces,
+            conserve: settings.conserve,
+            tolerance: None,
+            remainder: false,
+            scheme: Scheme::Direct,
             shadow_rays: DEFAULT_SHADOW_RAYS,
         }
     }

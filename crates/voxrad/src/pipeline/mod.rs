@@ -1,0 +1,339 @@
+//! The pipeline: scene → voxels → solution → outputs, as the one entry point that the
+//! command line, the Python package and the cluster driver share.
+//!
+//! [`Request`] holds what a run asks beyond the scene file (overrides of its settings,
+//! the transport scheme, memory limits, checkpoints); [`solve`] loads nothing itself: it
+//! takes a [`Scene`] with the request applied, checks the memory the run needs before
+//! voxelising and again exactly before solving, voxelises, solves (resuming from a
+//! checkpoint and saving one after every bounce when asked), and returns a [`Solved`],
+//! whose methods write every output.
+//!
+//! ```
+//! use voxrad::pipeline::{Hooks, Request};
+//!
+//! let request = Request {
+//!     resolution: Some(24),
+//!     directions: Some(200),
+//!     bounces: Some(2),
+//!     ..Request::default()
+//! };
+//! let scene = request.load("furnace")?;
+//! let solved = voxrad::pipeline::solve(scene, &request, Hooks::default())?;
+//! // A closed room whose walls emit 1 and reflect 0.5: B = 1 + 0.5 + 0.25 after 2 bounces.
+//! let b = solved.solution().radiosity()[0];
+//! assert!((b[0] - 1.75).abs() < 0.02, "{b:?}");
+//! # Ok::<(), voxrad::Error>(())
+//! ```
+
+mod budget;
+mod outputs;
+
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+pub use crate::output::stats::Seconds;
+pub use budget::{MemoryLimit, format_bytes, parse_size};
+
+use crate::base::error::{Error, Result};
+use crate::scene::Scene;
+use crate::transport::checkpoint::{self, Fingerprint};
+use crate::transport::direct_light::BYTES_PER_TRIANGLE;
+use crate::transport::hooks::SolveHooks;
+use crate::transport::memory::estimated_solve_bytes;
+use crate::transport::options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
+use crate::transport::progress::{NoProgress, Progress};
+use crate::transport::solution::Solution;
+use crate::transport::solve::solve_with;
+use crate::transport::state::SolverState;
+use crate::voxels::estimate::estimate_voxels;
+use crate::voxels::grid::scene_grid;
+use crate::voxels::model::VoxelScene;
+use crate::voxels::voxelize::voxelize;
+
+/// The bounce limit with a tolerance and no bounce count.
+pub const TOLERANCE_BOUNCES: u32 = 1000;
+
+/// What a run asks beyond its scene: overrides of the scene's settings, how light is
+/// carried, the limits it must stay within, and its checkpoints.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Request {
+    /// Voxels along the longest side [default: the scene's].
+    pub resolution: Option<u32>,
+    /// At least this many sphere directions [default: the scene's].
+    pub directions: Option<u32>,
+    /// Bounces [default: the scene's, or [`TOLERANCE_BOUNCES`] with a tolerance].
+    pub bounces: Option<u32>,
+    /// Conserve energy exactly (on when the scene's settings ask for it, too).
+    pub conserve: bool,
+    /// Stop once a bounce changes the total flux by less than this fraction of it.
+    pub tolerance: Option<f64>,
+    /// Add an estimate of the bounces not computed.
+    pub remainder: bool,
+    /// How light travels (see [`Scheme`]).
+    pub scheme: Scheme,
+    /// Shadow rays per side towards small emitters, with [`Scheme::Direct`].
+    pub shadow_rays: u32,
+    /// Refuse a run needing more memory than this [default: 80 % of the physical memory].
+    pub max_memory: Option<u64>,
+    /// Refuse a voxelisation of more surface voxels than this.
+    pub max_voxels: Option<u64>,
+    /// Save the solver state here after every bounce.
+    pub checkpoint: Option<PathBuf>,
+    /// Go on from the solver state saved here.
+    pub resume: Option<PathBuf>,
+}
+
+impl Default for Request {
+    fn default() -> Self {
+        Request {
+            resolution: None,
+            directions: None,
+            bounces: None,
+            conserve: false,
+            tolerance: None,
+            remainder: false,
+            scheme: Scheme::Direct,
+            shadow_rays: DEFAULT_SHADOW_RAYS,
+            max_memory: None,
+            max_voxels: None,
+            checkpoint: None,
+            resume: None,
+        }
+    }
+}
+
+impl Request {
+    /// The built-in scene of that name, or the scene file at path `spec`, with this
+    /// request's overrides applied ([`Request::apply`]).
+    pub fn load(&self, spec: &str) -> Result<Scene> {
+        let mut scene = Scene::load(spec)?;
+        self.apply(&mut scene)?;
+        Ok(scene)
+    }
+
+    /// Apply the overrides to `scene`'s settings, checked against the same limits as a
+    /// scene file's, so that an override cannot ask for more than a file can. The error
+    /// names the setting as a flag (`--resolution: ...`).
+    pub fn apply(&self, scene: &mut Scene) -> Result<()> {
+        let settings = &mut scene.settings;
+        settings.resolution = self.resolution.unwrap_or(settings.resolution);
+        settings.directions = self.directions.unwrap_or(settings.directions);
+        settings.bounces = match (self.bounces, self.tolerance) {
+            (Some(k), _) => k,
+            // The tolerance decides when to stop; the bounce count is only a safety net.
+            (None, Some(_)) => TOLERANCE_BOUNCES,
+            (None, None) => settings.bounces,
+        };
+        settings.conserve |= self.conserve;
+        settings.check().map_err(|e| Error::input(format!("--{e}")))
+    }
+
+    /// The solver's options for a scene whose settings this request was applied to.
+    pub fn options(&self, scene: &Scene) -> SolveOptions {
+        SolveOptions {
+            tolerance: self.tolerance,
+            remainder: self.remainder,
+            scheme: self.scheme,
+            shadow_rays: self.shadow_rays,
+            ..SolveOptions::from(&scene.settings)
+        }
+    }
+}
+
+/// What a run reports to, and what it is told by, besides its request.
+pub struct Hooks<'a> {
+    /// Progress of the solve, in units of work.
+    pub progress: &'a dyn Progress,
+    /// Set from any thread to stop the solve with [`Error::Cancelled`].
+    pub cancel: Option<&'a AtomicBool>,
+    /// Bytes the caller needs beyond the solve (an image, an export's buffers), counted
+    /// in the memory budget.
+    pub extra_bytes: u64,
+}
+
+impl Default for Hooks<'_> {
+    fn default() -> Self {
+        Hooks {
+            progress: &NoProgress,
+            cancel: None,
+            extra_bytes: 0,
+        }
+    }
+}
+
+/// A voxelised and solved scene, with what it took: what every output is made from.
+pub struct Solved {
+    scene: Scene,
+    voxels: VoxelScene,
+    solution: Solution,
+    seconds: Seconds,
+    estimated_bytes: u64,
+    resumed_at: Option<u32>,
+    warnings: Vec<String>,
+}
+
+impl Solved {
+    /// The scene, with the request applied.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Its voxels.
+    pub fn voxels(&self) -> &VoxelScene {
+        &self.voxels
+    }
+
+    /// The solution on those voxels.
+    pub fn solution(&self) -> &Solution {
+        &self.solution
+    }
+
+    /// The seconds spent voxelising and solving (`total` is 0: the caller's to measure).
+    pub fn seconds(&self) -> Seconds {
+        self.seconds
+    }
+
+    /// The memory the run was estimated to need.
+    pub fn estimated_bytes(&self) -> u64 {
+        self.estimated_bytes
+    }
+
+    /// The bounce a resumed run went on from.
+    pub fn resumed_at(&self) -> Option<u32> {
+        self.resumed_at
+    }
+
+    /// What the run fell back on, for the caller to show (not an error).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// The scene, its voxels and the solution.
+    pub fn into_parts(self) -> (Scene, VoxelScene, Solution) {
+        (self.scene, self.voxels, self.solution)
+    }
+}
+
+/// Voxelise and solve `scene` (with `request` applied, see [`Request::load`]), on the
+/// current rayon thread pool.
+///
+/// The memory the run needs is checked against the limit before voxelising (from an
+/// estimate of the voxel count) and again before solving (from the exact count), and so
+/// is `request.max_voxels`: a run too big fails at once with an input error naming what
+/// to lower.
+pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
+    let settings = scene.settings;
+    // Before voxelising: the voxeliser's and the solver's allocations follow the count.
+    let limit = MemoryLimit::new(request.max_memory);
+    let threads = rayon::current_num_threads();
+    let guess = estimate_voxels(&scene, settings.resolution)?;
+    // The voxeliser's own grid: a solid's lattice when the scene has solids.
+    let grid = scene_grid(&scene, settings.resolution)?;
+    let needed = |voxels: u64, dims| {
+        estimated_solve_bytes(voxels, dims, settings.directions, threads)
+            .saturating_add(hooks.extra_bytes)
+            .saturating_add((scene.triangles.len() as u64).saturating_mul(BYTES_PER_TRIANGLE))
+    };
+    let what = |voxels: String| {
+        format!(
+            "{voxels}, at least {} directions, {threads} threads",
+            settings.directions
+        )
+    };
+    let too_many = |voxels: u64, how: &str| match request.max_voxels {
+        Some(max) if voxels > max => Err(Error::input(format!(
+            "{}: {how} {voxels} voxels at resolution {}, more than --max-voxels {max} \
+             (lower --resolution)",
+            scene.name, settings.resolution
+        ))),
+        _ => Ok(()),
+    };
+    too_many(guess, "about")?;
+    MemoryLimit::check(
+        limit,
+        &scene.name,
+        needed(guess, grid.dims),
+        &what(format!("about {guess} voxels expected")),
+    )?;
+
+    let t = Instant::now();
+    let voxels = voxelize(&scene, settings.resolution)?;
+    let voxelize_seconds = t.elapsed().as_secs_f64();
+    let count = voxels.len() as u64;
+    too_many(count, "voxelised to")?;
+    let estimated_bytes = needed(count, voxels.grid().dims);
+    MemoryLimit::check(
+        limit,
+        &scene.name,
+        estimated_bytes,
+        &what(format!("{count} voxels")),
+    )?;
+
+    let t = Instant::now();
+    let options = request.options(&scene);
+    let (solution, resumed_at) = solve_checkpointed(&voxels, &options, request, &hooks)?;
+    let mut warnings = Vec::new();
+    if request.remainder && solution.remainder().is_none() {
+        warnings.push(format!(
+            "--remainder: the decay is measured from the last two bounces of this run, \
+             which computed {}; nothing was added",
+            solution.bounces() - resumed_at.unwrap_or(0)
+        ));
+    }
+    Ok(Solved {
+        seconds: Seconds {
+            voxelize: voxelize_seconds,
+            solve: t.elapsed().as_secs_f64(),
+            total: 0.0,
+        },
+        scene,
+        voxels,
+        solution,
+        estimated_bytes,
+        resumed_at,
+        warnings,
+    })
+}
+
+/// Solve, resuming from `request.resume` and saving to `request.checkpoint` after every
+/// bounce when they are given; with the bounce it resumed at.
+fn solve_checkpointed(
+    voxels: &VoxelScene,
+    options: &SolveOptions,
+    request: &Request,
+    hooks: &Hooks,
+) -> Result<(Solution, Option<u32>)> {
+    let fingerprint: Option<Fingerprint> = (request.checkpoint.is_some()
+        || request.resume.is_some())
+    .then(|| checkpoint::fingerprint(voxels, options));
+    let resume = match (&request.resume, &fingerprint) {
+        (Some(path), Some(fp)) => Some(checkpoint::read(path, fp, options)?),
+        _ => None,
+    };
+    let resumed_at = resume.as_ref().map(|s| s.bounces);
+    let mut save = |state: &SolverState| match (&request.checkpoint, &fingerprint) {
+        (Some(path), Some(fp)) => checkpoint::write(path, fp, state),
+        _ => Ok(()),
+    };
+    let solve_hooks = SolveHooks {
+        resume,
+        on_state: Some(&mut save),
+        cancel: hooks.cancel,
+    };
+    let solution = solve_with(voxels, options, hooks.progress, solve_hooks)?;
+    Ok((solution, resumed_at))
+}
+
+/// Run `work` on a rayon pool of `threads` threads (all cores when `None`), so that the
+/// library's parallel loops use that many.
+pub fn with_threads<T: Send>(
+    threads: Option<usize>,
+    work: impl FnOnce() -> Result<T> + Send,
+) -> Result<T> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::Other(format!("cannot start the worker threads: {e}")))?;
+    pool.install(work)
+}
