@@ -11,7 +11,12 @@ pub enum Error {
     /// An I/O failure on a named file. The cause is part of the message and not chained
     /// as a source, so that printing the whole chain does not repeat it.
     #[error("{}: {cause}", path.display())]
-    Io { path: PathBuf, cause: IoCause },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the operating system said.
+        cause: IoCause,
+    },
     /// The solve was cancelled (its cancel flag was set) before it finished.
     #[error("cancelled")]
     Cancelled,
@@ -50,4 +55,5 @@ impl std::fmt::Display for IoCause {
     }
 }
 
+/// The result of every fallible call of the library.
 pub type Result<T, E = Error> = std::result::Result<T, E>;

@@ -70,7 +70,9 @@ const LEAF_SIZE: usize = 4;
 /// A ray's nearest triangle: its index among the traced triangles and the distance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Hit {
+    /// Index of the triangle hit, in the order given to [`Bvh::new`].
     pub triangle: usize,
+    /// Distance along the ray (in units of its direction's length).
     pub t: f64,
 }
 

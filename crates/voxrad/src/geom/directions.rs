@@ -33,6 +33,7 @@ pub struct Direction {
 /// (largest magnitude, lowest axis on ties) is positive. `A(-sigma) = A(sigma)` by symmetry.
 #[derive(Clone, Debug)]
 pub struct DirectionSet {
+    /// Radius `R` of the arithmetic sphere (0 for a set made by hand, as the sun's line).
     pub radius: u32,
     /// One direction per pair `{sigma, -sigma}`.
     pub pairs: Vec<Direction>,
@@ -163,6 +164,7 @@ impl DirectionSet {
         2 * self.pairs.len()
     }
 
+    /// Whether the set has no directions.
     pub fn is_empty(&self) -> bool {
         self.pairs.is_empty()
     }

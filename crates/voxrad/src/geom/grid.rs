@@ -11,8 +11,11 @@ pub const MARGIN: u32 = 2;
 /// The voxel grid: voxel `(i, j, k)` covers `origin + voxel_size * [i, i+1] x [j, j+1] x [k, k+1]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Grid {
+    /// World position of the grid's corner: voxel `(0, 0, 0)`'s lowest corner.
     pub origin: DVec3,
+    /// Edge of one voxel, scene units.
     pub voxel_size: f64,
+    /// Voxels along x, y and z.
     pub dims: [u32; 3],
 }
 
@@ -56,6 +59,7 @@ impl Grid {
         (p - self.origin) / self.voxel_size
     }
 
+    /// Whether integer position `p` is a voxel of the grid.
     pub fn contains(&self, p: [i64; 3]) -> bool {
         (0..3).all(|a| p[a] >= 0 && p[a] < self.dims[a] as i64)
     }

@@ -25,11 +25,13 @@ pub struct LineFrame {
     pub d: usize,
     /// The two other axes, in increasing order.
     pub e: usize,
+    /// The two other axes, `e < f`: a line's key is its position on them.
     pub f: usize,
     /// `sigma_d > 0`.
     pub a: i64,
     /// `sigma_e`, `sigma_f` (`|b|, |c| <= a`).
     pub b: i64,
+    /// The direction's component on `f`.
     pub c: i64,
 }
 

@@ -50,10 +50,12 @@ impl SliceOrder {
 /// The three slice orders of a voxel set.
 #[derive(Clone, Debug)]
 pub struct Orders {
+    /// One slice order per dominant axis: `by_axis[d]` for directions dominant along `d`.
     pub by_axis: [SliceOrder; 3],
 }
 
 impl Orders {
+    /// The slice orders of voxels at `positions` (sorted lexicographically) on a grid of `dims`.
     pub fn new(positions: &[[u32; 3]], dims: [u32; 3]) -> Orders {
         Orders {
             by_axis: [0, 1, 2].map(|a| SliceOrder::new(positions, a, dims[a])),

@@ -7,9 +7,11 @@ use glam::DVec3;
 /// `two_sided` surfaces are lit on both sides, each side with its own radiosity.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Triangle {
+    /// The corners, world coordinates.
     pub vertices: [DVec3; 3],
-    /// Index into [`Scene::materials`].
+    /// Index into the scene's materials ([`Scene::materials`](crate::scene::Scene::materials)).
     pub material: u32,
+    /// Whether both sides are lit surfaces (else the back is black).
     pub two_sided: bool,
 }
 

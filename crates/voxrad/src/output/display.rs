@@ -31,6 +31,7 @@ pub enum ToneCurve {
 }
 
 impl ToneCurve {
+    /// Every curve, in the order the command line lists them.
     pub const ALL: [ToneCurve; 3] = [ToneCurve::Clamp, ToneCurve::Reinhard, ToneCurve::Aces];
 
     /// The curve at `x`; negative values and NaN give 0, `+inf` gives 1.
@@ -89,10 +90,12 @@ impl FromStr for ToneCurve {
 pub struct Display {
     /// The radiance is multiplied by `2^exposure_ev` before the curve.
     pub exposure_ev: f32,
+    /// The tone curve from exposed radiance to `[0, 1]`.
     pub curve: ToneCurve,
 }
 
 impl Display {
+    /// Radiance scaled by `2^exposure_ev`, then through `curve`.
     pub fn new(exposure_ev: f32, curve: ToneCurve) -> Display {
         Display { exposure_ev, curve }
     }

@@ -30,13 +30,17 @@ pub const BACKGROUND: [u8; 3] = [0, 0, 0];
 /// An 8-bit sRGB false-colour image with the scale it used.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FalseColourImage {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
     /// `RGBRGB...` row-major from the top.
     pub rgb: Vec<u8>,
     /// The bottom and top of the scale, W/m² (`min` is 0 on a linear scale).
     pub scale_min: f32,
+    /// Irradiance at the top of the colour map, W/m².
     pub scale_max: f32,
+    /// Whether the scale is logarithmic (three decades below `scale_max`).
     pub log: bool,
 }
 

@@ -7,13 +7,13 @@ use crate::base::error::{Error, Result};
 /// Kinds of file `voxrad solve -o` writes, chosen by extension.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VoxelFormat {
-    /// PLY point cloud, one vertex per lit side ([`write_ply`](crate::base::files::write_ply)).
+    /// PLY point cloud, one vertex per lit side ([`write_ply`](crate::output::ply::write_ply)).
     Ply,
-    /// MagicaVoxel ([`write_vox`]).
+    /// MagicaVoxel ([`write_vox`](crate::output::vox::write_vox)).
     Vox,
-    /// Binary glTF ([`write_gltf`]).
+    /// Binary glTF ([`write_gltf`](crate::output::gltf::write_gltf)).
     Glb,
-    /// glTF JSON with the buffer embedded as a `data:` URI ([`write_gltf`]).
+    /// glTF JSON with the buffer embedded as a `data:` URI ([`write_gltf`](crate::output::gltf::write_gltf)).
     Gltf,
 }
 
@@ -39,7 +39,9 @@ impl VoxelFormat {
 pub enum MeshFormat {
     /// Binary PLY with float radiosity and uchar display colour per vertex.
     Ply,
+    /// A binary glTF (`.glb`).
     Glb,
+    /// A glTF JSON file (`.gltf`) with its buffer embedded.
     Gltf,
 }
 

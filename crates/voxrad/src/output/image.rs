@@ -6,7 +6,9 @@ use crate::scene::Camera;
 /// A linear-radiance RGB image, row-major from the top row.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Image {
+    /// Width, pixels.
     pub width: u32,
+    /// Height, pixels.
     pub height: u32,
     /// `width * height` pixels; pixel `(x, y)` is at `y * width + x`.
     pub pixels: Vec<[f32; 3]>,
@@ -18,7 +20,9 @@ pub struct Image {
 /// `--width 400` on an 800x600 camera gives 400x300 rather than a stretched image.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ImageSize {
+    /// Width in pixels, instead of the camera's.
     pub width: Option<u32>,
+    /// Height in pixels, instead of the camera's.
     pub height: Option<u32>,
 }
 

@@ -10,7 +10,9 @@ use crate::voxels::model::VoxelScene;
 /// A triangle mesh with radiosity per vertex, world coordinates.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Mesh {
+    /// Vertex positions, world coordinates.
     pub positions: Vec<[f32; 3]>,
+    /// Vertex normals, unit.
     pub normals: Vec<[f32; 3]>,
     /// Radiosity (W/m², linear RGB) of each vertex.
     pub radiosity: Vec<[f32; 3]>,

@@ -2,7 +2,7 @@
 //! sensor of a radiative-exchange model, would read there.
 //!
 //! A probe is a point and the normal of the surface side it reads. The value is the
-//! renderer's reconstruction at that point (see [`crate::output::smooth`]): for a scene of
+//! renderer's reconstruction at that point (see [`render_image`](crate::output::render::render_image)): for a scene of
 //! triangles, the triangle met from just in front of the point along `-normal`, the
 //! voxels of its surface interpolated there, and the small emitters' direct light
 //! recomputed at the point by shadow rays (on the mesh's shading normal) when the solve
@@ -35,7 +35,9 @@ use crate::{Error, Result};
 /// A point of a surface and the normal of the side to read.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Probe {
+    /// A name for the probe's value (`probe i` when the file gives none).
     pub name: String,
+    /// The point on a surface, world coordinates.
     pub point: DVec3,
     /// Unit normal of the side read.
     pub normal: DVec3,

@@ -40,7 +40,9 @@ pub const DEFAULT_PIXEL_SAMPLES: u32 = 4;
 /// Everything that shapes an image besides the scene, solution and camera.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ImageOptions {
+    /// The image size (the camera's unless overridden).
     pub size: ImageSize,
+    /// How the image is drawn.
     pub look: Look,
     /// Samples per pixel, at least 1 (0 is taken as 1).
     pub samples: u32,
@@ -72,10 +74,31 @@ pub fn subpixel_offsets(samples: u32) -> Vec<(f64, f64)> {
 
 /// Render `solution` of `scene` (voxelised as `voxels`) from `camera`.
 ///
+/// ```
+/// use voxrad::{ImageOptions, ImageSize, Look, NoProgress, Scene, SolveOptions};
+///
+/// let scene = Scene::builtin("cornell").unwrap();
+/// let voxels = voxrad::voxelize(&scene, 24)?;
+/// let solution = voxrad::solve(&voxels, &SolveOptions::new(200, 2), &NoProgress)?;
+/// let options = ImageOptions {
+///     size: ImageSize { width: Some(32), height: None },
+///     look: Look::Smooth,
+///     samples: 1,
+/// };
+/// let image = voxrad::render_image(&scene, &voxels, &solution, &scene.camera, &options);
+/// assert_eq!((image.width, image.height), (32, 32));
+/// // The lamp is in view: the brightest pixel is far above the mean.
+/// let luminance = |p: &[f32; 3]| p[0] + p[1] + p[2];
+/// let brightest = image.pixels.iter().map(luminance).fold(0.0, f32::max);
+/// let mean = image.pixels.iter().map(luminance).sum::<f32>() / image.pixels.len() as f32;
+/// assert!(brightest > 5.0 * mean);
+/// # Ok::<(), voxrad::Error>(())
+/// ```
+///
 /// With [`Look::Voxels`] and one sample this is exactly
 /// [`crate::output::voxel_look::render`]. With [`Look::Smooth`] each sample is traced
 /// against `scene.triangles`: a front side shows the radiosity of its surface at the hit
-/// point (see [`crate::output::lookup::surface_radiosity`]), the back of a two-sided
+/// point, from the voxels of its surface around it, the back of a two-sided
 /// triangle that of its back side, the back of a one-sided triangle is black, and so are
 /// misses. Pixels are the mean of their samples.
 pub fn render_image(

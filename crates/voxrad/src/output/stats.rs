@@ -9,8 +9,11 @@ use crate::base::files::write_atomic;
 /// Wall-clock seconds of each phase of a run.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Seconds {
+    /// Voxelising the scene.
     pub voxelize: f64,
+    /// Solving: the direct light, the sun and the bounces.
     pub solve: f64,
+    /// The whole run, outputs included.
     pub total: f64,
 }
 
@@ -31,8 +34,9 @@ pub struct Stats {
     pub resolution: u32,
     /// Edge of one voxel, scene units.
     pub voxel_size: f64,
+    /// Wall-clock seconds of each phase.
     pub seconds: Seconds,
-    /// Peak resident set size of the process ([`peak_rss_bytes`]).
+    /// Peak resident set size of the process ([`peak_rss_bytes`](crate::base::memory::peak_rss_bytes)).
     pub peak_rss_bytes: u64,
     /// The memory the run was estimated to need beforehand
     /// ([`estimated_solve_bytes`](crate::transport::memory::estimated_solve_bytes) and the image).
@@ -54,7 +58,9 @@ pub struct Stats {
 /// The irradiance range a false-colour image's colour map spans, W/m².
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct FalseColourScale {
+    /// Irradiance at the bottom of the colour map.
     pub min: f32,
+    /// Irradiance at the top of the colour map.
     pub max: f32,
     /// `"linear"` or `"log"`.
     pub scale: &'static str,

@@ -22,8 +22,9 @@ pub fn vox_position(dims: [u32; 3], p: [u32; 3]) -> [u32; 3] {
     [p[0], dims[2] - 1 - p[2], p[1]]
 }
 
-/// The `.vox` of the exported voxels, each coloured by [`voxel_radiosity`] through
-/// [`display_colour`] and a palette of at most 255 entries ([`quantize`]).
+/// The `.vox` of the exported voxels, each coloured by the radiosity it shows (the mean
+/// of its distinct sides) through [`display_colour`] and a palette of at most 255 entries
+/// (by median cut).
 ///
 /// The world is cut into models of at most [`VOX_MODEL_SIZE`]³, each placed by an nTRN
 /// node under one nGRP, so scenes wider than 256 voxels keep their shape. A model of

@@ -38,9 +38,8 @@ pub use budget::{MemoryLimit, format_bytes, parse_size};
 use crate::base::error::{Error, Result};
 use crate::scene::Scene;
 use crate::transport::checkpoint::{self, Fingerprint};
-use crate::transport::direct_light::BYTES_PER_TRIANGLE;
-use crate::transport::hooks::SolveHooks;
-use crate::transport::memory::estimated_solve_bytes;
+use crate::transport::hooks::{SolveHooks, WorkShare};
+use crate::transport::memory::{BYTES_PER_TRIANGLE, estimated_solve_bytes};
 use crate::transport::options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
 use crate::transport::progress::{NoProgress, Progress};
 use crate::transport::solution::Solution;
@@ -150,6 +149,8 @@ pub struct Hooks<'a> {
     /// Bytes the caller needs beyond the solve (an image, an export's buffers), counted
     /// in the memory budget.
     pub extra_bytes: u64,
+    /// This run's part in a solve shared by several workers (see [`WorkShare`]).
+    pub share: Option<&'a mut dyn WorkShare>,
 }
 
 impl Default for Hooks<'_> {
@@ -158,6 +159,7 @@ impl Default for Hooks<'_> {
             progress: &NoProgress,
             cancel: None,
             extra_bytes: 0,
+            share: None,
         }
     }
 }
@@ -272,7 +274,7 @@ pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
 
     let t = Instant::now();
     let options = request.options(&scene);
-    let (solution, resumed_at) = solve_checkpointed(&voxels, &options, request, &hooks)?;
+    let (solution, resumed_at) = solve_checkpointed(&voxels, &options, request, hooks)?;
     let mut warnings = Vec::new();
     if request.remainder && solution.remainder().is_none() {
         warnings.push(format!(
@@ -302,7 +304,7 @@ fn solve_checkpointed(
     voxels: &VoxelScene,
     options: &SolveOptions,
     request: &Request,
-    hooks: &Hooks,
+    hooks: Hooks,
 ) -> Result<(Solution, Option<u32>)> {
     let fingerprint: Option<Fingerprint> = (request.checkpoint.is_some()
         || request.resume.is_some())
@@ -320,6 +322,8 @@ fn solve_checkpointed(
         resume,
         on_state: Some(&mut save),
         cancel: hooks.cancel,
+        // Reborrowed for this solve's shorter lifetime.
+        share: hooks.share.map(|s| s as &mut dyn WorkShare),
     };
     let solution = solve_with(voxels, options, hooks.progress, solve_hooks)?;
     Ok((solution, resumed_at))

@@ -5,12 +5,17 @@ use glam::DVec3;
 /// A pinhole camera.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
+    /// Where the camera is, world coordinates.
     pub position: DVec3,
+    /// The point at the image's centre.
     pub look_at: DVec3,
+    /// Which way is up in the image (need not be square to the view).
     pub up: DVec3,
     /// Vertical field of view, degrees.
     pub fov_deg: f64,
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
 }
 

@@ -7,7 +7,9 @@ use glam::DVec3;
 /// uniform sky has `zenith == horizon`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sky {
+    /// Radiance straight up, W/(m² sr), linear RGB.
     pub zenith: [f32; 3],
+    /// Radiance on the horizon and below it.
     pub horizon: [f32; 3],
     /// Unit vector towards the zenith.
     pub up: DVec3,
@@ -25,6 +27,8 @@ impl Sky {
 /// facing it, arriving from unit direction `direction` (from the scene towards the sun).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sun {
+    /// Unit vector from the scene towards the sun.
     pub direction: DVec3,
+    /// Irradiance on a surface facing the sun, W/m², linear RGB, colour included.
     pub irradiance: [f32; 3],
 }

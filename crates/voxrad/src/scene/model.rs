@@ -35,12 +35,31 @@ impl Default for Settings {
     }
 }
 
-/// A parsed, validated scene.
+/// A parsed, validated scene: every surface a triangle, or a voxel solid.
+///
+/// Scenes come from files ([`Scene::load`]) or are built in code:
+///
+/// ```
+/// use glam::DVec3;
+/// use voxrad::Scene;
+///
+/// let mut scene = Scene::new("lamp over a floor");
+/// let lamp = scene.add_material("lamp", [0.0; 3], [10.0; 3]);
+/// let grey = scene.add_material("grey", [0.6; 3], [0.0; 3]);
+/// // A quad is lit on the side from which its corners turn counter-clockwise.
+/// let at = |x, y, z| DVec3::new(x, y, z);
+/// scene.add_quad([at(0., 2., 0.), at(1., 2., 0.), at(1., 2., 1.), at(0., 2., 1.)], lamp, false);
+/// scene.add_quad([at(-1., 0., -1.), at(-1., 0., 2.), at(2., 0., 2.), at(2., 0., -1.)], grey, false);
+/// scene.add_box(DVec3::splat(0.25), DVec3::new(0.75, 0.5, 0.75), grey);
+/// assert_eq!(scene.triangles.len(), 2 + 2 + 12);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Scene {
     /// The name it was loaded by (built-in name or file path), for messages.
     pub name: String,
+    /// Every material; triangles and solids refer to them by index.
     pub materials: Vec<Material>,
+    /// Every surface, as triangles (quads and boxes become two and twelve).
     pub triangles: Vec<Triangle>,
     /// Voxel inputs (MagicaVoxel models, labelled volumes): solids whose surface is
     /// extracted on the voxel grid rather than voxelised from triangles.
@@ -54,7 +73,9 @@ pub struct Scene {
     pub sun: Option<Sun>,
     /// Things the loader fell back on (a missing MTL, say), for the front end to show.
     pub warnings: Vec<String>,
+    /// The camera images are drawn from unless another is given.
     pub camera: Camera,
+    /// Discretisation and solver settings.
     pub settings: Settings,
 }
 

@@ -20,10 +20,15 @@ use crate::{Error, Result};
 /// material `materials[l]` (`materials[0]` is unused).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Solid {
+    /// World position of cell `(0, 0, 0)`'s lowest corner.
     pub origin: DVec3,
+    /// Edge of one cell, scene units.
     pub voxel_size: f64,
+    /// Cells along x, y and z.
     pub dims: [u32; 3],
+    /// One label a cell, x fastest: 0 empty, `l > 0` solid.
     pub labels: Vec<u16>,
+    /// Scene material of each label (`materials[0]` unused).
     pub materials: Vec<u32>,
 }
 

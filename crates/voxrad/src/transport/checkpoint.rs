@@ -51,6 +51,7 @@ pub struct Fingerprint {
     pub voxels: u64,
     /// Sphere directions the solve uses (the sphere for `options.directions`).
     pub directions: u32,
+    /// Whether the solve conserves energy exactly.
     pub conserve: bool,
 }
 
@@ -140,6 +141,26 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
 
 /// Save `state` of the solve with `fingerprint` at `path`, atomically: a run killed while
 /// writing leaves the previous checkpoint intact.
+///
+/// ```
+/// use voxrad::{NoProgress, Scene, SolveHooks, SolveOptions, SolverState, checkpoint};
+///
+/// let voxels = voxrad::voxelize(&Scene::builtin("furnace").unwrap(), 8)?;
+/// let options = SolveOptions::new(100, 4);
+/// let path = std::env::temp_dir().join(format!("voxrad-doc-{}.ckpt", std::process::id()));
+/// let fingerprint = checkpoint::fingerprint(&voxels, &options);
+/// // Save after every bounce; a later run resumes from the file, bit for bit.
+/// let mut save = |state: &SolverState| checkpoint::write(&path, &fingerprint, state);
+/// let hooks = SolveHooks { on_state: Some(&mut save), ..SolveHooks::default() };
+/// let whole = voxrad::solve_with(&voxels, &options, &NoProgress, hooks)?;
+/// let state = checkpoint::read(&path, &fingerprint, &options)?;
+/// assert_eq!(state.bounces, 4);
+/// let hooks = SolveHooks { resume: Some(state), ..SolveHooks::default() };
+/// let resumed = voxrad::solve_with(&voxels, &options, &NoProgress, hooks)?;
+/// assert_eq!(resumed.radiosity(), whole.radiosity());
+/// std::fs::remove_file(&path).unwrap();
+/// # Ok::<(), voxrad::Error>(())
+/// ```
 pub fn write(path: &Path, fingerprint: &Fingerprint, state: &SolverState) -> Result<()> {
     crate::base::files::write_atomic(path, |w| encode(w, fingerprint, state))
 }

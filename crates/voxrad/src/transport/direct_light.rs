@@ -30,6 +30,8 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
+use std::ops::Range;
+
 use crate::base::error::Result;
 use crate::geom::bvh::Bvh;
 use crate::transport::options::{Scheme, SolveOptions};
@@ -41,11 +43,6 @@ use crate::voxels::model::VoxelScene;
 pub(crate) fn uses_direct(prep: &Prepared, options: &SolveOptions) -> bool {
     options.bounces > 0 && options.scheme == Scheme::Direct && has_small_emitters(prep)
 }
-
-/// Memory a solve holds per scene triangle for exact shadow rays, bytes: the voxel scene's
-/// copy of the triangles, their copy in grid units, the hierarchy over them and its
-/// build's boxes and centroids.
-pub const BYTES_PER_TRIANGLE: u64 = 400;
 
 /// The most pieces emitting triangles are cut into, per emitting voxel side (and a few
 /// thousand more): past it, rays aim at the voxels instead.
@@ -554,6 +551,7 @@ pub(crate) fn direct_irradiance(
     scene: &VoxelScene,
     samples: u32,
     ticker: &Ticker,
+    voxels: Range<usize>,
 ) -> Result<Option<Vec<[f32; 3]>>> {
     let Some(mut emitters) = small_emitters(prep) else {
         return Ok(None);
@@ -573,6 +571,9 @@ pub(crate) fn direct_irradiance(
         .into_par_iter()
         .with_min_len(64)
         .map(|i| {
+            if !voxels.contains(&i) {
+                return Ok([[0.0; 3]; 2]); // another worker's
+            }
             let sides = [0, 1].map(|s| {
                 let k = 2 * i + s;
                 if prep.proxy[i] != NONE {
@@ -595,14 +596,16 @@ pub(crate) fn direct_irradiance(
 }
 
 /// The direct light of [`direct_irradiance`] for a solve with `options` (none when the
-/// lines are to carry all the light).
+/// lines are to carry all the light), of the sides of `voxels` (zero elsewhere).
 pub(crate) fn direct_light(
     prep: &Prepared,
     scene: &VoxelScene,
     options: &SolveOptions,
     ticker: &Ticker,
+    voxels: Range<usize>,
 ) -> Result<Vec<[f32; 3]>> {
-    Ok(direct_irradiance(prep, scene, options.shadow_rays, ticker)?.unwrap_or_default())
+    let light = direct_irradiance(prep, scene, options.shadow_rays, ticker, voxels)?;
+    Ok(light.unwrap_or_default())
 }
 
 #[cfg(test)]

@@ -1,5 +1,10 @@
 //! The memory a solve will need, estimated before anything big is allocated.
 
+/// Memory a solve holds per scene triangle for exact shadow rays, bytes: the voxel scene's
+/// copy of the triangles, their copy in grid units, the hierarchy over them and its
+/// build's boxes and centroids.
+pub const BYTES_PER_TRIANGLE: u64 = 400;
+
 /// An estimate of the peak memory, in bytes, of solving a scene of `voxels` voxels on a
 /// grid of `dims` with at least `directions` directions on `threads` worker threads, the
 /// voxel scene itself included: what a run needs beyond the program's own few megabytes.
@@ -13,7 +18,7 @@
 /// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
 /// they are counted whatever the options, so this is an upper bound for plain solves. The
 /// direct scheme adds one bit per grid cell while it shoots its shadow rays, and for scenes
-/// of triangles [`crate::transport::direct_light::BYTES_PER_TRIANGLE`] a triangle, which the caller adds
+/// of triangles [`BYTES_PER_TRIANGLE`] a triangle, which the caller adds
 /// (this knows no triangle count). The
 /// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
 /// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).

@@ -17,30 +17,40 @@
 //! direction pair's lines slice by slice with a last-voxel-on-line table: nothing stored
 //! or sorted per direction, memory O(N) plus one slice-sized table.
 //!
-//! Visibility rules (shared with the [`reference`](crate::transport::reference) solver):
+//! Visibility rules (shared with the [`reference`](mod@reference) solver):
 //! * a voxel never occludes itself: a line passes through the run of voxels it lies in,
-//!   consecutive voxels of the line that are [`linked`](Prepared::linked): of one plane
+//!   consecutive voxels of the line that are linked: of one plane
 //!   (a grazing line over a flat floor crosses several floor voxels), or neighbours on
 //!   one curved smooth surface whose normals agree (a mesh's triangles are each a plane);
 //! * the seen voxel passes on the radiosity of the side facing the receiver; a one-sided
 //!   voxel seen from behind is black but still blocks;
 //! * a side receives only from its own half-space.
 
-pub mod balance;
+pub(crate) mod balance;
 pub mod checkpoint;
-pub mod direct_light;
+pub(crate) mod direct_light;
 pub mod hooks;
-pub mod iterate;
+pub(crate) mod iterate;
 pub mod memory;
 pub mod options;
-pub mod prepared;
+pub(crate) mod prepared;
 pub mod progress;
 pub mod reference;
-pub mod shown;
-pub mod silhouette;
+pub(crate) mod shown;
+pub(crate) mod silhouette;
 pub mod solution;
 pub mod solve;
 pub mod state;
 pub mod sums;
-pub mod sun;
+pub(crate) mod sun;
 pub(crate) mod sweep;
+
+pub use hooks::{SolveHooks, WorkShare};
+pub use memory::{BYTES_PER_TRIANGLE, estimated_solve_bytes};
+pub use options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
+pub use progress::{NoProgress, Progress};
+pub use reference::solve_reference;
+pub use solution::{PowerBalance, Remainder, Solution};
+pub use solve::{solve, solve_with};
+pub use state::{Balance, SolverState};
+pub use sums::PassSums;

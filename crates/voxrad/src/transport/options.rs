@@ -14,14 +14,14 @@ pub struct SolveOptions {
     pub directions: u32,
     /// Jacobi iterations; B(0) = E.
     pub bounces: u32,
-    /// Balance senders against receivers (see [`Scales`]) so that power is conserved
+    /// Balance senders against receivers (seven passes of Sinkhorn balancing) so that power is conserved
     /// exactly; otherwise only receivers are normalised, which keeps a furnace exact.
     pub conserve: bool,
     /// Stop before `bounces` once a bounce changes the total flux (summed over channels)
     /// by less than this fraction of it.
     pub tolerance: Option<f64>,
     /// Add to the last bounce an estimate of the bounces not computed (see
-    /// [`Solution::remainder`]).
+    /// [`Solution::remainder`](crate::transport::solution::Solution::remainder)).
     pub remainder: bool,
     /// How the directions carry the light (`--directions-scheme`).
     pub scheme: Scheme,
@@ -35,8 +35,8 @@ pub enum Scheme {
     /// The seed's method: the one direction set carries all light, emitted and reflected.
     /// A small light is then seen through few directions and streaks (ray effects).
     Plain,
-    /// Light from small emitters is gathered exactly, by shadow rays towards them (see
-    /// [`crate::transport::direct_light`]); the direction set carries only reflected light, which is smooth.
+    /// Light from small emitters is gathered exactly, by shadow rays towards them (a first-collision source, as
+    /// discrete-ordinates codes compute it); the direction set carries only reflected light, which is smooth.
     /// Scenes whose emitters are large (a furnace) are solved as with `Plain`.
     #[default]
     Direct,

@@ -4,7 +4,7 @@
 //! line from the voxel, voxel by voxel, to the first voxel it meets (passing through the
 //! receiver's own plane, as the fast solver does). It knows nothing of slice orders or
 //! line tables, so agreeing with it proves the ordering trick. O(I x D x N x side): small
-//! scenes only. It is the oracle for every optimisation of [`solver`](crate::transport::solver).
+//! scenes only. It is the oracle for every optimisation of the line sweep ([`solve`](crate::transport::solve::solve)).
 
 use rayon::prelude::*;
 
@@ -48,7 +48,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
         prep.sun = lit_sides(&prep, towards, &open, sun);
     }
     if uses_direct(&prep, options) {
-        prep.direct = direct_light(&prep, scene, options, &Ticker::silent())?;
+        prep.direct = direct_light(&prep, scene, options, &Ticker::silent(), 0..scene.len())?;
     }
     let all: Vec<_> = dirs.all().collect();
     let n = scene.voxels().len();

@@ -42,7 +42,9 @@ pub struct Solution {
 /// The estimate of the bounces not computed; see [`Solution::remainder`].
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Remainder {
+    /// Per channel, the ratio `q` of the last two bounces' flux increments.
     pub ratio: [f64; 3],
+    /// Per channel, the flux added for the bounces not computed.
     pub flux: [f64; 3],
 }
 

@@ -20,6 +20,20 @@ use crate::voxels::model::VoxelScene;
 ///
 /// The result does not depend on the number of threads: directions are split into a fixed
 /// number of chunks whose sums are added in a fixed order.
+///
+/// ```
+/// use voxrad::{NoProgress, Scene, SolveOptions};
+///
+/// // The furnace: a closed room whose walls emit 1 and reflect 0.5, so B = 2 once
+/// // converged; after k bounces B = 2 - 0.5^k.
+/// let voxels = voxrad::voxelize(&Scene::builtin("furnace").unwrap(), 12)?;
+/// let solution = voxrad::solve(&voxels, &SolveOptions::new(500, 10), &NoProgress)?;
+/// let expected = 2.0 - 0.5f32.powi(10);
+/// for b in solution.radiosity().iter().step_by(2) {
+///     assert!((b[0] - expected).abs() < 1e-3, "{b:?}");
+/// }
+/// # Ok::<(), voxrad::Error>(())
+/// ```
 pub fn solve(
     scene: &VoxelScene,
     options: &SolveOptions,
@@ -28,10 +42,11 @@ pub fn solve(
     solve_with(scene, options, progress, SolveHooks::default())
 }
 
-/// [`solve`], continuing from a saved state and reporting the state after every bounce.
+/// [`solve`], continuing from a saved state, reporting the state after every bounce, and
+/// stopping or sharing its work with other workers as `hooks` say.
 ///
 /// Continuing a state from bounce `k` gives bit for bit the solution of an uninterrupted
-/// run; `progress` then counts only the work left.
+/// run; `progress` then counts only the work left (this worker's share of it).
 pub fn solve_with(
     scene: &VoxelScene,
     options: &SolveOptions,
@@ -39,13 +54,24 @@ pub fn solve_with(
     hooks: SolveHooks,
 ) -> Result<Solution> {
     check_options(options)?;
-    if let Some(state) = &hooks.resume {
+    let SolveHooks {
+        resume,
+        on_state,
+        cancel,
+        mut share,
+    } = hooks;
+    if let Some(state) = &resume {
         state.check(2 * scene.voxels().len(), options)?;
     }
     let dirs = DirectionSet::with_at_least(options.directions);
     let mut prep = Prepared::new(scene, &dirs);
-    let done_bounces = hooks.resume.as_ref().map_or(0, |s| s.bounces);
-    let balance_passes = if options.conserve && options.bounces > 0 && hooks.resume.is_none() {
+    let n = scene.voxels().len();
+    let (pairs, voxels) = match &share {
+        Some(share) => (share.pairs(dirs.pairs.len()), share.voxels(n)),
+        None => (0..dirs.pairs.len(), 0..n),
+    };
+    let done_bounces = resume.as_ref().map_or(0, |s| s.bounces);
+    let balance_passes = if options.conserve && options.bounces > 0 && resume.is_none() {
         BALANCE_PASSES
     } else {
         0
@@ -53,10 +79,11 @@ pub fn solve_with(
     // Even when a resumed solve has no bounce left: the solution hands it on, and a
     // renderer recomputing the direct light at its pixels subtracts it.
     let direct = uses_direct(&prep, options);
+    let units = crate::transport::direct_light::work_units(options.shadow_rays);
     let total_work = ((options.bounces - done_bounces) as u64 + balance_passes)
-        * dirs.pairs.len() as u64
-        + if direct {
-            crate::transport::direct_light::work_units(options.shadow_rays)
+        * pairs.len() as u64
+        + if direct && n > 0 {
+            units * voxels.end as u64 / n as u64 - units * voxels.start as u64 / n as u64
         } else {
             0
         };
@@ -65,17 +92,33 @@ pub fn solve_with(
         let k = done.fetch_add(units, std::sync::atomic::Ordering::Relaxed) + units;
         progress.report(k, total_work);
     };
-    let ticker = Ticker::new(&report, hooks.cancel);
+    let ticker = Ticker::new(&report, cancel);
     if let Some(sun) = &scene.sun() {
         // Before the bounces' sweep is allocated: the two never coexist.
         prep.sun = sun_irradiance(&prep, scene.grid().dims, sun)?;
     }
     if direct {
-        prep.direct = direct_light(&prep, scene, options, &ticker)?;
+        let own = direct_light(&prep, scene, options, &ticker, voxels)?;
+        prep.direct = match share.as_mut() {
+            Some(share) => share.combine_direct(own)?,
+            None => own,
+        };
     }
     let solution = {
         let mut sweep = LineSweep::new(&prep, scene.grid().dims, &dirs)?;
-        let mut pass = |mode: Mode| sweep.pass(&prep, mode, &ticker);
+        let mut pass = |mode: Mode| {
+            let own = sweep.pass(&prep, pairs.clone(), mode, &ticker)?;
+            match share.as_mut() {
+                Some(share) => share.combine(own),
+                None => Ok(own),
+            }
+        };
+        let hooks = SolveHooks {
+            resume,
+            on_state,
+            cancel,
+            share: None,
+        };
         iterate(&prep, options, dirs.len(), &mut pass, hooks)?
     };
     Ok(Solution {

@@ -6,16 +6,16 @@ use crate::transport::options::SolveOptions;
 use crate::transport::prepared::{Prepared, flux};
 
 /// Everything the bounces need to go on from where they stopped, bit-exactly: what a
-/// checkpoint ([`crate::transport::checkpoint`]) saves and [`solve_with`] continues from.
+/// checkpoint ([`crate::transport::checkpoint`]) saves and [`solve_with`](crate::transport::solve::solve_with) continues from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverState {
     /// Bounces done: `radiosity` is B(bounces).
     pub bounces: u32,
-    /// Per side, as in [`Solution::radiosity`].
+    /// Per side, as in [`Solution::radiosity`](crate::transport::solution::Solution::radiosity).
     pub radiosity: Vec<[f32; 3]>,
-    /// Per side, as in [`Solution::irradiance`] (zero before the first bounce).
+    /// Per side, as in [`Solution::irradiance`](crate::transport::solution::Solution::irradiance) (zero before the first bounce).
     pub irradiance: Vec<[f32; 3]>,
-    /// `bounces + 1` entries, as in [`Solution::bounce_flux`].
+    /// `bounces + 1` entries, as in [`Solution::bounce_flux`](crate::transport::solution::Solution::bounce_flux).
     pub bounce_flux: Vec<[f64; 3]>,
     /// Per side, the weight of the directions through which nothing is seen, before the
     /// receivers' scales (zero until a pass has measured it).

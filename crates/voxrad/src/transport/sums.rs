@@ -13,22 +13,25 @@ pub(crate) enum Mode<'a> {
     Scatter(&'a [f32]),
 }
 
-/// The sums of one pass, per side.
-pub(crate) struct PassSums {
+/// The sums of one pass over the directions, per voxel side: what a worker of a shared
+/// solve sends to be combined (see [`WorkShare`](crate::transport::hooks::WorkShare)).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PassSums {
     /// Gathered values (Gather).
-    pub acc: Vec<[f32; 3]>,
+    pub(crate) acc: Vec<[f32; 3]>,
     /// Collected weights (Scatter).
-    pub col: Vec<f32>,
+    pub(crate) col: Vec<f32>,
     /// Weight of the directions through which nothing is seen.
-    pub escape: Vec<f32>,
+    pub(crate) escape: Vec<f32>,
     /// Weight of the directions in which a black back face is seen.
-    pub dark: Vec<f32>,
+    pub(crate) dark: Vec<f32>,
     /// The sky's light through the directions in which nothing is seen, weighted as
     /// `acc` (before the receivers' scales); empty without a sky.
-    pub sky: Vec<[f32; 3]>,
+    pub(crate) sky: Vec<[f32; 3]>,
 }
 
 impl PassSums {
+    /// Zero sums for `sides` voxel sides.
     pub fn new(sides: usize) -> PassSums {
         PassSums {
             acc: vec![[0.0; 3]; sides],
@@ -46,6 +49,33 @@ impl PassSums {
         self.dark.iter_mut().for_each(|a| *a = 0.0);
     }
 
+    /// Every number of these sums as flat arrays, in a fixed order (gathered light,
+    /// collected weights, escape, dark, sky): what a combiner sends and adds. Some may be
+    /// empty (a gather collects no weights, a scene without a sky has no sky sums), the
+    /// same ones on every worker of one solve.
+    pub fn arrays(&self) -> [&[f32]; 5] {
+        [
+            self.acc.as_flattened(),
+            &self.col,
+            &self.escape,
+            &self.dark,
+            self.sky.as_flattened(),
+        ]
+    }
+
+    /// [`arrays`](Self::arrays), to write into (a combiner's received sums).
+    pub fn arrays_mut(&mut self) -> [&mut [f32]; 5] {
+        [
+            self.acc.as_flattened_mut(),
+            &mut self.col,
+            &mut self.escape,
+            &mut self.dark,
+            self.sky.as_flattened_mut(),
+        ]
+    }
+
+    /// Add `other`'s sums to these, number by number: combining workers' sums in one
+    /// fixed order gives every worker the same result.
     pub fn add_all(&mut self, other: &PassSums) {
         add_into(&mut self.acc, &other.acc);
         if !other.sky.is_empty() {
@@ -65,7 +95,7 @@ impl PassSums {
 
     /// Receiver side `k` of `sides` sees the sky, of radiosity `seen` (pi x radiance), with
     /// weight `w`.
-    pub fn add_sky(&mut self, k: usize, sides: usize, seen: [f32; 3], w: f32) {
+    pub(crate) fn add_sky(&mut self, k: usize, sides: usize, seen: [f32; 3], w: f32) {
         self.sky.resize(sides, [0.0; 3]);
         for (a, s) in self.sky[k].iter_mut().zip(seen) {
             *a += s * w;
@@ -78,7 +108,7 @@ impl PassSums {
     /// that does not cover the line ([`add_near`](Self::add_near)), and no further look
     /// is taken.
     #[inline]
-    pub fn add(&mut self, k: usize, seen: Option<Option<Shown>>, w: f32, mode: Mode) {
+    pub(crate) fn add(&mut self, k: usize, seen: Option<Option<Shown>>, w: f32, mode: Mode) {
         let past = self.add_near(k, seen, w, mode);
         self.dark[k] += past;
     }
@@ -87,7 +117,13 @@ impl PassSums {
     /// the part of the line the sender leaves uncovered, which sees past it (the caller
     /// adds what it meets there, or counts it as escaping).
     #[inline]
-    pub fn add_near(&mut self, k: usize, seen: Option<Option<Shown>>, w: f32, mode: Mode) -> f32 {
+    pub(crate) fn add_near(
+        &mut self,
+        k: usize,
+        seen: Option<Option<Shown>>,
+        w: f32,
+        mode: Mode,
+    ) -> f32 {
         match seen {
             None => {
                 self.escape[k] += w;

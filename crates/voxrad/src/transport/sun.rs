@@ -62,7 +62,7 @@ pub(crate) fn sun_irradiance(
     };
     let mut sweep = LineSweep::new(prep, dims, &dirs)?;
     let zeros = vec![[0.0f32; 3]; prep.area.len()];
-    let sums = sweep.pass(prep, Mode::Gather(&zeros), &Ticker::silent())?;
+    let sums = sweep.pass(prep, 0..1, Mode::Gather(&zeros), &Ticker::silent())?;
     Ok(lit_sides(prep, towards, &sums.escape, sun))
 }
 

@@ -4,7 +4,7 @@ use crate::base::error::Result;
 use crate::scene::Scene;
 use crate::voxels::grid::scene_grid;
 
-/// About how many surface voxels [`voxelize`] makes of `scene` at `resolution`, without
+/// About how many surface voxels [`voxelize`](crate::voxels::voxelize::voxelize) makes of `scene` at `resolution`, without
 /// voxelising: to refuse a run too big for memory before the big allocations.
 ///
 /// A plane of area `A` with unit normal `n` crosses about `A |n|_1 / h^2` closed voxel

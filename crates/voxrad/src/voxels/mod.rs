@@ -1,15 +1,22 @@
-//! The voxels layer: the voxel model, and how a scene becomes one (triangles voxelised
-//! conservatively, solids' surfaces extracted).
+//! The voxels layer: the voxel model, and how a scene becomes one. Triangles are
+//! voxelised conservatively, so that no line passes a surface without meeting one of its
+//! voxels; solids' surfaces are extracted on the grid; where surfaces meet, edge and
+//! backing voxels show their neighbours' light.
 
-pub mod claims;
-pub mod edges;
+pub(crate) mod claims;
+pub(crate) mod edges;
 pub mod estimate;
 pub mod grid;
-pub mod grid_triangle;
+pub(crate) mod grid_triangle;
 pub mod model;
-pub mod planes;
-pub mod proxies;
-pub mod smooth_surface;
-pub mod solid_surface;
-pub mod triangles;
+pub(crate) mod planes;
+pub(crate) mod proxies;
+pub(crate) mod smooth_surface;
+pub(crate) mod solid_surface;
+pub(crate) mod triangles;
 pub mod voxelize;
+
+pub use estimate::estimate_voxels;
+pub use grid::scene_grid;
+pub use model::{EdgeSurface, SideMaterials, Voxel, VoxelScene};
+pub use voxelize::voxelize;

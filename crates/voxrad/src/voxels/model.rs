@@ -17,6 +17,7 @@ pub(crate) const NO_SURFACE: u32 = u32::MAX;
 /// One of the surfaces meeting in an edge voxel.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EdgeSurface {
+    /// The surface's unit normal (its front).
     pub normal: Vec3,
     /// Signed distance (voxels) from the edge voxel's centre to this surface's plane.
     pub height: f32,
@@ -49,6 +50,7 @@ pub(crate) struct SurfaceVoxel {
 /// two-sided surfaces, has normal `-normal`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Voxel {
+    /// Integer grid position.
     pub pos: [u32; 3],
     /// Unit normal of the front side.
     pub normal: Vec3,

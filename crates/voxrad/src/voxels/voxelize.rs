@@ -12,11 +12,19 @@ const SOLID_SURFACES: u32 = 1 << 31;
 /// Voxelise `scene` with `resolution` voxels along the longest side of its bounds (on
 /// the grid of [`scene_grid`]).
 ///
-/// Solids' surfaces are extracted on the grid (module [`surface`](crate::voxels::solid_surface)) and
+/// Solids' surfaces are extracted on the grid (the digital surface's voxels, with normals estimated on it) and
 /// merged with the triangles' voxels. Where a solid's cell (surface or interior) and a
 /// triangle both claim a voxel, the solid wins: its surface is the exact one there, and
 /// a triangle voxel inside a solid would only be a sink no light reaches. Where solids
 /// overlap, the first one listed wins.
+///
+/// ```
+/// let scene = voxrad::Scene::builtin("furnace").unwrap();
+/// let voxels = voxrad::voxelize(&scene, 16)?;
+/// // A closed unit cube: its six walls' area, whatever the voxels.
+/// assert!((voxels.total_area() - 6.0).abs() < 1e-3);
+/// # Ok::<(), voxrad::Error>(())
+/// ```
 pub fn voxelize(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
     let mut vs = voxelize_surfaces(scene, resolution)?;
     // Light from outside travels with the voxels to the solver, whatever made them.

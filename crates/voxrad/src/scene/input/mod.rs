@@ -32,14 +32,18 @@ pub const MAX_REFLECTANCE: f32 = 0.99;
 /// [0, [`MAX_REFLECTANCE`]] and emitted radiosity (pi x radiance).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeshMaterial {
+    /// The material's name in the file (or made up from its colour).
     pub name: String,
+    /// Linear RGB diffuse reflectance.
     pub reflectance: [f32; 3],
+    /// Emitted radiosity (exitance), linear RGB.
     pub emission: [f32; 3],
 }
 
 /// One triangle of a mesh file, in the file's coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MeshTriangle {
+    /// The corners, in the file's coordinates.
     pub vertices: [DVec3; 3],
     /// Index into [`MeshData::materials`]; `None` when the file gives the face no
     /// material (the scene's `material` must then be set).
@@ -52,7 +56,9 @@ pub struct MeshTriangle {
 /// What a reader got out of one mesh file.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MeshData {
+    /// Every face, triangulated.
     pub triangles: Vec<MeshTriangle>,
+    /// The file's materials, which the triangles index.
     pub materials: Vec<MeshMaterial>,
     /// Things the reader skipped or fell back on, one line each.
     pub warnings: Vec<String>,

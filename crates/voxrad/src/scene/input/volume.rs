@@ -17,8 +17,11 @@ use crate::{Error, Result};
 /// Element type of a volume's labels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Dtype {
+    /// One byte a label.
     U8,
+    /// Two bytes a label, little-endian.
     U16Le,
+    /// Two bytes a label, big-endian.
     U16Be,
 }
 
@@ -41,7 +44,9 @@ impl Dtype {
 /// A label grid: `labels[(z * ny + y) * nx + x]`, 0 empty.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Volume {
+    /// Cells along x, y and z.
     pub dims: [u32; 3],
+    /// The labels, x fastest, then y, then z; 0 is empty.
     pub labels: Vec<u16>,
 }
 

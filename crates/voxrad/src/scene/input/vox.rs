@@ -48,6 +48,7 @@ pub const SPARSE_RATIO: u64 = 4096;
 pub struct VoxVolume {
     /// The file's voxel coordinates (z up) of cell `(0, 0, 0)`.
     pub min: [i64; 3],
+    /// Cells along x, y and z of the placed models' union.
     pub dims: [u32; 3],
     /// `labels[(z * ny + y) * nx + x]`: 0 empty, else 1 + the 0-based palette index.
     pub labels: Vec<u16>,

@@ -6,6 +6,8 @@
 //! its table entry. Walking the slices one way gathers `-sigma`, the other way `+sigma`.
 //! Nothing is stored per direction, nothing is sorted per direction.
 
+use std::ops::Range;
+
 use rayon::prelude::*;
 
 use crate::base::error::Result;
@@ -49,8 +51,9 @@ pub(crate) struct LineSweep<'d> {
     table: Vec<Entry>,
     stamp: u32,
     offsets: Vec<(i64, i64)>,
-    /// Scatter passes (balancing with `conserve`) keep the per-worker chunked sweep.
-    chunks: Vec<&'d [Direction]>,
+    /// Scatter passes (balancing with `conserve`) sweep chunks of this many pairs, one a
+    /// worker at a time.
+    chunk: usize,
     workers: Vec<Sweeper>,
 }
 
@@ -87,7 +90,6 @@ impl<'d> LineSweep<'d> {
 
     fn checked(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
         let chunk = dirs.pairs.len().div_ceil(64).max(1);
-        let chunks: Vec<&[Direction]> = dirs.pairs.chunks(chunk).collect();
         let orders = Orders::new(&prep.pos, dims);
         let rows = [0, 1, 2].map(|d| slice_rows(&orders.by_axis[d], &prep.pos, dims, d));
         LineSweep {
@@ -103,36 +105,52 @@ impl<'d> LineSweep<'d> {
             table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
             stamp: 0,
             offsets: Vec::new(),
-            chunks,
+            chunk,
             workers: Vec::new(),
         }
     }
 
-    /// One pass over every direction, ticking `ticker` after each unit of work, one unit a
+    /// One pass over the direction pairs `share` (indices into the set's pairs; all of
+    /// them but for a worker of a cluster), ticking `ticker` after each unit of work, one unit a
     /// direction pair; it stops with [`Error::Cancelled`](crate::Error::Cancelled) when the ticker says so.
     ///
     /// The result does not depend on the number of threads: a gather splits each direction's
     /// lines into a fixed number of blocks that write disjoint receivers and adds the
     /// directions in order; a scatter splits directions into a fixed number of chunks whose
     /// sums are added in a fixed order.
-    pub fn pass(&mut self, prep: &Prepared, mode: Mode, ticker: &Ticker) -> Result<PassSums> {
+    pub fn pass(
+        &mut self,
+        prep: &Prepared,
+        share: Range<usize>,
+        mode: Mode,
+        ticker: &Ticker,
+    ) -> Result<PassSums> {
+        let all: &'d [Direction] = self.pairs;
+        let pairs = &all[share];
         match mode {
-            Mode::Gather(values) => self.gather(prep, values, ticker),
-            Mode::Scatter(_) => self.scatter(prep, mode, ticker),
+            Mode::Gather(values) => self.gather(prep, pairs, values, ticker),
+            Mode::Scatter(_) => self.scatter(prep, pairs, mode, ticker),
         }
     }
 
-    fn scatter(&mut self, prep: &Prepared, mode: Mode, ticker: &Ticker) -> Result<PassSums> {
+    fn scatter(
+        &mut self,
+        prep: &Prepared,
+        pairs: &[Direction],
+        mode: Mode,
+        ticker: &Ticker,
+    ) -> Result<PassSums> {
+        let chunks: Vec<&[Direction]> = pairs.chunks(self.chunk).collect();
         if self.workers.is_empty() {
             // Only `conserve` scatters: the workers' sums are allocated when it does.
-            let workers = rayon::current_num_threads().max(1).min(self.chunks.len());
+            let workers = rayon::current_num_threads().max(1).min(chunks.len().max(1));
             self.workers = (0..workers)
                 .map(|_| Sweeper::new(self.sides.len() * 2))
                 .collect();
         }
         let mut total = PassSums::new(2 * prep.pos.len());
         let (orders, dims) = (&self.orders, self.dims);
-        for wave in self.chunks.chunks(self.workers.len()) {
+        for wave in chunks.chunks(self.workers.len().max(1)) {
             self.workers[..wave.len()]
                 .par_iter_mut()
                 .zip(wave.par_iter())
@@ -154,6 +172,7 @@ impl<'d> LineSweep<'d> {
     fn gather(
         &mut self,
         prep: &Prepared,
+        pairs: &[Direction],
         values: &[[f32; 3]],
         ticker: &Ticker,
     ) -> Result<PassSums> {
@@ -177,7 +196,7 @@ impl<'d> LineSweep<'d> {
                 self.sky = vec![[[0.0; 3]; 2]; prep.pos.len()];
             }
         }
-        for d in self.pairs {
+        for d in pairs {
             let frame = LineFrame::new(d.v);
             let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
             let (rows, width) = (e1 - e0, (f1 - f0) as usize);
