@@ -1,5 +1,10 @@
 //! A bounding volume hierarchy over triangles: the nearest hit for the smooth render,
 //! any hit for the direct scheme's exact shadow rays.
+//!
+//! Written here rather than taken from a crate: the maintained `bvh` crate works in
+//! `nalgebra` types and needs a newer Rust than this workspace's minimum, while the scene
+//! is in `glam` `f64`; a median-split tree over a few thousand to a few million triangles
+//! is short and fast enough.
 
 use glam::DVec3;
 
@@ -187,44 +192,42 @@ impl Bvh {
     /// side. A hit within `1e-7` of a triangle's edge counts, so that a ray through the
     /// diagonal of a quad, or the edge two walls share, cannot slip between them.
     pub fn occluded(&self, origin: DVec3, dir: DVec3, t_min: f64, t_max: f64) -> bool {
-        if self.nodes.is_empty() {
-            return false;
-        }
-        let inv_dir = dir.recip();
-        let mut stack: Vec<u32> = Vec::with_capacity(64);
-        stack.push(0);
-        while let Some(n) = stack.pop() {
-            let node = &self.nodes[n as usize];
-            if node.bounds.entry(origin, inv_dir, t_max).is_none() {
-                continue;
-            }
-            if node.count == 0 {
-                stack.extend([n + 1, node.index]);
-                continue;
-            }
-            let range = node.index as usize..(node.index + node.count) as usize;
-            for &k in &self.order[range] {
-                let tri = &self.triangles[k as usize];
-                if intersect_within(tri, origin, dir, EDGE_SLACK)
-                    .is_some_and(|t| t > t_min && t < t_max)
-                {
-                    return true;
-                }
-            }
-        }
-        false
+        let mut found = false;
+        self.walk(origin, dir, t_max, |_, t, _| {
+            found = t > t_min;
+            found
+        });
+        found
     }
 
     /// The nearest triangle the ray `origin + t dir`, `t > 0`, meets (either side). As
     /// for [`Bvh::occluded`], a hit within `1e-7` of an edge counts: a ray aimed at a
     /// quad's centre, on its diagonal, found neither triangle.
     pub fn nearest_hit(&self, origin: DVec3, dir: DVec3) -> Option<Hit> {
+        let mut best: Option<Hit> = None;
+        self.walk(origin, dir, f64::INFINITY, |triangle, t, t_max| {
+            *t_max = t;
+            best = Some(Hit { triangle, t });
+            false
+        });
+        best
+    }
+
+    /// Walk the nodes the ray `origin + t dir` enters before `t_max`, the nearer child
+    /// first, and call `hit(triangle, t, t_max)` for every triangle it meets at `t`
+    /// below `t_max` (either side, edges with their slack). `hit` may lower `t_max`, which
+    /// culls what lies beyond, and returns whether to stop.
+    fn walk(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        mut t_max: f64,
+        mut hit: impl FnMut(usize, f64, &mut f64) -> bool,
+    ) {
         if self.nodes.is_empty() {
-            return None;
+            return;
         }
         let inv_dir = dir.recip();
-        let mut best: Option<Hit> = None;
-        let mut t_max = f64::INFINITY;
         let mut stack: Vec<u32> = Vec::with_capacity(64);
         stack.push(0);
         while let Some(n) = stack.pop() {
@@ -238,12 +241,9 @@ impl Bvh {
                     let tri = &self.triangles[k as usize];
                     if let Some(t) = intersect_within(tri, origin, dir, EDGE_SLACK)
                         && t < t_max
+                        && hit(k as usize, t, &mut t_max)
                     {
-                        t_max = t;
-                        best = Some(Hit {
-                            triangle: k as usize,
-                            t,
-                        });
+                        return;
                     }
                 }
                 continue;
@@ -259,7 +259,6 @@ impl Bvh {
                 (None, None) => {}
             }
         }
-        best
     }
 }
 

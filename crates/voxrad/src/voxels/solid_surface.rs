@@ -90,7 +90,7 @@ pub fn count_boundary(s: &Solid) -> u64 {
 }
 
 /// Quantise a unit normal to its octahedral code and the unit vector the code stands for.
-pub fn quantise(n: DVec3) -> (u32, Vec3) {
+pub fn quantised_normal(n: DVec3) -> (u32, Vec3) {
     let l1 = n.x.abs() + n.y.abs() + n.z.abs();
     let sign = |x: f64| if x >= 0.0 { 1.0 } else { -1.0 };
     let (mut u, mut v) = (n.x / l1, n.y / l1);
@@ -186,7 +186,7 @@ fn estimate(
     if let Some(a) = thin_axis {
         // No preferred side: both faces of a one-voxel wall, each half a voxel out.
         let n = vec(FACES[2 * a]);
-        let (code, normal) = quantise(n);
+        let (code, normal) = quantised_normal(n);
         let side = |sign: f64| {
             exposed
                 .iter()
@@ -246,7 +246,7 @@ fn estimate(
         DVec3::Z
     }
     .normalize();
-    let (code, normal) = quantise(n);
+    let (code, normal) = quantised_normal(n);
     let n = normal.as_dvec3();
 
     let front: f64 = exposed.iter().map(|f| n.dot(*f).max(0.0)).sum();

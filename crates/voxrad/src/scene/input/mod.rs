@@ -1,10 +1,13 @@
-//! Mesh file readers for `[[objects]] type = "mesh"`: OBJ + MTL, PLY, glTF 2.0 / GLB.
+//! The readers of the files a scene names: meshes for `[[objects]] type = "mesh"` (OBJ +
+//! MTL, PLY, glTF 2.0 / GLB) and voxel inputs for `vox` and `volume` objects (MagicaVoxel
+//! `.vox`, labelled volumes as `.npy` or raw).
 //!
-//! Every reader turns one file into a [`MeshData`]: triangles in the file's own
+//! Every mesh reader turns one file into a [`MeshData`]: triangles in the file's own
 //! coordinates, each with an index into the file's own materials (or none, when the
-//! file carries no colour for it), plus the things it fell back on as warnings. The
-//! scene compiler ([`crate::scene`]) then scales, translates, overrides and interns
-//! the materials. Each reader has a bytes-level `parse` entry point, so that fuzzers
+//! file carries no colour for it; materials are converted to linear reflectance in
+//! [0, [`MAX_REFLECTANCE`]] and emitted radiosity, pi x radiance), plus the things it
+//! fell back on as warnings. The scene compiler then scales, translates, overrides and
+//! interns the materials. The voxel readers give label grids. Each reader has a bytes-level `parse` entry point, so that fuzzers
 //! and tests can drive it without files; errors are [`crate::Error::Input`] and name
 //! the file on one line.
 //!
@@ -17,6 +20,7 @@ use std::collections::HashMap;
 use glam::DVec3;
 
 use crate::Error;
+use crate::scene::Material;
 
 pub mod gltf;
 pub mod obj;
@@ -27,18 +31,6 @@ pub mod vox;
 /// Largest reflectance a reader produces from a colour: a perfectly white texel
 /// would otherwise make a lossless surface, which the solver refuses.
 pub const MAX_REFLECTANCE: f32 = 0.99;
-
-/// A material a mesh file defines, already converted: linear RGB reflectance in
-/// [0, [`MAX_REFLECTANCE`]] and emitted radiosity (pi x radiance).
-#[derive(Clone, Debug, PartialEq)]
-pub struct MeshMaterial {
-    /// The material's name in the file (or made up from its colour).
-    pub name: String,
-    /// Linear RGB diffuse reflectance.
-    pub reflectance: [f32; 3],
-    /// Emitted radiosity (exitance), linear RGB.
-    pub emission: [f32; 3],
-}
 
 /// One triangle of a mesh file, in the file's coordinates.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,7 +51,7 @@ pub struct MeshData {
     /// Every face, triangulated.
     pub triangles: Vec<MeshTriangle>,
     /// The file's materials, which the triangles index.
-    pub materials: Vec<MeshMaterial>,
+    pub materials: Vec<Material>,
     /// Things the reader skipped or fell back on, one line each.
     pub warnings: Vec<String>,
     /// Why some triangles have no material, for the error when none is set on the
@@ -100,12 +92,12 @@ pub(crate) fn reflectance_of(q: [u8; 3]) -> [f32; 3] {
 #[derive(Default)]
 pub(crate) struct Palette<K> {
     index: HashMap<K, u32>,
-    pub materials: Vec<MeshMaterial>,
+    pub materials: Vec<Material>,
 }
 
 impl<K: std::hash::Hash + Eq> Palette<K> {
     /// The index of the material for `key`, made by `make` the first time.
-    pub fn get(&mut self, key: K, make: impl FnOnce() -> MeshMaterial) -> u32 {
+    pub fn get(&mut self, key: K, make: impl FnOnce() -> Material) -> u32 {
         if let Some(&k) = self.index.get(&key) {
             return k;
         }

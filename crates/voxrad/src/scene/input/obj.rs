@@ -14,8 +14,9 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::{MeshData, MeshMaterial, MeshTriangle, input_error};
+use super::{MeshData, MeshTriangle, input_error};
 use crate::base::check::{check_point, to_rgb};
+use crate::scene::Material;
 use crate::{Error, Result};
 
 /// What to do with the MTL files an OBJ names.
@@ -86,7 +87,7 @@ struct ObjGroup {
 
 struct ObjData {
     groups: Vec<ObjGroup>,
-    materials: Vec<MeshMaterial>,
+    materials: Vec<Material>,
 }
 
 /// Parses an OBJ; errors read `name[:line]: message`. MTL files are looked up in
@@ -334,11 +335,11 @@ impl BufRead for LineReader<'_> {
 
 /// Reads an MTL file: `newmtl`, `Kd` (reflectance) and `Ke` (radiance; emission
 /// is pi x Ke). Errors read `mtl-path[:line]: message`.
-fn load_mtl(path: &Path) -> std::result::Result<Vec<MeshMaterial>, String> {
+fn load_mtl(path: &Path) -> std::result::Result<Vec<Material>, String> {
     let shown = path.display();
     let text =
         std::fs::read_to_string(path).map_err(|e| format!("{shown}: cannot read MTL file: {e}"))?;
-    let mut out: Vec<MeshMaterial> = Vec::new();
+    let mut out: Vec<Material> = Vec::new();
     for (k, line) in text.lines().enumerate() {
         let at = |msg: String| format!("{shown}:{}: {msg}", k + 1);
         let line = line.trim();
@@ -351,7 +352,7 @@ fn load_mtl(path: &Path) -> std::result::Result<Vec<MeshMaterial>, String> {
                     return Err(at("newmtl: missing material name".into()));
                 }
                 // Missing Kd / Ke mean black / no emission.
-                out.push(MeshMaterial {
+                out.push(Material {
                     name: name.to_string(),
                     reflectance: [0.0; 3],
                     emission: [0.0; 3],

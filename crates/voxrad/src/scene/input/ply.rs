@@ -23,8 +23,9 @@ use ply_rs_bw::ply::{
     ScalarType,
 };
 
-use super::{MeshData, MeshMaterial, MeshTriangle, Palette, check_vertex, input_error};
+use super::{MeshData, MeshTriangle, Palette, check_vertex, input_error};
 use crate::Result;
+use crate::scene::Material;
 
 /// Reads a PLY file from memory; `name` names it in errors and material names.
 pub fn parse(bytes: &[u8], name: &str) -> Result<MeshData> {
@@ -305,7 +306,7 @@ fn parse_inner(bytes: &[u8], name: &str) -> Result<MeshData> {
             }
             let avg = sum.map(|s| (s / idx.len() as f64) as f32);
             let q = crate::base::colour::to_8bit(avg);
-            Some(palette.get(q, || MeshMaterial {
+            Some(palette.get(q, || Material {
                 name: format!("{label}#{:02x}{:02x}{:02x}", q[0], q[1], q[2]),
                 reflectance: super::reflectance_of(q),
                 emission: [0.0; 3],

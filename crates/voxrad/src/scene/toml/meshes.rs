@@ -133,7 +133,7 @@ impl Src<'_> {
 fn intern_material(
     scene: &mut Scene,
     names: &mut HashMap<String, u32>,
-    m: &crate::scene::input::MeshMaterial,
+    m: &crate::scene::Material,
 ) -> u32 {
     let mut candidate = m.name.clone();
     let mut n = 1;

@@ -39,8 +39,6 @@ mod tests;
 mod texture;
 mod uri;
 
-use texture::Texture;
-
 /// Deepest node hierarchy accepted (deeper ones are taken for cycles).
 pub const MAX_DEPTH: usize = 64;
 /// Most node instances a scene may expand to (a node reused under many parents counts
@@ -79,6 +77,13 @@ pub fn load(path: &Path) -> Result<MeshData> {
 /// One made-up material: the glTF material, quantised reflectance, emission bits,
 /// two-sidedness.
 type MaterialKey = (Option<usize>, [u8; 3], [u32; 3], bool);
+
+/// A decoded texture: RGB8 texels, sRGB.
+struct Texture {
+    width: usize,
+    height: usize,
+    rgb: Vec<u8>,
+}
 
 /// A glTF document being read: its buffers, its decoded textures, and the mesh so far.
 struct Reader<'a> {

@@ -8,7 +8,8 @@ use super::accessors::Kind;
 use super::{MAX_TRIANGLES, Reader};
 use crate::base::colour::to_8bit;
 use crate::base::error::Result;
-use crate::scene::input::{MeshMaterial, MeshTriangle};
+use crate::scene::Material;
+use crate::scene::input::MeshTriangle;
 
 /// A texture a primitive is coloured by: its key among the decoded textures, the glTF
 /// texture (for its sampler), and the primitive's texture coordinates for it.
@@ -247,7 +248,7 @@ impl Reader<'_> {
         let textured = surface.base.is_some() || surface.emissive.is_some();
         let label = super::super::file_label(self.name);
         let mat_name = &surface.name;
-        Ok(self.palette.get(key, || MeshMaterial {
+        Ok(self.palette.get(key, || Material {
             name: if textured {
                 format!(
                     "{label}#{mat_name}#{:02x}{:02x}{:02x}",

@@ -2,15 +2,8 @@
 
 use gltf::texture::WrappingMode;
 
-use super::{MAX_IMAGE_BYTES, MAX_TEXTURE_SIDE, Reader};
+use super::{MAX_IMAGE_BYTES, MAX_TEXTURE_SIDE, Reader, Texture};
 use crate::base::error::Result;
-
-/// A decoded texture: RGB8 texels, sRGB.
-pub(super) struct Texture {
-    pub(super) width: usize,
-    pub(super) height: usize,
-    pub(super) rgb: Vec<u8>,
-}
 
 impl Reader<'_> {
     /// The texture of a glTF texture's image, decoded once; its key in `textures`.
