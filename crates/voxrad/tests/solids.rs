@@ -956,3 +956,164 @@ fn solid_furnace_matches_the_geometric_series() {
         assert!(min >= (1.0 - tol) * expect, "min {min}");
     }
 }
+
+/// A version-150 file with a `PACK` chunk announcing two models of one size and no scene
+/// graph, as the editor's animations were saved: frame 0 an L of three voxels, frame 1 a
+/// bar of four.
+fn two_frame_vox() -> Vec<u8> {
+    let frame = |cells: &[[u8; 3]]| {
+        let mut xyzi = words(&[cells.len() as u32]);
+        for c in cells {
+            xyzi.extend([c[0], c[1], c[2], 1]);
+        }
+        xyzi
+    };
+    vox_bytes(&[
+        (b"PACK", words(&[2])),
+        (b"SIZE", words(&[4, 4, 4])),
+        (b"XYZI", frame(&[[0, 0, 0], [1, 0, 0], [0, 1, 0]])),
+        (b"SIZE", words(&[4, 4, 4])),
+        (
+            b"XYZI",
+            frame(&[[0, 0, 3], [1, 0, 3], [2, 0, 3], [3, 0, 3]]),
+        ),
+    ])
+}
+
+/// The filled cells of a label grid, in the file's coordinates.
+fn filled(v: &voxrad::scene::input::vox::VoxVolume) -> Vec<[i64; 3]> {
+    let [nx, ny, _] = v.dims.map(|d| d as usize);
+    let mut out: Vec<[i64; 3]> = (0..v.labels.len())
+        .filter(|&k| v.labels[k] != 0)
+        .map(|k| {
+            let (x, y, z) = (k % nx, (k / nx) % ny, k / (nx * ny));
+            [
+                x as i64 + v.min[0],
+                y as i64 + v.min[1],
+                z as i64 + v.min[2],
+            ]
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+/// Regression: the frames of an animation saved without a scene graph were all drawn
+/// overlaid at the origin.
+#[test]
+fn an_animation_without_a_scene_graph_shows_one_frame() {
+    use voxrad::scene::input::vox::{VoxFile, parse};
+    let bytes = two_frame_vox();
+    let file = VoxFile::read(&bytes, "walk.vox").unwrap();
+    assert_eq!(file.frames(), 2);
+    assert_eq!(
+        filled(&parse(&bytes, "walk.vox").unwrap()),
+        [[0, 0, 0], [0, 1, 0], [1, 0, 0]]
+    );
+    let bar = filled(&file.volume(1).unwrap());
+    assert_eq!(bar, [[0, 0, 3], [1, 0, 3], [2, 0, 3], [3, 0, 3]]);
+    let err = file.volume(2).unwrap_err();
+    assert!(
+        err.is_input() && err.to_string().contains("walk.vox: has 2 animation frames"),
+        "{err}"
+    );
+
+    // From a scene file: frame 0 unless `frame` says, and voxelised as such.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("walk.vox"), &bytes).unwrap();
+    let object = |extra: &str| format!("[[objects]]\ntype = \"vox\"\npath = \"walk.vox\"\n{extra}");
+    let cells = |s: &Scene| s.solids[0].labels.iter().filter(|&&l| l != 0).count();
+    let first = write_scene(dir.path(), &object("")).unwrap();
+    assert_eq!(cells(&first), 3);
+    let second = write_scene(dir.path(), &object("frame = 1\n")).unwrap();
+    assert_eq!(cells(&second), 4);
+    // The L is three cells of one layer; the bar four in a row: their surfaces differ.
+    let l_voxels = voxelize(&first, first.settings.resolution).unwrap().len();
+    let bar_voxels = voxelize(&second, second.settings.resolution).unwrap().len();
+    assert_eq!((l_voxels, bar_voxels), (3, 4));
+    for bad in ["frame = 2\n", "frame = -1\n"] {
+        let err = write_scene(dir.path(), &object(bad)).unwrap_err();
+        let msg = err.to_string();
+        assert!(err.is_input(), "{msg}");
+        assert!(
+            msg.contains(":4: objects[0].frame: walk.vox has 2 animation frames (0 to 1)"),
+            "{msg}"
+        );
+    }
+    // `frame` is a field of vox objects only.
+    let err = write_scene(
+        dir.path(),
+        "[[materials]]\nname = \"w\"\nreflectance = [0.5, 0.5, 0.5]\n\
+         [[objects]]\ntype = \"box\"\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nmaterial = \"w\"\nframe = 1\n",
+    )
+    .unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("objects[0].frame: not a field of a box"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_scene_graph_animation_shows_the_keyframes_of_its_frame() {
+    use voxrad::scene::input::vox::VoxFile;
+    // One transform with keyframes at frames 0 (at the origin) and 2 (10 voxels along
+    // x), above a shape showing the cube at frames 0 and 1 and the rod from frame 3.
+    let rod = Model {
+        size: Size { x: 3, y: 1, z: 1 },
+        voxels: (0..3)
+            .map(|x| Voxel {
+                x,
+                y: 0,
+                z: 0,
+                i: 4,
+            })
+            .collect(),
+    };
+    let keyed = |model_id: u32, f: &str| ShapeModel {
+        model_id,
+        attributes: dict(&[("_f", f)]),
+    };
+    let data = DotVoxData {
+        version: 150,
+        index_map: dot_vox::DEFAULT_INDEX_MAP.to_vec(),
+        models: vec![cube(2, 0), rod],
+        palette: dot_vox::DEFAULT_PALETTE.to_vec(),
+        materials: Vec::new(),
+        scenes: vec![
+            SceneNode::Transform {
+                attributes: Dict::new(),
+                frames: vec![
+                    Frame::new(dict(&[("_f", "0")])),
+                    Frame::new(dict(&[("_f", "2"), ("_t", "10 0 0")])),
+                ],
+                child: 1,
+                layer_id: u32::MAX,
+            },
+            SceneNode::Shape {
+                attributes: Dict::new(),
+                models: vec![keyed(0, "0"), keyed(1, "3")],
+            },
+        ],
+        layers: Vec::new(),
+    };
+    let mut bytes = Vec::new();
+    data.write_vox(&mut bytes).unwrap();
+    let file = VoxFile::read(&bytes, "anim.vox").unwrap();
+    assert_eq!(file.frames(), 4);
+    let at = |frame| filled(&file.volume(frame).unwrap());
+    // The cube's centre cell (1, 1, 1) at the origin, then at x = 10.
+    let cube_at = |x: i64| {
+        let mut c: Vec<[i64; 3]> = (0..8)
+            .map(|k| [x - 1 + (k & 1), -1 + (k >> 1 & 1), -1 + (k >> 2 & 1)])
+            .collect();
+        c.sort();
+        c
+    };
+    assert_eq!(at(0), cube_at(0));
+    assert_eq!(at(1), cube_at(0));
+    assert_eq!(at(2), cube_at(10));
+    // The rod's centre cell (1, 0, 0) at x = 10.
+    assert_eq!(at(3), [[9, 0, 0], [10, 0, 0], [11, 0, 0]]);
+    assert!(file.volume(4).is_err());
+}

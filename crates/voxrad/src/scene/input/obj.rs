@@ -192,6 +192,14 @@ fn parse_obj(
         Ok(Ok((models, _))) => models,
     };
 
+    Ok(ObjData {
+        groups: groups_of(models, shown)?,
+        materials: materials.into_inner(),
+    })
+}
+
+/// tobj's models as groups of triangles, each vertex checked.
+fn groups_of(models: Vec<tobj::Model>, shown: &str) -> std::result::Result<Vec<ObjGroup>, String> {
     let mut groups = Vec::new();
     for model in models {
         let mesh = &model.mesh;
@@ -220,10 +228,7 @@ fn parse_obj(
             triangles,
         });
     }
-    Ok(ObjData {
-        groups,
-        materials: materials.into_inner(),
-    })
+    Ok(groups)
 }
 
 /// Checks vertex numbers and face indices line by line, the way tobj reads them

@@ -27,7 +27,7 @@ impl Src<'_> {
             "quad" | "triangle" => &["vertices", "material", "two_sided"],
             "box" => &["min", "max", "material"],
             "mesh" => &["path", "material", "two_sided", "scale", "translate"],
-            "vox" => &["path", "material", "voxel_size", "translate"],
+            "vox" => &["path", "material", "voxel_size", "translate", "frame"],
             "volume" => &["path", "voxel_size", "translate", "labels", "dims", "dtype"],
             other => {
                 return Err(self.err(

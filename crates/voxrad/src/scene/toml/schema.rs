@@ -80,6 +80,7 @@ pub(super) struct RawObject {
     pub(super) labels: Option<Spanned<HashMap<String, Spanned<String>>>>,
     pub(super) dims: Option<Spanned<[i64; 3]>>,
     pub(super) dtype: Option<Spanned<String>>,
+    pub(super) frame: Option<Spanned<i64>>,
 }
 
 impl RawObject {
@@ -103,6 +104,7 @@ impl RawObject {
         add("labels", self.labels.as_ref().map(Spanned::span));
         add("dims", self.dims.as_ref().map(Spanned::span));
         add("dtype", self.dtype.as_ref().map(Spanned::span));
+        add("frame", self.frame.as_ref().map(Spanned::span));
         out
     }
 }

@@ -13,7 +13,7 @@ use crate::base::colour::srgb_to_linear;
 use crate::base::error::{Error, Result};
 use crate::base::limits::{MAX_COORDINATE, MIN_VOXEL_SIZE};
 use crate::scene::input::volume::{Dtype, Volume, parse_npy, parse_raw};
-use crate::scene::input::vox::VoxVolume;
+use crate::scene::input::vox::{VoxFile, VoxVolume};
 use crate::scene::model::Scene;
 use crate::scene::solid::Solid;
 
@@ -39,8 +39,9 @@ impl Src<'_> {
         let shown = path.display().to_string();
         let bytes = std::fs::read(&path).map_err(|e| here(format!("{shown}: cannot read: {e}")))?;
         let solid = if o.kind.get_ref() == "vox" {
-            let vox =
-                crate::scene::input::vox::parse(&bytes, &shown).map_err(|e| here(e.to_string()))?;
+            let file = VoxFile::read(&bytes, &shown).map_err(|e| here(e.to_string()))?;
+            let frame = self.frame(i, o, &file)?;
+            let vox = file.volume(frame).map_err(|e| here(e.to_string()))?;
             vox_solid(vox, &shown, material, scene, (voxel_size, translate))
         } else {
             let volume = self.volume(i, o, &bytes, &shown)?;
@@ -115,6 +116,30 @@ impl Src<'_> {
             ));
         }
         Ok((voxel_size, translate))
+    }
+
+    /// A `vox` object's `frame` (0 by default), checked against the file's frames.
+    fn frame(&self, i: usize, o: &RawObject, file: &VoxFile) -> Result<u32> {
+        let Some(f) = &o.frame else {
+            return Ok(0);
+        };
+        let frames = file.frames();
+        let n = *f.get_ref();
+        match u32::try_from(n) {
+            Ok(n) if n < frames => Ok(n),
+            _ => {
+                let path = o.path.as_ref().map_or("", |p| p.get_ref().as_str());
+                Err(self.err(
+                    f.span(),
+                    &format!("objects[{i}].frame"),
+                    format!(
+                        "{path} has {frames} animation frame{} (0 to {}), not frame {n}",
+                        if frames == 1 { "" } else { "s" },
+                        frames - 1
+                    ),
+                ))
+            }
+        }
     }
 
     /// A `volume` object's label grid: an `.npy` file, or a raw one of the object's `dims`
