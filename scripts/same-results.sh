@@ -9,7 +9,8 @@
 #   git worktree add ../before 137107d && (cd ../before && cargo build --release -p voxrad-cli)
 #   scripts/same-results.sh ../before/target/release/voxrad target/release/voxrad
 # Examples whose inputs are missing (../shared/data, or examples/derived/ before
-# examples/make-derived.sh) are skipped, and said so. Exits 1 on the first difference.
+# examples/make-derived.sh) are skipped, and said so; so are the examples named in SKIP
+# (space-separated stems, e.g. SKIP=lamps for one the earlier binary cannot read). Exits 1 on the first difference.
 set -euo pipefail
 before="$(realpath "$1")"
 after="$(realpath "$2")"
@@ -37,7 +38,11 @@ run() {
 scenes=(cornell furnace plates)
 for example in "$root"/examples/*.toml; do
     # Examples read ../shared/data or examples/derived: skip those that are absent.
-    missing=$(grep -oE 'path = "[^"]+"' "$example" | sed 's/path = "//; s/"$//' |
+    if [[ " ${SKIP:-} " == *" $(basename "$example" .toml) "* ]]; then
+        echo "skip $(basename "$example"): in SKIP"
+        continue
+    fi
+    missing=$({ grep -oE 'path = "[^"]+"' "$example" || true; } | sed 's/path = "//; s/"$//' |
         while read -r p; do [ -e "$(dirname "$example")/$p" ] || echo "$p"; done)
     if [ -n "$missing" ]; then
         echo "skip $(basename "$example"): missing $(echo "$missing" | tr '\n' ' ')"

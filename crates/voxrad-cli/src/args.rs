@@ -27,6 +27,9 @@ pub(crate) enum Command {
     /// Solve a scene and write the lit voxels: PLY point cloud, MagicaVoxel .vox or glTF;
     /// optionally also the scene's triangles with baked lighting, and NumPy arrays.
     Solve(SolveArgs),
+    /// Write the outputs of a solve kept with --light-groups in a checkpoint, with its
+    /// groups' light scaled, tinted or off: no new solve.
+    Relight(RelightArgs),
     /// List the built-in scenes.
     Scenes,
     /// Run a fixed suite of solves and print their speed and memory as a table.
@@ -116,6 +119,11 @@ pub(crate) struct Common {
     /// increment continued as a geometric series (ratio measured from the last two).
     #[arg(long)]
     pub(crate) remainder: bool,
+    /// Keep the light of each light group (the scene's `[[lights]]`, the emitters no group
+    /// lists, the sky, the sun) apart, in the outputs and the checkpoint, to relight later
+    /// with `voxrad relight`.
+    #[arg(long)]
+    pub(crate) light_groups: bool,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     pub(crate) quiet: bool,
@@ -223,6 +231,79 @@ pub(crate) struct SolveArgs {
     /// Where --probes writes the values read (JSON).
     #[arg(long, value_name = "FILE", requires = "probes")]
     pub(crate) probes_out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub(crate) struct RelightArgs {
+    #[command(flatten)]
+    pub(crate) common: Common,
+    /// The checkpoint of `voxrad solve|render SCENE --light-groups --checkpoint FILE`,
+    /// solved with the same resolution, directions, --conserve and directions scheme.
+    #[arg(value_name = "CHECKPOINT")]
+    pub(crate) state: Option<PathBuf>,
+    /// Multiply a group's light by F (repeatable; e.g. `--scale lamps=2`).
+    #[arg(long, value_name = "GROUP=F", value_parser = parse_scale)]
+    pub(crate) scale: Vec<(String, f32)>,
+    /// Multiply a group's light per channel (repeatable; e.g. `--tint sky=0.8,0.9,1.0`).
+    #[arg(long, value_name = "GROUP=R,G,B", value_parser = parse_tint)]
+    pub(crate) tint: Vec<(String, [f32; 3])>,
+    /// Turn a group's light off (repeatable).
+    #[arg(long, value_name = "GROUP")]
+    pub(crate) off: Vec<String>,
+    /// Output file, repeatable; its extension picks what is written: .png or .exr (the
+    /// image from the scene's camera, as `voxrad render`), .ply, .vox, .glb or .gltf (the
+    /// lit voxels, as `voxrad solve`).
+    #[arg(short, long, value_name = "FILE", required = true)]
+    pub(crate) output: Vec<PathBuf>,
+    /// Write an ASCII PLY instead of binary little-endian.
+    #[arg(long)]
+    pub(crate) ascii: bool,
+    /// Image width in pixels [default: the camera's].
+    #[arg(long, value_name = "PX")]
+    pub(crate) width: Option<u32>,
+    /// Image height in pixels [default: the camera's].
+    #[arg(long, value_name = "PX")]
+    pub(crate) height: Option<u32>,
+    /// How images are drawn (as `voxrad render --look`).
+    #[arg(long, value_enum, value_name = "LOOK")]
+    pub(crate) look: Option<LookArg>,
+    /// Samples per pixel of images, 1 to 256.
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = voxrad::output::render::DEFAULT_PIXEL_SAMPLES,
+        value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::base::limits::MAX_PIXEL_SAMPLES))
+    )]
+    pub(crate) samples: u32,
+}
+
+/// `GROUP=F` of `--scale`.
+fn parse_scale(s: &str) -> Result<(String, f32), String> {
+    let (name, f) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected GROUP=FACTOR"))?;
+    match f.trim().parse::<f32>() {
+        Ok(f) if f.is_finite() && f >= 0.0 => Ok((name.to_string(), f)),
+        _ => Err(format!("{s:?}: the factor must be a number at least 0")),
+    }
+}
+
+/// `GROUP=R,G,B` of `--tint`.
+fn parse_tint(s: &str) -> Result<(String, [f32; 3]), String> {
+    let (name, rgb) = s
+        .split_once('=')
+        .ok_or_else(|| format!("{s:?}: expected GROUP=R,G,B"))?;
+    let values: Vec<f32> = rgb
+        .split(',')
+        .map(|c| c.trim().parse::<f32>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("{s:?}: expected three numbers R,G,B"))?;
+    match values[..] {
+        [r, g, b] if values.iter().all(|c| c.is_finite() && *c >= 0.0) => {
+            Ok((name.to_string(), [r, g, b]))
+        }
+        _ => Err(format!("{s:?}: expected three numbers at least 0, R,G,B")),
+    }
 }
 
 impl Common {

@@ -20,7 +20,7 @@ use crate::input;
 use crate::progress::Bar;
 
 /// The pipeline's request from the flags shared by `render` and `solve`.
-fn request(common: &Common) -> Request {
+pub(crate) fn request(common: &Common) -> Request {
     Request {
         resolution: common.resolution,
         directions: common.directions,
@@ -34,11 +34,12 @@ fn request(common: &Common) -> Request {
         max_voxels: common.max_voxels,
         checkpoint: common.checkpoint.clone(),
         resume: common.resume.clone(),
+        light_groups: common.light_groups,
     }
 }
 
 /// How display colours are made from `--exposure` and `--tone-map`.
-fn display(common: &Common) -> Display {
+pub(crate) fn display(common: &Common) -> Display {
     Display::new(common.exposure, common.tone_map)
 }
 
@@ -335,7 +336,9 @@ pub(crate) fn with_threads<T: Send>(
 /// Fail before any work when an output cannot be written, or when two outputs name one
 /// file (one would silently replace the other): a long solve should not end in an error
 /// the user could have been told about at once.
-fn check_outputs<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> anyhow::Result<()> {
+pub(crate) fn check_outputs<'a>(
+    paths: impl IntoIterator<Item = &'a PathBuf>,
+) -> anyhow::Result<()> {
     let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
     for path in paths {
         // A folder the run will create (--npy) is probed at its parent.

@@ -7,6 +7,7 @@ mod args;
 mod bench;
 mod commands;
 mod progress;
+mod relight;
 
 use std::panic::{self, AssertUnwindSafe};
 use std::process::ExitCode;
@@ -155,6 +156,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Render(args) => commands::render(&args),
         Command::Solve(args) => commands::solve(&args),
+        Command::Relight(args) => relight::relight(&args),
         Command::Bench(args) => bench::run(&args),
         Command::BenchRow(args) => bench::run_row(&args),
     }

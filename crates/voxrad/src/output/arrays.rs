@@ -22,6 +22,10 @@ pub struct SideArrays {
     pub voxel_side: Vec<[u32; 2]>,
     /// The side's material: an index into the scene's materials.
     pub material: Vec<u32>,
+    /// With light groups: their names, in the solution's order (empty without).
+    pub group_names: Vec<String>,
+    /// With light groups: each row's radiosity per group, `row * groups + group`.
+    pub group_radiosity: Vec<[f32; 3]>,
 }
 
 impl SideArrays {
@@ -29,6 +33,10 @@ impl SideArrays {
     /// gives zeros where it has no value.
     pub fn new(scene: &VoxelScene, solution: &Solution) -> SideArrays {
         let mut a = SideArrays::default();
+        let groups = solution.groups();
+        if let Some(g) = groups {
+            a.group_names = g.names().to_vec();
+        }
         let at = |values: &[[f32; 3]], k: usize| values.get(k).copied().unwrap_or([0.0; 3]);
         for (i, v) in scene.voxels().iter().enumerate() {
             if !exported(scene, i) {
@@ -44,6 +52,12 @@ impl SideArrays {
                 a.voxel_side.push([i as u32, s as u32]);
                 a.material
                     .push(v.material.side(s).unwrap_or(v.material.front()));
+                if let Some(g) = groups {
+                    for group in 0..g.len() {
+                        a.group_radiosity
+                            .push(at(g.radiosity(), k * g.len() + group));
+                    }
+                }
             }
         }
         a

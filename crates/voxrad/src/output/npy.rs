@@ -21,7 +21,9 @@ pub const NPY_FILES: [&str; 5] = [
 /// Write per voxel side arrays into directory `dir` (created if missing), one row per
 /// lit side in the PLY's order: `positions` (N×3 `<f4`, voxel centres, scene units),
 /// `normals` (N×3 `<f4`), `radiosity` and `irradiance` (N×3 `<f4`, W/m², linear RGB) and
-/// `voxel_side` (N×2 `<u4`: voxel index, side 0 front or 1 back).
+/// `voxel_side` (N×2 `<u4`: voxel index, side 0 front or 1 back). A solution with light
+/// groups adds `radiosity_<group>.npy` (N×3 `<f4`) for each group, which add up to
+/// `radiosity`.
 ///
 /// NPY v1.0 is written by hand: its header is one line of text, and no crate is needed
 /// for that.
@@ -53,6 +55,20 @@ pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<
                 .collect(),
         ),
     ];
+    let groups = rows.group_names.iter().enumerate().map(|(g, name)| {
+        let of_group: Vec<[f32; 3]> = rows
+            .group_radiosity
+            .iter()
+            .skip(g)
+            .step_by(rows.group_names.len())
+            .copied()
+            .collect();
+        (format!("radiosity_{name}.npy"), "<f4", 3, bytes(&of_group))
+    });
+    let arrays = arrays
+        .into_iter()
+        .map(|(name, descr, columns, data)| (name.to_string(), descr, columns, data))
+        .chain(groups);
     for (name, descr, columns, data) in arrays {
         let header = npy_header(descr, [n, columns]);
         write_atomic(&dir.join(name), |w| {

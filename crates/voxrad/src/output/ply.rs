@@ -17,6 +17,8 @@ pub const PLY_VERTEX_BYTES: usize = 12 * 4 + 3;
 /// with properties (in order) `x y z` (voxel centre), `nx ny nz` (that side's normal),
 /// `radiosity_{r,g,b}`, `irradiance_{r,g,b}` (floats) and `red green blue` (uchar: the
 /// radiance `B / pi` through `display`, as in the PNG, so viewers show the lighting).
+/// A solution with light groups adds, after the irradiance, each group's radiosity as
+/// `radiosity_<group>_{r,g,b}` (floats; the groups add up to `radiosity_*`).
 /// Binary little-endian unless `ascii`.
 pub fn write_ply(
     path: &Path,
@@ -54,6 +56,12 @@ pub fn write_ply(
                 writeln!(w, "property float {quantity}_{c}")?;
             }
         }
+        let groups = solution.groups();
+        for name in groups.iter().flat_map(|g| g.names()) {
+            for c in ["r", "g", "b"] {
+                writeln!(w, "property float radiosity_{name}_{c}")?;
+            }
+        }
         for name in ["red", "green", "blue"] {
             writeln!(w, "property uchar {name}")?;
         }
@@ -71,7 +79,17 @@ pub fn write_ply(
                 let b = solution.radiosity[2 * i + s];
                 let h = solution.irradiance[2 * i + s];
                 let colour = display.srgb8(b.map(|c| c * std::f32::consts::FRAC_1_PI));
-                let floats = centre.iter().chain(&normal).chain(&b).chain(&h);
+                let k = 2 * i + s;
+                let per_group = match groups {
+                    Some(g) => &g.radiosity()[k * g.len()..(k + 1) * g.len()],
+                    None => &[],
+                };
+                let floats = centre
+                    .iter()
+                    .chain(&normal)
+                    .chain(&b)
+                    .chain(&h)
+                    .chain(per_group.iter().flatten());
                 if ascii {
                     // `+ 0.0` turns -0 into 0, which reads better.
                     let mut line = floats

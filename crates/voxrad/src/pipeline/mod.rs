@@ -27,19 +27,21 @@
 
 mod budget;
 mod outputs;
+mod relight;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 pub use crate::output::stats::Seconds;
 pub use budget::{MemoryLimit, format_bytes, parse_size};
+pub use relight::Relight;
 
 use crate::base::error::{Error, Result};
 use crate::scene::Scene;
 use crate::transport::checkpoint::{self, Fingerprint};
 use crate::transport::hooks::{SolveHooks, WorkShare};
-use crate::transport::memory::{BYTES_PER_TRIANGLE, estimated_solve_bytes};
+use crate::transport::memory::{BYTES_PER_TRIANGLE, estimated_solve_bytes, light_group_bytes};
 use crate::transport::options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
 use crate::transport::progress::{NoProgress, Progress};
 use crate::transport::solution::Solution;
@@ -81,6 +83,9 @@ pub struct Request {
     pub checkpoint: Option<PathBuf>,
     /// Go on from the solver state saved here.
     pub resume: Option<PathBuf>,
+    /// Keep the scene's light groups apart, to relight the solution later (see
+    /// [`relight`]).
+    pub light_groups: bool,
 }
 
 impl Default for Request {
@@ -98,6 +103,7 @@ impl Default for Request {
             max_voxels: None,
             checkpoint: None,
             resume: None,
+            light_groups: false,
         }
     }
 }
@@ -135,6 +141,7 @@ impl Request {
             remainder: self.remainder,
             scheme: self.scheme,
             shadow_rays: self.shadow_rays,
+            light_groups: self.light_groups,
             ..SolveOptions::from(&scene.settings)
         }
     }
@@ -232,8 +239,13 @@ pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
     let guess = estimate_voxels(&scene, settings.resolution)?;
     // The voxeliser's own grid: a solid's lattice when the scene has solids.
     let grid = scene_grid(&scene, settings.resolution)?;
+    let groups = match request.light_groups {
+        true => scene.light_groups()?.len(),
+        false => 1,
+    };
     let needed = |voxels: u64, dims| {
         estimated_solve_bytes(voxels, dims, settings.directions, threads)
+            .saturating_add(light_group_bytes(voxels, groups))
             .saturating_add(hooks.extra_bytes)
             .saturating_add((scene.triangles.len() as u64).saturating_mul(BYTES_PER_TRIANGLE))
     };
@@ -327,6 +339,59 @@ fn solve_checkpointed(
     };
     let solution = solve_with(voxels, options, hooks.progress, solve_hooks)?;
     Ok((solution, resumed_at))
+}
+
+/// The solution of `scene` (with `request` applied, as when it was solved) kept with its
+/// light groups in `checkpoint` (`--light-groups --checkpoint`), relit by `relight`: no
+/// sweep, no shadow ray. The checkpoint must match the scene and the request's options
+/// (resolution, directions, conserve, scheme); the bounces are the checkpoint's. The
+/// returned [`Solved`] holds the relit scene, so that every output (images included) shows
+/// the changed lights.
+pub fn relight(
+    scene: Scene,
+    request: &Request,
+    checkpoint_path: &Path,
+    changes: &Relight,
+    hooks: Hooks,
+) -> Result<Solved> {
+    let groups = scene.light_groups()?;
+    let factors = changes.factors(&groups)?;
+    let t = std::time::Instant::now();
+    let voxels = voxelize(&scene, scene.settings.resolution)?;
+    let voxelize_seconds = t.elapsed().as_secs_f64();
+    let t = std::time::Instant::now();
+    let mut options = request.options(&scene);
+    options.light_groups = true;
+    // The checkpoint says how many bounces were done; none is added.
+    options.bounces = u32::MAX;
+    let fingerprint = checkpoint::fingerprint(&voxels, &options);
+    let state = checkpoint::read(checkpoint_path, &fingerprint, &options)?;
+    options.bounces = state.bounces;
+    options.tolerance = None;
+    options.remainder = false;
+    let solve_hooks = SolveHooks {
+        resume: Some(state),
+        cancel: hooks.cancel,
+        ..SolveHooks::default()
+    };
+    let solution = solve_with(&voxels, &options, hooks.progress, solve_hooks)?.relit(&factors)?;
+    let scene = relight::relit_scene(scene, &groups, &factors);
+    let voxels = voxels
+        .with_emission(&scene.materials)
+        .with_light(scene.sky, scene.sun);
+    Ok(Solved {
+        seconds: Seconds {
+            voxelize: voxelize_seconds,
+            solve: t.elapsed().as_secs_f64(),
+            total: 0.0,
+        },
+        scene,
+        voxels,
+        solution,
+        estimated_bytes: 0,
+        resumed_at: Some(options.bounces),
+        warnings: Vec::new(),
+    })
 }
 
 /// Run `work` on a rayon pool of `threads` threads (all cores when `None`), so that the

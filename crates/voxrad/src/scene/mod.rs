@@ -7,6 +7,7 @@
 
 pub mod builtin;
 pub mod camera;
+pub mod groups;
 pub mod input;
 pub mod light;
 pub mod material;
@@ -15,6 +16,7 @@ pub mod solid;
 pub mod toml;
 
 pub use camera::Camera;
+pub use groups::{LightGroup, LightGroups};
 pub use light::{Sky, Sun};
 pub use material::Material;
 pub use model::{Scene, Settings};

@@ -7,6 +7,7 @@ use crate::base::error::{Error, Result};
 use crate::base::limits::{MAX_BOUNCES, MAX_DIRECTIONS, MAX_RESOLUTION};
 use crate::geom::triangle::Triangle;
 use crate::scene::camera::Camera;
+use crate::scene::groups::{LightGroup, LightGroups};
 use crate::scene::light::{Sky, Sun};
 use crate::scene::material::Material;
 use crate::scene::solid::Solid;
@@ -71,6 +72,9 @@ pub struct Scene {
     pub sky: Option<Sky>,
     /// A directional light with exact hard shadows.
     pub sun: Option<Sun>,
+    /// Named groups of emitting materials (`[[lights]]`), solved apart with
+    /// `--light-groups` (see [`LightGroups`](crate::scene::groups::LightGroups)).
+    pub light_groups: Vec<LightGroup>,
     /// Things the loader fell back on (a missing MTL, say), for the front end to show.
     pub warnings: Vec<String>,
     /// The camera images are drawn from unless another is given.
@@ -141,6 +145,18 @@ impl Scene {
         Some(cells.min(u32::MAX as f64) as u32)
     }
 
+    /// The light groups a solve with `--light-groups` keeps apart: the declared ones,
+    /// then the other emitters, the sky and the sun (see [`LightGroups`]). An input error
+    /// when the scene has no light at all.
+    pub fn light_groups(&self) -> Result<LightGroups> {
+        LightGroups::new(
+            &self.name,
+            &self.materials,
+            &self.light_groups,
+            (self.sky.is_some(), self.sun.is_some()),
+        )
+    }
+
     /// An empty scene: no materials or triangles, default settings, and a camera
     /// looking at the unit cube.
     pub fn new(name: &str) -> Scene {
@@ -152,6 +168,7 @@ impl Scene {
             solid_names: Vec::new(),
             sky: None,
             sun: None,
+            light_groups: Vec::new(),
             warnings: Vec::new(),
             camera: Camera::looking_at_box(DVec3::ZERO, DVec3::ONE),
             settings: Settings::default(),

@@ -64,10 +64,20 @@ pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Resul
         if round + 1 == rounds {
             break;
         }
-        let values: Vec<[f32; 3]> = col.iter().map(|&c| [c; 3]).collect();
+        // A gather carries a colour a light group: the scales ride in the first.
+        let g = prep.groups;
+        let values: Vec<[f32; 3]> = (0..sides * g)
+            .map(|kg| {
+                if kg % g == 0 {
+                    [col[kg / g]; 3]
+                } else {
+                    [0.0; 3]
+                }
+            })
+            .collect();
         let sums = pass(Mode::Gather(&values))?;
         for k in 0..sides {
-            let total = sums.acc[k][0] + sums.dark[k] + escape_weight[k];
+            let total = sums.acc[k * g][0] + sums.dark[k] + escape_weight[k];
             row[k] = if total > 0.0 { 1.0 / total } else { 0.0 };
         }
     }

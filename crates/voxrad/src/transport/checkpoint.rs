@@ -1,21 +1,24 @@
 //! Checkpoints: the solver's state saved between bounces, so that a long solve can be
 //! stopped and resumed, bit for bit, where it was.
 //!
-//! A checkpoint is a small binary file, all numbers little-endian (version 1):
+//! A checkpoint is a small binary file, all numbers little-endian (version 5):
 //!
 //! ```text
 //! magic        8 bytes  "VOXRADCK"
-//! version      u32      1
-//! fingerprint  u64      hash of the voxel scene, the direction sphere, `conserve`, the scheme
+//! version      u32      5
+//! fingerprint  u64      hash of the voxel scene, the direction sphere, `conserve`, the
+//!                       scheme, the light groups
 //! voxels       u64      voxel count of the scene (sides = 2 x voxels)
 //! directions   u32      sphere directions used
 //! conserve     u8       0 or 1
 //! balanced     u8       1 when the balancing scales follow (conserve), else 0
 //! bounces      u32      bounces done
-//! radiosity    sides x 3 x f32
-//! irradiance   sides x 3 x f32
+//! groups       u32      light groups kept apart (1 without `--light-groups`)
+//! radiosity    sides x groups x 3 x f32
+//! irradiance   sides x groups x 3 x f32
 //! escape       sides x f32
 //! row, col     sides x f32 each, only when balanced
+//! direct       sides x groups x 3 x f32, only with several groups: the direct light
 //! flux         (bounces + 1) x 3 x f64
 //! checksum     u64      FNV-1a of every byte before it
 //! ```
@@ -37,9 +40,10 @@ const MAGIC: &[u8; 8] = b"VOXRADCK";
 /// 2: the fingerprint covers the directions scheme. 3: lines pass through curved smooth
 /// surfaces, and the fingerprint covers each voxel's one. 4: lines see past the part of a
 /// convex edge voxel they do not meet. Older checkpoints are refused.
-const VERSION: u32 = 4;
-/// Bytes before the arrays: magic, version, fingerprint, voxels, directions, two flags, bounces.
-const HEADER_BYTES: u64 = 8 + 4 + 8 + 8 + 4 + 1 + 1 + 4;
+const VERSION: u32 = 5;
+/// Bytes before the arrays: magic, version, fingerprint, voxels, directions, four flags
+/// (conserve, balanced, sky measured, direct light kept), bounces, light groups.
+const HEADER_BYTES: u64 = 8 + 4 + 8 + 8 + 4 + 4 + 4 + 4;
 
 /// What a checkpoint must match to be resumed: the voxel scene and the solve options
 /// other than the bounce count.
@@ -53,6 +57,8 @@ pub struct Fingerprint {
     pub directions: u32,
     /// Whether the solve conserves energy exactly.
     pub conserve: bool,
+    /// The light groups the solve keeps apart (1 without `--light-groups`).
+    pub groups: u32,
 }
 
 /// The fingerprint of solving `scene` with `options` (whatever the bounce count).
@@ -69,6 +75,25 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     h.u32(radius);
     h.u32(directions);
     h.bytes(&[options.conserve as u8, options.scheme as u8]);
+    let groups = match options.light_groups {
+        true => scene
+            .light_groups()
+            .map(|g| g.names().to_vec())
+            .unwrap_or_default(),
+        false => Vec::new(),
+    };
+    h.u64(groups.len() as u64);
+    for name in &groups {
+        h.bytes(name.as_bytes());
+        h.bytes(&[0]);
+    }
+    if options.light_groups {
+        // Which material's light is in which group.
+        for m in 0..scene.materials().len() as u32 {
+            let g = scene.light_groups().and_then(|g| g.of_material(m));
+            h.u32(g.map_or(u32::MAX, |g| g as u32));
+        }
+    }
     if options.scheme == crate::transport::options::Scheme::Direct {
         // Exact shadow rays see the triangles themselves, finer than the voxels.
         h.u32(options.shadow_rays);
@@ -136,6 +161,7 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
         voxels: scene.voxels().len() as u64,
         directions,
         conserve: options.conserve,
+        groups: groups.len().max(1) as u32,
     }
 }
 
@@ -197,8 +223,14 @@ pub fn encode(
     w.write_all(&fingerprint.hash.to_le_bytes())?;
     w.write_all(&fingerprint.voxels.to_le_bytes())?;
     w.write_all(&fingerprint.directions.to_le_bytes())?;
-    w.write_all(&[fingerprint.conserve as u8, state.balance.is_some() as u8])?;
+    w.write_all(&[
+        fingerprint.conserve as u8,
+        state.balance.is_some() as u8,
+        !state.sky.is_empty() as u8,
+        !state.direct.is_empty() as u8,
+    ])?;
     w.write_all(&state.bounces.to_le_bytes())?;
+    w.write_all(&fingerprint.groups.to_le_bytes())?;
     write_f32s(&mut w, state.radiosity.as_flattened())?;
     write_f32s(&mut w, state.irradiance.as_flattened())?;
     write_f32s(&mut w, &state.escape_weight)?;
@@ -206,7 +238,9 @@ pub fn encode(
         write_f32s(&mut w, &b.row)?;
         write_f32s(&mut w, &b.col)?;
     }
-    for f in state.bounce_flux.as_flattened() {
+    write_f32s(&mut w, state.sky.as_flattened())?;
+    write_f32s(&mut w, state.direct.as_flattened())?;
+    for f in state.bounce_flux.iter().chain(&state.group_flux).flatten() {
         w.write_all(&f.to_le_bytes())?;
     }
     let checksum = w.hash.0;
@@ -245,8 +279,9 @@ pub fn decode(
     let hash = u64::from_le_bytes(take(&mut r).map_err(truncated)?);
     let voxels = u64::from_le_bytes(take(&mut r).map_err(truncated)?);
     let directions = u32::from_le_bytes(take(&mut r).map_err(truncated)?);
-    let [conserve, balanced] = take(&mut r).map_err(truncated)?;
+    let [conserve, balanced, sky_measured, direct_kept] = take(&mut r).map_err(truncated)?;
     let bounces = u32::from_le_bytes(take(&mut r).map_err(truncated)?);
+    let groups = u32::from_le_bytes(take(&mut r).map_err(truncated)?);
 
     let mismatch = |what: String| format!("checkpoint does not match this run: {what}");
     if voxels != expected.voxels {
@@ -261,7 +296,7 @@ pub fn decode(
             expected.directions
         )));
     }
-    if conserve > 1 || balanced > 1 {
+    if conserve > 1 || balanced > 1 || sky_measured > 1 || direct_kept > 1 {
         return Err("corrupted checkpoint (bad flags)".into());
     }
     if (conserve == 1) != expected.conserve {
@@ -273,6 +308,13 @@ pub fn decode(
             } else {
                 "without it"
             }
+        )));
+    }
+    if groups != expected.groups {
+        return Err(mismatch(format!(
+            "it holds {groups} light group{}, this run {}",
+            if groups == 1 { "" } else { "s" },
+            expected.groups
         )));
     }
     if hash != expected.hash {
@@ -291,16 +333,24 @@ pub fn decode(
     }
     // The sizes follow from the scene (checked above), never from the file alone.
     let sides = 2 * voxels;
-    let floats_per_side = 3 + 3 + 1 + 2 * balanced as u64;
-    let want = HEADER_BYTES + sides * floats_per_side * 4 + (bounces as u64 + 1) * 24 + 8;
+    let g = groups as u64;
+    if direct_kept == 1 && g == 1 {
+        return Err("corrupted checkpoint (direct light without light groups)".into());
+    }
+    let direct = 3 * g * direct_kept as u64;
+    let floats_per_side =
+        3 * g + 3 * g + 1 + 2 * balanced as u64 + 3 * sky_measured as u64 + direct;
+    // The total flux a bounce, and with groups each group's too.
+    let fluxes = (bounces as u64 + 1) * if g > 1 { 1 + g } else { 1 };
+    let want = HEADER_BYTES + sides * floats_per_side * 4 + fluxes * 24 + 8;
     if len != want {
         return Err(format!(
             "truncated or corrupted checkpoint: {len} bytes, expected {want}"
         ));
     }
     let sides = sides as usize;
-    let radiosity = read_triples(&mut r, sides).map_err(truncated)?;
-    let irradiance = read_triples(&mut r, sides).map_err(truncated)?;
+    let radiosity = read_triples(&mut r, sides * g as usize).map_err(truncated)?;
+    let irradiance = read_triples(&mut r, sides * g as usize).map_err(truncated)?;
     let escape_weight = read_f32s(&mut r, sides).map_err(truncated)?;
     let balance = if balanced == 1 {
         let row = read_f32s(&mut r, sides).map_err(truncated)?;
@@ -309,14 +359,30 @@ pub fn decode(
     } else {
         None
     };
-    let mut bounce_flux = Vec::with_capacity(bounces as usize + 1);
-    for _ in 0..=bounces {
-        let mut f = [0.0f64; 3];
-        for c in &mut f {
-            *c = f64::from_le_bytes(take(&mut r).map_err(truncated)?);
+    let sky = match sky_measured {
+        1 => read_triples(&mut r, sides).map_err(truncated)?,
+        _ => Vec::new(),
+    };
+    let direct = match direct_kept {
+        1 => read_triples(&mut r, sides * g as usize).map_err(truncated)?,
+        _ => Vec::new(),
+    };
+    let mut read_fluxes = |n: u64| -> std::io::Result<Vec<[f64; 3]>> {
+        let mut fluxes = Vec::with_capacity(n as usize);
+        for _ in 0..n {
+            let mut f = [0.0f64; 3];
+            for c in &mut f {
+                *c = f64::from_le_bytes(take(&mut r)?);
+            }
+            fluxes.push(f);
         }
-        bounce_flux.push(f);
-    }
+        Ok(fluxes)
+    };
+    let bounce_flux = read_fluxes(bounces as u64 + 1).map_err(truncated)?;
+    let group_flux = match g > 1 {
+        true => read_fluxes((bounces as u64 + 1) * g).map_err(truncated)?,
+        false => Vec::new(),
+    };
     let computed = r.hash.0;
     let mut stored = [0u8; 8];
     r.inner.read_exact(&mut stored).map_err(truncated)?;
@@ -330,9 +396,12 @@ pub fn decode(
         bounce_flux,
         escape_weight,
         balance,
+        direct,
+        sky,
+        group_flux,
     };
     state
-        .check(sides, options)
+        .check(sides, g as usize, options)
         .map_err(|e| format!("corrupted checkpoint: {e}"))?;
     Ok(state)
 }
@@ -447,6 +516,7 @@ mod tests {
             voxels: 3,
             directions: 42,
             conserve: true,
+            groups: 1,
         }
     }
 
@@ -464,6 +534,39 @@ mod tests {
                 row: (0..sides).map(|k| 1.0 + k as f32).collect(),
                 col: (0..sides).map(|k| 2.0 - k as f32).collect(),
             }),
+            direct: Vec::new(),
+            sky: (0..sides).map(|k| [0.25 * k as f32, 1.0, 2.0]).collect(),
+            group_flux: Vec::new(),
+        }
+    }
+
+    /// `state(balanced)` as a solve of two light groups would leave it, with direct light.
+    fn grouped_state(balanced: bool) -> SolverState {
+        let one = state(balanced);
+        let twice = |v: &[[f32; 3]]| v.iter().flat_map(|x| [*x, x.map(|c| c * 3.0)]).collect();
+        SolverState {
+            radiosity: twice(&one.radiosity),
+            irradiance: twice(&one.irradiance),
+            direct: twice(&one.irradiance),
+            group_flux: one
+                .bounce_flux
+                .iter()
+                .flat_map(|f| [f.map(|c| c * 0.25), f.map(|c| c * 0.75)])
+                .collect(),
+            ..one
+        }
+    }
+
+    #[test]
+    fn grouped_round_trip_is_exact() {
+        let fp = Fingerprint { groups: 2, ..fp() };
+        for balanced in [false, true] {
+            let state = grouped_state(balanced);
+            let fp = Fingerprint {
+                conserve: balanced,
+                ..fp
+            };
+            assert_eq!(decoded(&bytes(&fp, &state), &fp, 5), Ok(state));
         }
     }
 
@@ -501,7 +604,7 @@ mod tests {
             let extra = if balanced { 2 * 6 * 4 } else { 0 };
             assert_eq!(
                 b.len() as u64,
-                HEADER_BYTES + 6 * 7 * 4 + extra + 3 * 24 + 8
+                HEADER_BYTES + 6 * (7 + 3) * 4 + extra + 3 * 24 + 8
             );
             assert_eq!(decoded(&b, &fp, 2).unwrap(), s);
             // More bounces asked for than done: fine, the solve goes on from here.

@@ -34,6 +34,7 @@ use std::ops::Range;
 
 use crate::base::error::Result;
 use crate::geom::bvh::Bvh;
+use crate::scene::LightGroups;
 use crate::transport::options::{Scheme, SolveOptions};
 use crate::transport::prepared::{NONE, Prepared};
 use crate::transport::progress::Ticker;
@@ -77,6 +78,8 @@ struct Emitter {
     triangle: Option<[Vec3; 3]>,
     /// A piece of a two-sided triangle emits on both sides.
     two_sided: bool,
+    /// The light group of its emission (0 with one group).
+    group: u16,
 }
 
 /// The emitting sides of `prep`, when they are few enough to sample (see
@@ -101,6 +104,7 @@ fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
                     area: prep.area[k],
                     triangle: None,
                     two_sided: false,
+                    group: prep.emission_group.get(k).copied().unwrap_or(0),
                 });
             }
         }
@@ -120,7 +124,11 @@ fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
 /// lamp, and that half voxel was a quarter of its light at resolution 128). Cutting by
 /// area and length keeps a long sliver to a number of pieces linear in its length. `None`
 /// past `max_pieces` (many overlapping emitting triangles): the voxels then stand for them.
-fn triangle_emitters(scene: &VoxelScene, max_pieces: usize) -> Option<Vec<Emitter>> {
+fn triangle_emitters(
+    scene: &VoxelScene,
+    max_pieces: usize,
+    groups: Option<&LightGroups>,
+) -> Option<Vec<Emitter>> {
     let grid = &scene.grid();
     let h2 = (grid.voxel_size * grid.voxel_size) as f32;
     let mut emitters = Vec::new();
@@ -135,6 +143,7 @@ fn triangle_emitters(scene: &VoxelScene, max_pieces: usize) -> Option<Vec<Emitte
         let Some(normal) = t.cross().try_normalize() else {
             continue;
         };
+        let group = groups.and_then(|g| g.of_material(t.material)).unwrap_or(0) as u16;
         pending.push((t.vertices.map(|v| grid.to_grid(v).as_vec3()), 0u32));
         while let Some((v, depth)) = pending.pop() {
             let edges = [(0, 1), (1, 2), (2, 0)].map(|(a, b)| (v[a] - v[b]).length_squared());
@@ -169,6 +178,7 @@ fn triangle_emitters(scene: &VoxelScene, max_pieces: usize) -> Option<Vec<Emitte
                     area,
                     triangle: Some(v),
                     two_sided: t.two_sided,
+                    group,
                 });
             }
         }
@@ -385,43 +395,53 @@ struct Lights {
     emitters: Vec<Emitter>,
     cdf: Vec<f64>,
     total: f64,
+    /// Whether samples are spread by area rather than by power.
+    by_area: bool,
     /// Scene units squared per grid unit squared.
     h2: f32,
 }
 
 impl Lights {
-    fn new(emitters: Vec<Emitter>, voxel_size: f64) -> Lights {
+    fn new(emitters: Vec<Emitter>, voxel_size: f64, by_area: bool) -> Lights {
         let mut cdf = Vec::with_capacity(emitters.len());
         let mut total = 0.0f64;
         for e in &emitters {
-            total += Lights::weight(e);
+            total += Lights::weight(e, by_area);
             cdf.push(total);
         }
         Lights {
             emitters,
             cdf,
             total,
+            by_area,
             h2: (voxel_size * voxel_size) as f32,
         }
     }
 
-    fn weight(e: &Emitter) -> f64 {
-        e.area as f64 * e.emission.iter().map(|&c| c as f64).sum::<f64>()
+    /// How many of the samples emitter `e` draws, relatively: its power, or with
+    /// `by_area` its area.
+    fn weight(e: &Emitter, by_area: bool) -> f64 {
+        if by_area {
+            e.area as f64
+        } else {
+            e.area as f64 * e.emission.iter().map(|&c| c as f64).sum::<f64>()
+        }
     }
 
     /// The irradiance at `a` (grid units) on a surface of normal `n`, from `samples` rays
     /// stratified over the power and jittered by `key`. Rays at the receiver's own voxel
     /// `own` are skipped; `free(point, emitter voxel)` tells whether the way from `a` to
-    /// `point` is clear.
+    /// `point` is clear. Each sample's light is added to `h[group]` of its emitter's
+    /// group (`h` holds one colour a group; one with a single group).
     fn gather(
         &self,
         (a, n): (Vec3, Vec3),
         (key, samples): (usize, u32),
         own: Option<u32>,
+        h: &mut [[f64; 3]],
         free: impl Fn(Vec3, u32) -> bool,
-    ) -> [f64; 3] {
+    ) {
         let emitters = &self.emitters;
-        let mut h = [0.0f64; 3];
         for j in 0..samples {
             let u = (j as f64 + jitter(key, j)) / samples as f64 * self.total;
             let e = &emitters[self
@@ -461,12 +481,13 @@ impl Lights {
             }
             let form = e.area * cos_r * cos_e / (std::f32::consts::PI * r2 * self.h2 + e.area);
             // One sample stands for total / weight(e) of this emitter's power.
-            let scale = form as f64 * self.total / (Lights::weight(e) * samples as f64);
+            let scale =
+                form as f64 * self.total / (Lights::weight(e, self.by_area) * samples as f64);
+            let h = &mut h[if h.len() == 1 { 0 } else { e.group as usize }];
             for (h, e) in h.iter_mut().zip(e.emission) {
                 *h += e as f64 * scale;
             }
         }
-        h
     }
 }
 
@@ -517,9 +538,9 @@ impl ExactDirect {
             })
             .count();
         let max_pieces = PIECES_PER_SIDE * emitting_sides + EXTRA_PIECES;
-        let pieces = triangle_emitters(scene, max_pieces).filter(|p| !p.is_empty())?;
+        let pieces = triangle_emitters(scene, max_pieces, None).filter(|p| !p.is_empty())?;
         Some(ExactDirect {
-            lights: Lights::new(pieces, scene.grid().voxel_size),
+            lights: Lights::new(pieces, scene.grid().voxel_size, false),
             bvh: Blockers::triangles(scene),
             grid: *scene.grid(),
         })
@@ -535,11 +556,12 @@ impl ExactDirect {
     ) -> [f32; 3] {
         let a = self.grid.to_grid(point).as_vec3();
         let n = normal.as_vec3();
+        let mut h = [[0.0f64; 3]];
         self.lights
-            .gather((a, n), (key, samples.max(1)), None, |b, _| {
+            .gather((a, n), (key, samples.max(1)), None, &mut h, |b, _| {
                 clear_of_triangles(&self.bvh, (a, n), b)
-            })
-            .map(|x| x as f32)
+            });
+        h[0].map(|x| x as f32)
     }
 }
 
@@ -559,14 +581,24 @@ pub(crate) fn direct_irradiance(
     let blockers = Blockers::new(prep, scene);
     if matches!(blockers, Blockers::Triangles(_)) {
         let max_pieces = PIECES_PER_SIDE * emitters.len() + EXTRA_PIECES;
-        if let Some(pieces) = triangle_emitters(scene, max_pieces).filter(|p| !p.is_empty()) {
+        let groups = prep.light_groups.as_ref();
+        if let Some(pieces) = triangle_emitters(scene, max_pieces, groups).filter(|p| !p.is_empty())
+        {
             emitters = pieces;
         }
     }
-    let lights = Lights::new(emitters, scene.grid().voxel_size);
+    // With several groups each sample's light goes to its emitter's group, so the
+    // sampling must not depend on the emission: the groups then add up to the whole, and
+    // each scales exactly.
+    let by_area = prep.groups > 1;
+    let lights = Lights::new(emitters, scene.grid().voxel_size, by_area);
     let samples = samples.max(1);
     let n = prep.pos.len();
     let units = work_units(samples);
+    if prep.groups > 1 {
+        return grouped_irradiance(prep, &blockers, &lights, (samples, units), ticker, voxels)
+            .map(Some);
+    }
     let per_side: Vec<[[f32; 3]; 2]> = (0..n)
         .into_par_iter()
         .with_min_len(64)
@@ -582,9 +614,9 @@ pub(crate) fn direct_irradiance(
                 let n_k = side_normal(prep, k);
                 let a = surface_point(prep, k);
                 let free = |b: Vec3, to: u32| blockers.free(prep, (a, n_k, k), (b, to as usize));
-                lights
-                    .gather((a, n_k), (k, samples), Some(i as u32), free)
-                    .map(|x| x as f32)
+                let mut h = [[0.0f64; 3]];
+                lights.gather((a, n_k), (k, samples), Some(i as u32), &mut h, free);
+                h[0].map(|x| x as f32)
             });
             // This voxel's share of the work, rounded so that the shares add up exactly.
             let share = units * (i as u64 + 1) / n as u64 - units * i as u64 / n as u64;
@@ -593,6 +625,44 @@ pub(crate) fn direct_irradiance(
         })
         .collect::<Result<_>>()?;
     Ok(Some(per_side.into_iter().flatten().collect()))
+}
+
+/// [`direct_irradiance`] with several light groups: per side, one colour a group.
+fn grouped_irradiance(
+    prep: &Prepared,
+    blockers: &Blockers,
+    lights: &Lights,
+    (samples, units): (u32, u64),
+    ticker: &Ticker,
+    voxels: Range<usize>,
+) -> Result<Vec<[f32; 3]>> {
+    let (n, g) = (prep.pos.len(), prep.groups);
+    let per_voxel: Vec<Vec<[f32; 3]>> = (0..n)
+        .into_par_iter()
+        .with_min_len(64)
+        .map(|i| {
+            let mut out = vec![[0.0f32; 3]; 2 * g];
+            if !voxels.contains(&i) || prep.proxy[i] != NONE {
+                return Ok(out); // another worker's, or a backing voxel's
+            }
+            let mut h = vec![[0.0f64; 3]; g];
+            for s in 0..2 {
+                let k = 2 * i + s;
+                let n_k = side_normal(prep, k);
+                let a = surface_point(prep, k);
+                let free = |b: Vec3, to: u32| blockers.free(prep, (a, n_k, k), (b, to as usize));
+                h.iter_mut().for_each(|x| *x = [0.0; 3]);
+                lights.gather((a, n_k), (k, samples), Some(i as u32), &mut h, free);
+                for (o, x) in out[s * g..(s + 1) * g].iter_mut().zip(&h) {
+                    *o = x.map(|c| c as f32);
+                }
+            }
+            let share = units * (i as u64 + 1) / n as u64 - units * i as u64 / n as u64;
+            ticker.tick(share)?;
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    Ok(per_voxel.into_iter().flatten().collect())
 }
 
 /// The direct light of [`direct_irradiance`] for a solve with `options` (none when the
@@ -647,7 +717,7 @@ mod tests {
                 .expect("a sliver is a small emitter")
                 .len();
             let cap = PIECES_PER_SIDE * sides + EXTRA_PIECES;
-            if let Some(pieces) = triangle_emitters(&voxels, cap) {
+            if let Some(pieces) = triangle_emitters(&voxels, cap, None) {
                 assert!(pieces.len() <= cap);
                 let area: f32 = pieces.iter().map(|p| p.area).sum();
                 assert!(
@@ -662,7 +732,7 @@ mod tests {
                 .occluders_mut()
                 .extend(std::iter::repeat_n(sliver, 1000));
             assert!(
-                triangle_emitters(&copies, cap).is_none(),
+                triangle_emitters(&copies, cap, None).is_none(),
                 "resolution {resolution}"
             );
         }

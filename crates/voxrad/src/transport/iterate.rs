@@ -4,9 +4,10 @@
 use crate::base::error::Result;
 use crate::transport::balance::{Pass, balance};
 use crate::transport::direct_light::uses_direct;
+use crate::transport::groups::GroupSolution;
 use crate::transport::hooks::SolveHooks;
 use crate::transport::options::SolveOptions;
-use crate::transport::prepared::{Prepared, flux};
+use crate::transport::prepared::{Prepared, flux, group_flux};
 use crate::transport::solution::{Remainder, Solution};
 use crate::transport::state::{Balance, SolverState};
 use crate::transport::sums::Mode;
@@ -43,8 +44,6 @@ pub(crate) fn iterate(
             }
         }
     };
-    // The sky's light, as the last gather measured it.
-    let mut sky: Vec<[f32; 3]> = Vec::new();
     // The irradiance before the last bounce, kept only to extrapolate the remainder.
     let mut previous: Vec<[f32; 3]> = Vec::new();
     while state.bounces < options.bounces {
@@ -57,8 +56,12 @@ pub(crate) fn iterate(
         };
         state.irradiance = Vec::new();
         state.irradiance = prep.update(sums.acc, &sums.sky, &scales.row, &mut state.radiosity);
-        sky = sums.sky;
+        state.sky = sums.sky;
         state.bounce_flux.push(flux(&prep.area, &state.radiosity));
+        if prep.groups > 1 {
+            let f = group_flux(&prep.area, &state.radiosity, prep.groups);
+            state.group_flux.extend(f);
+        }
         // Every gather measures the escape too; it is the same each bounce.
         state.escape_weight = sums.escape;
         state.bounces += 1;
@@ -70,12 +73,23 @@ pub(crate) fn iterate(
             break;
         }
     }
-    let remainder = if options.remainder && state.bounces >= 2 && previous.len() == prep.area.len()
+    let remainder = if options.remainder
+        && state.bounces >= 2
+        && previous.len() == prep.area.len() * prep.groups
     {
         Some(extrapolate(prep, &previous, &mut state))
     } else {
         None
     };
+    // With light groups, what `Solution::with_groups` needs beside the arrays.
+    let groups = (prep.groups > 1).then(|| GroupSolution {
+        remainder_flux: match &remainder {
+            Some(r) => group_remainder(&state.group_flux, prep.groups, r),
+            None => Vec::new(),
+        },
+        flux: std::mem::take(&mut state.group_flux),
+        ..GroupSolution::default()
+    });
     let row = &state.balance.as_ref().unwrap_or(&plain).row;
     let escape = state
         .escape_weight
@@ -83,7 +97,7 @@ pub(crate) fn iterate(
         .zip(row)
         .map(|(e, r)| e * r)
         .collect();
-    let external = external(prep, &sky, row);
+    let external = external(prep, &state.sky, row);
     Ok(Solution {
         radiosity: state.radiosity,
         irradiance: state.irradiance,
@@ -101,6 +115,7 @@ pub(crate) fn iterate(
         },
         // The solver hands it over: `iterate` only borrows it.
         direct: Vec::new(),
+        groups,
     })
 }
 
@@ -133,14 +148,16 @@ fn sent<'a>(prep: &Prepared, state: &'a SolverState) -> std::borrow::Cow<'a, [[f
         return std::borrow::Cow::Borrowed(&state.radiosity);
     }
     let exact = !prep.direct.is_empty();
+    let g = prep.groups;
     std::borrow::Cow::Owned(
         state
             .radiosity
             .iter()
             .enumerate()
-            .map(|(k, b)| {
+            .map(|(kg, b)| {
+                let k = kg / g;
                 let e = if exact {
-                    prep.surfaces[prep.surface[k] as usize].0
+                    prep.emission_of(k, kg % g)
                 } else {
                     [0.0; 3]
                 };
@@ -166,11 +183,35 @@ fn external(prep: &Prepared, sky: &[[f32; 3]], row: &[f32]) -> Vec<[f32; 3]> {
     if sky.is_empty() && prep.sun.is_empty() {
         return Vec::new();
     }
-    (0..prep.area.len())
-        .map(|k| {
-            let s = sky.get(k).map_or([0.0; 3], |s| s.map(|x| x * row[k]));
-            let sun = prep.sun.get(k).copied().unwrap_or([0.0; 3]);
+    let g = prep.groups;
+    (0..prep.area.len() * g)
+        .map(|kg| {
+            let (k, group) = (kg / g, kg % g);
+            let s = match sky.get(k) {
+                Some(s) if group == prep.sky_group => s.map(|x| x * row[k]),
+                _ => [0.0; 3],
+            };
+            let sun = match prep.sun.get(k) {
+                Some(s) if group == prep.sun_group => *s,
+                _ => [0.0; 3],
+            };
             [0, 1, 2].map(|c| s[c] + sun[c])
+        })
+        .collect()
+}
+
+/// Per light group, the flux the remainder `r` added: each group's last increment of
+/// `group_flux` (`groups` a bounce) times the factor of `r`'s ratio.
+fn group_remainder(group_flux: &[[f64; 3]], groups: usize, r: &Remainder) -> Vec<[f64; 3]> {
+    let n = group_flux.len() / groups;
+    let factor = r.ratio.map(|q| q / (1.0 - q));
+    (0..groups)
+        .map(|g| {
+            let (last, before) = (
+                group_flux[(n - 1) * groups + g],
+                group_flux[(n - 2) * groups + g],
+            );
+            [0, 1, 2].map(|c| (last[c] - before[c]) * factor[c])
         })
         .collect()
 }
@@ -193,8 +234,10 @@ fn extrapolate(prep: &Prepared, previous: &[[f32; 3]], state: &mut SolverState) 
         }
     });
     let factor = ratio.map(|q| q / (1.0 - q));
-    for (k, (h, p)) in state.irradiance.iter_mut().zip(previous).enumerate() {
-        let (e, r) = prep.surfaces[prep.surface[k] as usize];
+    let g = prep.groups;
+    for (kg, (h, p)) in state.irradiance.iter_mut().zip(previous).enumerate() {
+        let (k, r) = (kg, prep.surfaces[prep.surface[kg / g] as usize].1);
+        let e = prep.emission_of(kg / g, kg % g);
         for c in 0..3 {
             h[c] += ((h[c] - p[c]) as f64 * factor[c]) as f32;
             state.radiosity[k][c] = e[c] + r[c] * h[c];

@@ -54,3 +54,16 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threa
         .saturating_add(direction_bytes)
         .saturating_add(occupancy)
 }
+
+/// The memory that keeping `groups` light groups apart adds to
+/// [`estimated_solve_bytes`] for `voxels` voxels (none with one group). Per voxel and
+/// group: the direct light, B and H, a gather's sums and the values it sends, the sweep's
+/// sent and gathered light (24 bytes each), and the solution's four arrays of each
+/// group's share (96).
+pub fn light_group_bytes(voxels: u64, groups: usize) -> u64 {
+    if groups <= 1 {
+        return 0;
+    }
+    let per_group = 7 * 24 + 96;
+    voxels.saturating_mul(per_group * groups as u64)
+}

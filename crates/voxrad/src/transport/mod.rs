@@ -29,6 +29,7 @@
 pub(crate) mod balance;
 pub mod checkpoint;
 pub(crate) mod direct_light;
+pub mod groups;
 pub mod hooks;
 pub(crate) mod iterate;
 pub mod memory;
@@ -36,6 +37,7 @@ pub mod options;
 pub(crate) mod prepared;
 pub mod progress;
 pub mod reference;
+pub(crate) mod relit;
 pub(crate) mod shown;
 pub(crate) mod silhouette;
 pub mod solution;
@@ -45,8 +47,9 @@ pub mod sums;
 pub(crate) mod sun;
 pub(crate) mod sweep;
 
+pub use groups::GroupSolution;
 pub use hooks::{SolveHooks, WorkShare};
-pub use memory::{BYTES_PER_TRIANGLE, estimated_solve_bytes};
+pub use memory::{BYTES_PER_TRIANGLE, estimated_solve_bytes, light_group_bytes};
 pub use options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
 pub use progress::{NoProgress, Progress};
 pub use reference::solve_reference;

@@ -27,6 +27,10 @@ pub struct SolveOptions {
     pub scheme: Scheme,
     /// With [`Scheme::Direct`]: shadow rays per receiving side (`--shadow-rays`).
     pub shadow_rays: u32,
+    /// Keep the light of each of the scene's light groups apart (`--light-groups`, see
+    /// [`LightGroups`](crate::scene::LightGroups)): every visit carries a colour a group,
+    /// and the solution holds each group's radiosity, to be scaled without a new solve.
+    pub light_groups: bool,
 }
 
 /// How light is carried between surfaces.
@@ -54,6 +58,7 @@ impl SolveOptions {
             remainder: false,
             scheme: Scheme::Plain,
             shadow_rays: DEFAULT_SHADOW_RAYS,
+            light_groups: false,
         }
     }
 }
@@ -71,6 +76,7 @@ impl From<&Settings> for SolveOptions {
             remainder: false,
             scheme: Scheme::Direct,
             shadow_rays: DEFAULT_SHADOW_RAYS,
+            light_groups: false,
         }
     }
 }

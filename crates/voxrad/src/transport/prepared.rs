@@ -6,6 +6,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::geom::directions::DirectionSet;
+use crate::scene::LightGroups;
 use crate::transport::shown::Shown;
 use crate::transport::silhouette::Silhouette;
 use crate::voxels::model::VoxelScene;
@@ -50,7 +51,19 @@ pub(crate) struct Prepared {
     pub sun: Vec<[f32; 3]>,
     /// Per side: the irradiance straight from small emitters ([`crate::transport::direct_light`]); empty
     /// when the lines carry the emitters' light too. When set, the lines carry `B - E`.
+    /// With light groups, `groups` colours a side, as every per-side value of a pass.
     pub direct: Vec<[f32; 3]>,
+    /// The light groups solved apart, at least 1: every per-side value a pass carries
+    /// (B, H, the gathered light, the direct light) is this many colours a side,
+    /// consecutive (`k * groups + g`).
+    pub groups: usize,
+    /// With several groups: per side, the group of its emission (0 when it emits none).
+    pub emission_group: Vec<u16>,
+    /// With several groups: the groups the sky's and the sun's light belong to.
+    pub sky_group: usize,
+    pub sun_group: usize,
+    /// The light groups, with several.
+    pub light_groups: Option<LightGroups>,
 }
 
 impl Prepared {
@@ -107,15 +120,46 @@ impl Prepared {
             sky: scene.sky().copied(),
             sun: Vec::new(),
             direct: Vec::new(),
+            groups: 1,
+            emission_group: Vec::new(),
+            sky_group: 0,
+            sun_group: 0,
+            light_groups: None,
         }
         .with_areas(scene)
     }
 
-    /// Per side: E.
+    /// These voxels with their light kept apart in `groups`.
+    pub fn with_groups(mut self, scene: &VoxelScene, groups: &LightGroups) -> Prepared {
+        self.groups = groups.len();
+        self.sky_group = groups.sky().unwrap_or(0);
+        self.sun_group = groups.sun().unwrap_or(0);
+        self.emission_group = (0..2 * scene.len())
+            .map(|k| {
+                let m = scene.voxels()[k / 2].material.side(k % 2);
+                m.and_then(|m| groups.of_material(m)).unwrap_or(0) as u16
+            })
+            .collect();
+        self.light_groups = Some(groups.clone());
+        self
+    }
+
+    /// Side `k`'s emission in group `g` (all of it with one group).
+    #[inline]
+    pub fn emission_of(&self, k: usize, g: usize) -> [f32; 3] {
+        let e = self.surfaces[self.surface[k] as usize].0;
+        if self.groups == 1 || self.emission_group[k] as usize == g {
+            e
+        } else {
+            [0.0; 3]
+        }
+    }
+
+    /// Per side (and group): E.
     pub fn emission(&self) -> Vec<[f32; 3]> {
-        self.surface
-            .iter()
-            .map(|&m| self.surfaces[m as usize].0)
+        let g = self.groups;
+        (0..self.surface.len() * g)
+            .map(|kg| self.emission_of(kg / g, kg % g))
             .collect()
     }
 
@@ -272,33 +316,43 @@ impl Prepared {
         row: &[f32],
         b: &mut [[f32; 3]],
     ) -> Vec<[f32; 3]> {
+        let g = self.groups;
         let mut h = acc;
-        for (a, r) in h.iter_mut().zip(row) {
+        for (kg, a) in h.iter_mut().enumerate() {
+            let r = row[kg / g];
             *a = a.map(|x| x * r);
         }
+        // The sky's and the sun's light go to their groups (all of it with one group).
         if !sky.is_empty() {
-            for ((a, s), r) in h.iter_mut().zip(sky).zip(row) {
+            for (k, (s, r)) in sky.iter().zip(row).enumerate() {
+                let a = &mut h[k * g + self.sky_group];
                 for c in 0..3 {
                     a[c] += s[c] * r;
                 }
             }
         }
-        for exact in [&self.sun, &self.direct] {
-            for (a, s) in h.iter_mut().zip(exact) {
-                for c in 0..3 {
-                    a[c] += s[c];
-                }
+        for (k, s) in self.sun.iter().enumerate() {
+            let a = &mut h[k * g + self.sun_group];
+            for c in 0..3 {
+                a[c] += s[c];
+            }
+        }
+        for (a, s) in h.iter_mut().zip(&self.direct) {
+            for c in 0..3 {
+                a[c] += s[c];
             }
         }
         for i in 0..self.proxy.len() {
             if self.proxy[i] != NONE {
                 let p = self.proxy[i] as usize;
-                h[2 * i] = h[2 * p];
-                h[2 * i + 1] = h[2 * p + 1];
+                for s in 0..2 * g {
+                    h[2 * i * g + s] = h[2 * p * g + s];
+                }
             }
         }
-        for (k, (b, h)) in b.iter_mut().zip(&h).enumerate() {
-            let (e, r) = self.surfaces[self.surface[k] as usize];
+        for (kg, (b, h)) in b.iter_mut().zip(&h).enumerate() {
+            let r = self.surfaces[self.surface[kg / g] as usize].1;
+            let e = self.emission_of(kg / g, kg % g);
             *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
         }
         h
@@ -353,12 +407,30 @@ pub(crate) fn effective_areas(scene: &VoxelScene) -> Vec<f32> {
     area
 }
 
-/// Total power leaving the surfaces for radiosity `b`.
+/// Total power leaving the surfaces for radiosity `b`, of `b.len() / areas.len()` light
+/// groups a side (their sum).
 pub(crate) fn flux(areas: &[f32], b: &[[f32; 3]]) -> [f64; 3] {
+    let g = (b.len() / areas.len().max(1)).max(1);
     let mut f = [0.0; 3];
-    for (a, b) in areas.iter().zip(b) {
-        for c in 0..3 {
-            f[c] += *a as f64 * b[c] as f64;
+    for (a, b) in areas.iter().zip(b.chunks(g)) {
+        for b in b {
+            for c in 0..3 {
+                f[c] += *a as f64 * b[c] as f64;
+            }
+        }
+    }
+    f
+}
+
+/// Per light group, the power leaving the surfaces for radiosity `b` of `groups` colours
+/// a side.
+pub(crate) fn group_flux(areas: &[f32], b: &[[f32; 3]], groups: usize) -> Vec<[f64; 3]> {
+    let mut f = vec![[0.0; 3]; groups];
+    for (a, b) in areas.iter().zip(b.chunks(groups)) {
+        for (f, b) in f.iter_mut().zip(b) {
+            for c in 0..3 {
+                f[c] += *a as f64 * b[c] as f64;
+            }
         }
     }
     f

@@ -38,6 +38,20 @@ impl Shown {
         }
     }
 
+    /// The radiosity of light group `group` of `groups` shown, from per-side `values`
+    /// holding `groups` colours a side.
+    #[inline]
+    pub fn radiosity_of(&self, values: &[[f32; 3]], groups: usize, group: usize) -> [f32; 3] {
+        let v = values[self.src * groups + group];
+        match self.blend {
+            None => v,
+            Some((other, t)) => {
+                let o = values[other * groups + group];
+                [0, 1, 2].map(|c| v[c] * (1.0 - t) + o[c] * t)
+            }
+        }
+    }
+
     /// The radiosity shown, from per-side `values`.
     #[inline]
     pub fn radiosity(&self, values: &[[f32; 3]]) -> [f32; 3] {

@@ -1,6 +1,7 @@
 //! The result of a solve: radiosity and irradiance per voxel side, and what the bounces
 //! did (flux per bounce, remainder, power balance).
 
+use crate::transport::groups::GroupSolution;
 use crate::transport::prepared::effective_areas;
 use crate::voxels::model::VoxelScene;
 
@@ -37,6 +38,9 @@ pub struct Solution {
     /// small emitters (a renderer can recompute it exactly where its rays land); empty
     /// when the lines carried all the light.
     pub(crate) direct: Vec<[f32; 3]>,
+    /// With light groups: each group's share of the radiosity, irradiance and direct
+    /// light; the fields above hold their sums.
+    pub(crate) groups: Option<GroupSolution>,
 }
 
 /// The estimate of the bounces not computed; see [`Solution::remainder`].
@@ -49,6 +53,11 @@ pub struct Remainder {
 }
 
 impl Solution {
+    /// Each light group's share, when the solve kept them apart.
+    pub fn groups(&self) -> Option<&GroupSolution> {
+        self.groups.as_ref()
+    }
+
     /// Per side, the radiosity B (exitance, W/m², linear RGB): side `s` of voxel `i` at
     /// `2 * i + s`, zero for absent back sides.
     pub fn radiosity(&self) -> &[[f32; 3]] {

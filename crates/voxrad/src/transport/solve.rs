@@ -1,7 +1,7 @@
 //! The solve: prepare the voxels, gather the sun and the direct light, then iterate
 //! the bounces with the line sweep.
 
-use crate::base::error::Result;
+use crate::base::error::{Error, Result};
 use crate::geom::directions::DirectionSet;
 use crate::transport::balance::BALANCE_PASSES;
 use crate::transport::direct_light::{direct_light, uses_direct};
@@ -60,11 +60,21 @@ pub fn solve_with(
         cancel,
         mut share,
     } = hooks;
+    let groups = match options.light_groups {
+        true => Some(scene.light_groups().ok_or_else(|| {
+            Error::input("--light-groups: the scene has no light (no emitter, sky or sun)")
+        })?),
+        false => None,
+    };
+    let group_count = groups.map_or(1, |g| g.len());
     if let Some(state) = &resume {
-        state.check(2 * scene.voxels().len(), options)?;
+        state.check(2 * scene.voxels().len(), group_count, options)?;
     }
     let dirs = DirectionSet::with_at_least(options.directions);
     let mut prep = Prepared::new(scene, &dirs);
+    if let Some(groups) = groups {
+        prep = prep.with_groups(scene, groups);
+    }
     let n = scene.voxels().len();
     let (pairs, voxels) = match &share {
         Some(share) => (share.pairs(dirs.pairs.len()), share.voxels(n)),
@@ -79,10 +89,15 @@ pub fn solve_with(
     // Even when a resumed solve has no bounce left: the solution hands it on, and a
     // renderer recomputing the direct light at its pixels subtracts it.
     let direct = uses_direct(&prep, options);
+    // A grouped state keeps its direct light: a relit or resumed solve needs no shadow ray.
+    let stored = (prep.groups > 1)
+        .then(|| resume.as_ref().map(|s| s.direct.clone()))
+        .flatten()
+        .filter(|d| !d.is_empty());
     let units = crate::transport::direct_light::work_units(options.shadow_rays);
     let total_work = ((options.bounces - done_bounces) as u64 + balance_passes)
         * pairs.len() as u64
-        + if direct && n > 0 {
+        + if direct && stored.is_none() && n > 0 {
             units * voxels.end as u64 / n as u64 - units * voxels.start as u64 / n as u64
         } else {
             0
@@ -97,7 +112,9 @@ pub fn solve_with(
         // Before the bounces' sweep is allocated: the two never coexist.
         prep.sun = sun_irradiance(&prep, scene.grid().dims, sun)?;
     }
-    if direct {
+    if let (true, Some(stored)) = (direct, stored) {
+        prep.direct = stored;
+    } else if direct {
         let own = direct_light(&prep, scene, options, &ticker, voxels)?;
         prep.direct = match share.as_mut() {
             Some(share) => share.combine_direct(own)?,
@@ -121,8 +138,12 @@ pub fn solve_with(
         };
         iterate(&prep, options, dirs.len(), &mut pass, hooks)?
     };
-    Ok(Solution {
+    let solution = Solution {
         direct: std::mem::take(&mut prep.direct),
         ..solution
+    };
+    Ok(match groups {
+        Some(groups) => solution.with_groups(groups),
+        None => solution,
     })
 }

@@ -61,7 +61,8 @@ pub(crate) fn sun_irradiance(
         pairs: vec![pair],
     };
     let mut sweep = LineSweep::new(prep, dims, &dirs)?;
-    let zeros = vec![[0.0f32; 3]; prep.area.len()];
+    // One colour a side and light group, as every gather takes.
+    let zeros = vec![[0.0f32; 3]; prep.area.len() * prep.groups];
     let sums = sweep.pass(prep, 0..1, Mode::Gather(&zeros), &Ticker::silent())?;
     Ok(lit_sides(prep, towards, &sums.escape, sun))
 }

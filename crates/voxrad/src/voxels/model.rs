@@ -7,7 +7,7 @@ use std::collections::HashMap;
 use glam::Vec3;
 
 use crate::geom::grid::Grid;
-use crate::scene::{Material, Sky, Sun};
+use crate::scene::{LightGroups, Material, Sky, Sun};
 
 /// No proxy (see [`VoxelScene::proxy`]).
 pub(crate) const NO_PROXY: u32 = u32::MAX;
@@ -129,6 +129,8 @@ pub struct VoxelScene {
     /// scheme's shadow rays test exact visibility; empty when the scene has voxel solids
     /// (their voxels are the geometry, and rays walk the grid instead).
     pub(super) occluders: Vec<crate::geom::triangle::Triangle>,
+    /// The scene's light groups (`None` when it has no light at all).
+    pub(super) light_groups: Option<LightGroups>,
     /// `voxels[columns[x * dims_y + y]..columns[x * dims_y + y + 1]]` is the column `(x, y)`.
     pub(super) columns: Vec<u32>,
     /// Per voxel: for a backing voxel, the surface voxel whose radiosity it shows; else NONE.
@@ -168,6 +170,7 @@ impl VoxelScene {
             sky: None,
             sun: None,
             occluders: Vec::new(),
+            light_groups: None,
             columns,
             proxy: vec![NO_PROXY; n],
             coverage: vec![1.0; n],
@@ -331,10 +334,27 @@ impl VoxelScene {
         &mut self.occluders
     }
 
+    /// The scene's light groups, which a solve with
+    /// [`light_groups`](crate::transport::options::SolveOptions::light_groups) keeps apart;
+    /// `None` when the scene has no light.
+    pub fn light_groups(&self) -> Option<&LightGroups> {
+        self.light_groups.as_ref()
+    }
+
     /// These voxels with no triangles to test shadow rays against: the direct light's rays
     /// then walk the voxel grid, as they do for scenes of voxel solids.
     pub fn without_occluders(mut self) -> VoxelScene {
         self.occluders = Vec::new();
+        self
+    }
+
+    /// This voxel scene with its materials' emission from `materials` (the same
+    /// materials, in the same order, with other emission: a relit scene's), which keeps
+    /// every voxel's geometry.
+    pub(crate) fn with_emission(mut self, materials: &[Material]) -> VoxelScene {
+        for (m, new) in self.materials.iter_mut().zip(materials) {
+            m.emission = new.emission;
+        }
         self
     }
 

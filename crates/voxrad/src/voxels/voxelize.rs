@@ -30,6 +30,7 @@ pub fn voxelize(scene: &Scene, resolution: u32) -> Result<VoxelScene> {
     // Light from outside travels with the voxels to the solver, whatever made them.
     vs.sky = scene.sky;
     vs.sun = scene.sun;
+    vs.light_groups = scene.light_groups().ok();
     if scene.solids.is_empty() {
         vs.occluders = scene.triangles.clone();
     }

@@ -7,6 +7,7 @@ use crate::base::error::Result;
 use crate::base::limits::MAX_RESOLUTION;
 use crate::scene::model::Scene;
 
+mod lights;
 mod meshes;
 mod objects;
 mod schema;
@@ -52,6 +53,7 @@ impl Scene {
         if let Some(sun) = &raw.sun {
             scene.sun = Some(src.sun(sun.get_ref())?);
         }
+        scene.light_groups = src.light_groups(&raw.lights, &scene)?;
         Ok(scene)
     }
 }

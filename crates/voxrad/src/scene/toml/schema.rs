@@ -19,6 +19,15 @@ pub(super) struct RawScene {
     pub(super) camera: Option<Spanned<RawCamera>>,
     pub(super) sky: Option<Spanned<RawSky>>,
     pub(super) sun: Option<Spanned<RawSun>>,
+    #[serde(default)]
+    pub(super) lights: Vec<Spanned<RawLights>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawLights {
+    pub(super) name: Spanned<String>,
+    pub(super) materials: Spanned<Vec<Spanned<String>>>,
 }
 
 #[derive(Deserialize)]

@@ -26,7 +26,7 @@ mod scatter;
 
 use entry::Entry;
 use memory::{Shared, huge_vec};
-use pair::PairSweep;
+use pair::{Groups, PairSweep};
 use record::{Geometry, Record, Sides, records};
 use scatter::Sweeper;
 
@@ -51,6 +51,9 @@ pub(crate) struct LineSweep<'d> {
     table: Vec<Entry>,
     stamp: u32,
     offsets: Vec<(i64, i64)>,
+    /// With several light groups: per side, the colours each shows and gathers this pass.
+    group_sent: Vec<[f32; 3]>,
+    group_light: Vec<[f32; 3]>,
     /// Scatter passes (balancing with `conserve`) sweep chunks of this many pairs, one a
     /// worker at a time.
     chunk: usize,
@@ -105,6 +108,8 @@ impl<'d> LineSweep<'d> {
             table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
             stamp: 0,
             offsets: Vec::new(),
+            group_sent: Vec::new(),
+            group_light: Vec::new(),
             chunk,
             workers: Vec::new(),
         }
@@ -178,14 +183,31 @@ impl<'d> LineSweep<'d> {
     ) -> Result<PassSums> {
         // What each voxel shows this pass travels with its record (a backing voxel shows
         // its surface's), so a receiver reads one cache line of the voxel it sees.
-        self.records.par_iter_mut().enumerate().for_each(|(i, r)| {
-            let owner = if prep.proxy[i] == NONE {
-                i
-            } else {
-                prep.proxy[i] as usize
+        let g = prep.groups;
+        if g == 1 {
+            self.records.par_iter_mut().enumerate().for_each(|(i, r)| {
+                let owner = if prep.proxy[i] == NONE {
+                    i
+                } else {
+                    prep.proxy[i] as usize
+                };
+                r.sent = [values[2 * owner], values[2 * owner + 1]];
+            });
+        } else {
+            // Several groups' colours do not fit the record: they travel beside it.
+            let owner = |i: usize| match prep.proxy[i] {
+                NONE => i,
+                p => p as usize,
             };
-            r.sent = [values[2 * owner], values[2 * owner + 1]];
-        });
+            self.group_sent.clear();
+            self.group_sent
+                .extend((0..2 * prep.pos.len() * g).map(|kg| {
+                    let (k, group) = (kg / g, kg % g);
+                    values[(2 * owner(k / 2) + k % 2) * g + group]
+                }));
+            self.group_light.clear();
+            self.group_light.resize(2 * prep.pos.len() * g, [0.0; 3]);
+        }
         self.sides
             .par_iter_mut()
             .for_each(|s| *s = Sides::default());
@@ -238,6 +260,12 @@ impl<'d> LineSweep<'d> {
                 table: Shared(self.table.as_mut_ptr()),
                 sides: Shared(self.sides.as_mut_ptr()),
                 geometry: Shared(self.measuring.as_mut_ptr()),
+                groups: (g > 1).then(|| Groups {
+                    count: g,
+                    sent: &self.group_sent,
+                    values,
+                    light: Shared(self.group_light.as_mut_ptr()),
+                }),
             };
             let blocks = (rows + BLOCK_ROWS - 1) / BLOCK_ROWS;
             (0..blocks).into_par_iter().for_each(|b| {
@@ -256,18 +284,24 @@ impl<'d> LineSweep<'d> {
         let geometry = self.geometry.as_deref().unwrap_or_default();
         let sides = 2 * prep.pos.len();
         let mut sums = PassSums {
-            acc: vec![[0.0; 3]; sides],
+            acc: if g == 1 {
+                vec![[0.0; 3]; sides]
+            } else {
+                std::mem::take(&mut self.group_light)
+            },
             col: Vec::new(), // only scatters collect
             escape: vec![0.0; sides],
             dark: vec![0.0; sides],
             sky: self.sky.iter().flatten().copied().collect(),
         };
-        for (i, (s, g)) in self.sides.iter().zip(geometry).enumerate() {
+        for (i, (s, measured)) in self.sides.iter().zip(geometry).enumerate() {
             for side in 0..2 {
                 let k = 2 * i + side;
-                sums.acc[k] = s.light[side];
-                sums.dark[k] = g.dark[side];
-                sums.escape[k] = g.escape[side];
+                if g == 1 {
+                    sums.acc[k] = s.light[side];
+                }
+                sums.dark[k] = measured.dark[side];
+                sums.escape[k] = measured.escape[side];
             }
         }
         Ok(sums)

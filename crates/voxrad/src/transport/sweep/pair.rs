@@ -10,6 +10,7 @@ use super::record::{
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
 use crate::transport::prepared::{NONE, Prepared};
+use crate::transport::shown::Shown;
 
 /// One direction pair's gather, split into blocks of lines.
 ///
@@ -38,6 +39,48 @@ pub(super) struct PairSweep<'a> {
     pub(super) sky_back: [f32; 3],
     /// Where the first gather measures the sky's light; null when it does not.
     pub(super) sky: Shared<[[f32; 3]; 2]>,
+    /// With several light groups, what each side shows and gathers, a colour a group.
+    pub(super) groups: Option<Groups<'a>>,
+}
+
+/// Several light groups' colours, carried by each look: a side's colours are consecutive.
+pub(super) struct Groups<'a> {
+    /// Groups, at least 2.
+    pub(super) count: usize,
+    /// Per voxel side: what it shows this pass (a backing voxel its surface's).
+    pub(super) sent: &'a [[f32; 3]],
+    /// The pass's values per side (`Mode::Gather`'s), which edge voxels show.
+    pub(super) values: &'a [[f32; 3]],
+    /// Per voxel side: what it gathers.
+    pub(super) light: Shared<[f32; 3]>,
+}
+
+/// Where the radiosity a receiver is shown comes from.
+#[derive(Clone, Copy)]
+enum Source {
+    /// Side `k` (`2 * voxel + side`) of the voxel seen, as it shows itself.
+    Side(usize),
+    /// What an edge voxel shows, from the pass's values.
+    Shown(Shown),
+}
+
+impl Groups<'_> {
+    /// Receiver side `k` gathers every group's colour of `source` with weight `w`.
+    #[inline]
+    fn add(&self, k: usize, source: Source, w: f32) {
+        let n = self.count;
+        for g in 0..n {
+            let v = match source {
+                Source::Side(s) => self.sent[s * n + g],
+                Source::Shown(shown) => shown.radiosity_of(self.values, n, g),
+            };
+            // SAFETY: receiver `k` lies on a line of this block, which writes only its own.
+            let a = unsafe { self.light.at(k * n + g) };
+            a[0] += v[0] * w;
+            a[1] += v[1] * w;
+            a[2] += v[2] * w;
+        }
+    }
 }
 
 impl PairSweep<'_> {
@@ -194,7 +237,7 @@ impl PairSweep<'_> {
         i: u32,
         view: Vec3,
         seen: u32,
-    ) -> Option<(usize, f32, Option<([f32; 3], f32, f32)>)> {
+    ) -> Option<(usize, f32, Option<([f32; 3], f32, f32, Source)>)> {
         let r = &self.records[i as usize];
         if r.flags & BACKING != 0 {
             return None; // a backing voxel takes its surface's light
@@ -216,9 +259,16 @@ impl PairSweep<'_> {
             let black_back = side == 1 && r.flags & TWO_SIDED == 0;
             self.prep
                 .seen_from(seen as usize, light, surface_point(r, side, q), black_back)
-                .map(|shown| (shown.radiosity(self.values), shown.cover, shown.past))
+                .map(|shown| {
+                    let v = match self.groups {
+                        None => shown.radiosity(self.values),
+                        Some(_) => [0.0; 3], // each group's, as it is added
+                    };
+                    (v, shown.cover, shown.past, Source::Shown(shown))
+                })
         } else {
-            seen_plain(r, side, q, light).map(|(v, cover)| (v, cover, 0.0))
+            seen_plain(r, side, q, light)
+                .map(|(q_side, v, cover)| (v, cover, 0.0, Source::Side(2 * seen as usize + q_side)))
         };
         Some((side, cos, shown))
     }
@@ -227,7 +277,7 @@ impl PairSweep<'_> {
     #[inline]
     fn uncovered(&self, i: u32, view: Vec3, q: u32) -> f32 {
         match self.sight(i, view, q) {
-            Some((_, _, Some((_, _, past)))) => past,
+            Some((_, _, Some((_, _, past, _)))) => past,
             _ => 0.0,
         }
     }
@@ -278,13 +328,18 @@ impl PairSweep<'_> {
                 }
                 0.0
             }
-            Some((v, cover, past)) => {
+            Some((v, cover, past, source)) => {
                 // As in `PassSums::add_near`: of the uncovered part, `past` sees past
                 // `seen` and the rest is dark.
-                let a = &mut sums.light[side];
-                a[0] += v[0] * w * cover;
-                a[1] += v[1] * w * cover;
-                a[2] += v[2] * w * cover;
+                match &self.groups {
+                    None => {
+                        let a = &mut sums.light[side];
+                        a[0] += v[0] * w * cover;
+                        a[1] += v[1] * w * cover;
+                        a[2] += v[2] * w * cover;
+                    }
+                    Some(groups) => groups.add(2 * i as usize + side, source, w * cover),
+                }
                 let passed = if passes { past } else { 0.0 };
                 if MEASURE {
                     geometry().dark[side] += w * (1.0 - cover - passed).max(0.0);

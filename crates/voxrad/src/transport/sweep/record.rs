@@ -108,15 +108,16 @@ pub(super) fn surface_point(p: &Record, p_side: usize, q: &Record) -> Vec3 {
     ) - n_p * p.height[p_side]
 }
 
-/// [`Prepared::seen`] for a voxel `q` on one plane, from its record: the radiosity it shows
-/// receiver side `(p, p_side)` and its coverage; `None` for a black back.
+/// [`Prepared::seen`] for a voxel `q` on one plane, from its record: the side of `q` and
+/// the radiosity it shows receiver side `(p, p_side)`, and its coverage; `None` for a
+/// black back.
 #[inline]
 pub(super) fn seen_plain(
     p: &Record,
     p_side: usize,
     q: &Record,
     light: Vec3,
-) -> Option<([f32; 3], f32)> {
+) -> Option<(usize, [f32; 3], f32)> {
     let two_sided = p.flags & TWO_SIDED != 0;
     if p_side == 1 && !two_sided && q.flags & BACKING != 0 {
         return None;
@@ -130,5 +131,5 @@ pub(super) fn seen_plain(
     } else {
         return None;
     };
-    Some((q.sent[side], q.coverage))
+    Some((side, q.sent[side], q.coverage))
 }
