@@ -124,6 +124,12 @@ pub(crate) struct Common {
     /// with `voxrad relight`.
     #[arg(long)]
     pub(crate) light_groups: bool,
+    /// Compute the ambient occlusion instead of the lighting: each voxel side's
+    /// cosine-weighted fraction of the hemisphere through which nothing is seen, from the
+    /// same lines, in one pass; every output carries it in place of the radiosity (colours
+    /// grey, 1 white).
+    #[arg(long)]
+    pub(crate) ao: bool,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     pub(crate) quiet: bool,

@@ -35,12 +35,19 @@ pub(crate) fn request(common: &Common) -> Request {
         checkpoint: common.checkpoint.clone(),
         resume: common.resume.clone(),
         light_groups: common.light_groups,
+        ambient_occlusion: common.ao,
     }
 }
 
 /// How display colours are made from `--exposure` and `--tone-map`.
 pub(crate) fn display(common: &Common) -> Display {
-    Display::new(common.exposure, common.tone_map)
+    // Colours show B / pi; the ambient occlusion's fraction is shown as B itself.
+    let ao = if common.ao {
+        std::f32::consts::PI.log2()
+    } else {
+        0.0
+    };
+    Display::new(common.exposure + ao, common.tone_map)
 }
 
 /// Load the scene, check what the command needs beyond the solve (`extra_bytes`, which may

@@ -60,6 +60,7 @@ pub(crate) fn relight(args: &RelightArgs) -> anyhow::Result<()> {
         ("--resume", common.resume.is_some()),
         ("--tolerance", common.tolerance.is_some()),
         ("--remainder", common.remainder),
+        ("--ao", common.ao),
     ] {
         if given {
             return Err(input(format!(

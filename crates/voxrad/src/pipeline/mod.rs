@@ -26,6 +26,7 @@
 //! ```
 
 mod budget;
+mod occlusion;
 mod outputs;
 mod relight;
 
@@ -86,6 +87,11 @@ pub struct Request {
     /// Keep the scene's light groups apart, to relight the solution later (see
     /// [`relight`]).
     pub light_groups: bool,
+    /// Compute the ambient occlusion instead of the lighting: per side, the
+    /// cosine-weighted fraction of its hemisphere through which nothing is seen, in
+    /// place of the radiosity and the irradiance (one pass, no bounce; the scene's
+    /// materials, lights and bounce count are not used).
+    pub ambient_occlusion: bool,
 }
 
 impl Default for Request {
@@ -104,6 +110,7 @@ impl Default for Request {
             checkpoint: None,
             resume: None,
             light_groups: false,
+            ambient_occlusion: false,
         }
     }
 }
@@ -136,13 +143,17 @@ impl Request {
 
     /// The solver's options for a scene whose settings this request was applied to.
     pub fn options(&self, scene: &Scene) -> SolveOptions {
-        SolveOptions {
+        let options = SolveOptions {
             tolerance: self.tolerance,
             remainder: self.remainder,
             scheme: self.scheme,
             shadow_rays: self.shadow_rays,
             light_groups: self.light_groups,
             ..SolveOptions::from(&scene.settings)
+        };
+        match self.ambient_occlusion {
+            true => occlusion::occlusion_options(options),
+            false => options,
         }
     }
 }
@@ -232,6 +243,15 @@ impl Solved {
 /// is `request.max_voxels`: a run too big fails at once with an input error naming what
 /// to lower.
 pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
+    if request.ambient_occlusion && request.light_groups {
+        return Err(Error::input(
+            "--ao: ambient occlusion has no lights to keep apart (not with --light-groups)",
+        ));
+    }
+    let scene = match request.ambient_occlusion {
+        true => occlusion::occlusion_scene(scene),
+        false => scene,
+    };
     let settings = scene.settings;
     // Before voxelising: the voxeliser's and the solver's allocations follow the count.
     let limit = MemoryLimit::new(request.max_memory);
