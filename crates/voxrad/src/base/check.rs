@@ -17,6 +17,16 @@ pub fn check_point(p: DVec3) -> Result<(), String> {
     Ok(())
 }
 
+/// A unit vector from `v`, which must be finite, within [`MAX_COORDINATE`] and nonzero.
+pub fn check_direction(v: DVec3) -> Result<DVec3, String> {
+    check_point(v)?;
+    let unit = v.normalize_or_zero();
+    if unit == DVec3::ZERO || !unit.is_finite() {
+        return Err("must be a nonzero vector".into());
+    }
+    Ok(unit)
+}
+
 /// A colour as the solver holds it (`f32`): a reflectance in `[0, 1)`, or with
 /// `emission` an exitance `>= 0`, each channel finite.
 pub fn to_rgb(c: [f64; 3], emission: bool) -> Result<[f32; 3], String> {
@@ -82,5 +92,8 @@ mod tests {
         assert!(to_rgb([1.0, 0.0, 0.0], false).is_err());
         assert!(to_rgb([5.0, 0.0, 0.0], true).is_ok());
         assert!(to_rgb([-1.0, 0.0, 0.0], true).is_err());
+        assert_eq!(check_direction(DVec3::new(0.0, 2.0, 0.0)), Ok(DVec3::Y));
+        assert!(check_direction(DVec3::ZERO).is_err());
+        assert!(check_direction(DVec3::new(f64::NAN, 1.0, 0.0)).is_err());
     }
 }

@@ -2,6 +2,10 @@
 
 use glam::DVec3;
 
+use crate::base::check::check_point;
+use crate::base::error::{Error, Result};
+use crate::base::limits::MAX_IMAGE_SIDE;
+
 /// A pinhole camera.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
@@ -25,6 +29,37 @@ impl Camera {
     /// for the box's x-y extent to fit the view.
     pub fn looking_at_box(min: DVec3, max: DVec3) -> Camera {
         Camera::framing(min, max, 40.0)
+    }
+
+    /// Checks the camera as a scene file's is: finite points, a field of view in
+    /// `(0, 180)` degrees, an image side from 1 to [`MAX_IMAGE_SIDE`], a view direction,
+    /// and an up vector not along it. The message names the field (`camera.up: ...`).
+    pub fn check(&self) -> Result<()> {
+        let bad = |f: &str, m: &str| Err(Error::input(format!("camera.{f}: {m}")));
+        for (f, p) in [
+            ("position", self.position),
+            ("look_at", self.look_at),
+            ("up", self.up),
+        ] {
+            if let Err(m) = check_point(p) {
+                return bad(f, &m);
+            }
+        }
+        if !(self.fov_deg.is_finite() && self.fov_deg > 0.0 && self.fov_deg < 180.0) {
+            return bad(
+                "fov",
+                &format!("must be in (0, 180) degrees, got {}", self.fov_deg),
+            );
+        }
+        for (f, side) in [("width", self.width), ("height", self.height)] {
+            if !(1..=MAX_IMAGE_SIDE).contains(&side) {
+                return bad(
+                    f,
+                    &format!("must be between 1 and {MAX_IMAGE_SIDE}, got {side}"),
+                );
+            }
+        }
+        check_camera(self).map_err(|(f, m)| Error::input(format!("{f}: {m}")))
     }
 
     pub(crate) fn framing(min: DVec3, max: DVec3, fov_deg: f64) -> Camera {
@@ -62,4 +97,25 @@ pub(crate) fn check_camera(c: &Camera) -> std::result::Result<(), (&'static str,
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cameras_are_checked() {
+        let good = Camera::looking_at_box(DVec3::ZERO, DVec3::ONE);
+        assert!(good.check().is_ok());
+        let with = |f: &dyn Fn(&mut Camera)| {
+            let mut c = good.clone();
+            f(&mut c);
+            c.check().unwrap_err().to_string()
+        };
+        assert!(with(&|c| c.fov_deg = 180.0).starts_with("camera.fov: "));
+        assert!(with(&|c| c.width = 0).starts_with("camera.width: "));
+        assert!(with(&|c| c.look_at = c.position).starts_with("camera.look_at: "));
+        assert!(with(&|c| c.up = DVec3::Z).starts_with("camera.up: "));
+        assert!(with(&|c| c.position.x = f64::NAN).starts_with("camera.position: "));
+    }
 }

@@ -5,6 +5,7 @@
 //! See `docs/scene-format.md` for the file format. Built-in scenes (`cornell`, `furnace`,
 //! `plates`) are addressable by name wherever a path is accepted.
 
+mod build;
 pub mod builtin;
 pub mod camera;
 pub mod input;

@@ -8,7 +8,7 @@ use std::path::Path;
 use glam::DVec3;
 use toml::Spanned;
 
-use crate::base::check::{check_point, to_rgb};
+use crate::base::check::{check_direction, check_point, to_rgb};
 use crate::base::error::{Error, Result};
 
 /// The scene text being compiled, for turning spans into `file:line: field: message`.
@@ -94,12 +94,7 @@ impl Src<'_> {
 
     /// A unit vector from a nonzero one.
     pub(super) fn direction(&self, v: &Spanned<[f64; 3]>, field: &str) -> Result<DVec3> {
-        let d = self.vec3(v, field)?;
-        let unit = d.normalize_or_zero();
-        if unit == DVec3::ZERO || !unit.is_finite() {
-            return Err(self.err(v.span(), field, "must be a nonzero vector"));
-        }
-        Ok(unit)
+        check_direction(DVec3::from_array(*v.get_ref())).map_err(|m| self.err(v.span(), field, m))
     }
 
     pub(super) fn radiance(&self, v: &Spanned<[f64; 3]>, field: &str) -> Result<[f32; 3]> {
