@@ -89,6 +89,7 @@ fn vox_and_npy_in_one_run() {
         files(&arrays),
         [
             "irradiance.npy",
+            "material.npy",
             "normals.npy",
             "positions.npy",
             "radiosity.npy",
@@ -113,6 +114,15 @@ fn vox_and_npy_in_one_run() {
         assert_eq!(values.len(), rows * 3);
         assert!(values.iter().all(|v| v.is_finite()), "{name}");
     }
+    // One material a side, an index into the Cornell box's materials (white, red, green,
+    // light), all four of them seen.
+    let (descr, shape, data) = npy(&arrays.join("material.npy"));
+    assert_eq!((descr.as_str(), shape), ("<u4", vec![rows]));
+    let materials: std::collections::BTreeSet<u32> = data
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(materials.into_iter().collect::<Vec<_>>(), [0, 1, 2, 3]);
     // Centres inside the box (millimetres), give or take the margin voxels.
     let (_, _, data) = npy(&arrays.join("positions.npy"));
     for p in f32s(&data).chunks(3) {

@@ -26,7 +26,7 @@ pub(crate) mod triangle_look;
 pub mod vox;
 pub mod voxel_look;
 
-pub use arrays::SideArrays;
+pub use arrays::{DenseGrid, SideArrays, SideField};
 pub use display::{Display, ToneCurve};
 pub use image::{Image, ImageSize};
 pub use probe::{Probe, ProbeValue};

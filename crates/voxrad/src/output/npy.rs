@@ -10,18 +10,21 @@ use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
 /// The files [`write_npy`] writes, in order.
-pub const NPY_FILES: [&str; 5] = [
+pub const NPY_FILES: [&str; 6] = [
     "positions.npy",
     "normals.npy",
     "radiosity.npy",
     "irradiance.npy",
     "voxel_side.npy",
+    "material.npy",
 ];
 
 /// Write per voxel side arrays into directory `dir` (created if missing), one row per
 /// lit side in the PLY's order: `positions` (N×3 `<f4`, voxel centres, scene units),
-/// `normals` (N×3 `<f4`), `radiosity` and `irradiance` (N×3 `<f4`, W/m², linear RGB) and
-/// `voxel_side` (N×2 `<u4`: voxel index, side 0 front or 1 back).
+/// `normals` (N×3 `<f4`), `radiosity` and `irradiance` (N×3 `<f4`, W/m², linear RGB),
+/// `voxel_side` (N×2 `<u4`: voxel index, side 0 front or 1 back) and `material` (N `<u4`:
+/// the side's material, an index into the scene's materials): the columns of
+/// [`SideArrays`].
 ///
 /// NPY v1.0 is written by hand: its header is one line of text, and no crate is needed
 /// for that.
@@ -37,24 +40,30 @@ pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<
             .flat_map(|f| f.to_le_bytes())
             .collect()
     };
-    let arrays: [(&str, &str, usize, Vec<u8>); 5] = [
-        (NPY_FILES[0], "<f4", 3, bytes(&rows.positions)),
-        (NPY_FILES[1], "<f4", 3, bytes(&rows.normals)),
-        (NPY_FILES[2], "<f4", 3, bytes(&rows.radiosity)),
-        (NPY_FILES[3], "<f4", 3, bytes(&rows.irradiance)),
+    let arrays: [(&str, &str, &[usize], Vec<u8>); 6] = [
+        (NPY_FILES[0], "<f4", &[n, 3], bytes(&rows.positions)),
+        (NPY_FILES[1], "<f4", &[n, 3], bytes(&rows.normals)),
+        (NPY_FILES[2], "<f4", &[n, 3], bytes(&rows.radiosity)),
+        (NPY_FILES[3], "<f4", &[n, 3], bytes(&rows.irradiance)),
         (
             NPY_FILES[4],
             "<u4",
-            2,
+            &[n, 2],
             rows.voxel_side
                 .iter()
                 .flatten()
                 .flat_map(|i| i.to_le_bytes())
                 .collect(),
         ),
+        (
+            NPY_FILES[5],
+            "<u4",
+            &[n],
+            rows.material.iter().flat_map(|i| i.to_le_bytes()).collect(),
+        ),
     ];
-    for (name, descr, columns, data) in arrays {
-        let header = npy_header(descr, [n, columns]);
+    for (name, descr, shape, data) in arrays {
+        let header = npy_header(descr, shape);
         write_atomic(&dir.join(name), |w| {
             w.write_all(&header)?;
             w.write_all(&data)
@@ -81,11 +90,14 @@ pub fn check_npy_dir(dir: &Path) -> Result<()> {
 
 /// An NPY v1.0 header for a C-order array of `shape` and dtype `descr`, padded so the
 /// data starts on a 64-byte boundary.
-pub fn npy_header(descr: &str, shape: [usize; 2]) -> Vec<u8> {
-    let dict = format!(
-        "{{'descr': '{descr}', 'fortran_order': False, 'shape': ({}, {}), }}",
-        shape[0], shape[1]
-    );
+pub fn npy_header(descr: &str, shape: &[usize]) -> Vec<u8> {
+    // A tuple as Python writes it: `(4,)` for one dimension, `(4, 3)` for two.
+    let dims: Vec<String> = shape.iter().map(usize::to_string).collect();
+    let tuple = match dims.as_slice() {
+        [one] => format!("{one},"),
+        _ => dims.join(", "),
+    };
+    let dict = format!("{{'descr': '{descr}', 'fortran_order': False, 'shape': ({tuple}), }}");
     // Magic (6) + version (2) + length (2) + dict + padding + newline.
     let unpadded = 10 + dict.len() + 1;
     let len = unpadded.next_multiple_of(64) - 10;
@@ -155,6 +167,11 @@ mod tests {
             .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
             .collect();
         assert_eq!(ints, [0, 0, 1, 0, 1, 1, 2, 0]);
+        let bytes = read("material.npy");
+        let (descr, shape, data) = parse_npy(&bytes);
+        assert_eq!((descr.as_str(), shape), ("<u4", vec![4]));
+        assert_eq!(data, [0u8; 16]);
+        assert!(String::from_utf8_lossy(&bytes).contains("'shape': (4,)"));
         assert_eq!(read("radiosity.npy").len(), 128 + 4 * 3 * 4);
 
         std::fs::write(dir.path().join("file"), b"x").unwrap();

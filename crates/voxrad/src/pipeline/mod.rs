@@ -151,6 +151,9 @@ pub struct Hooks<'a> {
     pub extra_bytes: u64,
     /// This run's part in a solve shared by several workers (see [`WorkShare`]).
     pub share: Option<&'a mut dyn WorkShare>,
+    /// Called with the number of bounces done after each bounce (after its checkpoint is
+    /// saved), and with 0 after the balancing passes of a conserving solve.
+    pub on_bounce: Option<&'a (dyn Fn(u32) + Sync)>,
 }
 
 impl Default for Hooks<'_> {
@@ -160,6 +163,7 @@ impl Default for Hooks<'_> {
             cancel: None,
             extra_bytes: 0,
             share: None,
+            on_bounce: None,
         }
     }
 }
@@ -225,6 +229,8 @@ impl Solved {
 /// is `request.max_voxels`: a run too big fails at once with an input error naming what
 /// to lower.
 pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
+    // Scenes built in code are checked here; a scene file's were when it was parsed.
+    scene.check()?;
     let settings = scene.settings;
     // Before voxelising: the voxeliser's and the solver's allocations follow the count.
     let limit = MemoryLimit::new(request.max_memory);
@@ -314,9 +320,14 @@ fn solve_checkpointed(
         _ => None,
     };
     let resumed_at = resume.as_ref().map(|s| s.bounces);
-    let mut save = |state: &SolverState| match (&request.checkpoint, &fingerprint) {
-        (Some(path), Some(fp)) => checkpoint::write(path, fp, state),
-        _ => Ok(()),
+    let mut save = |state: &SolverState| {
+        if let (Some(path), Some(fp)) = (&request.checkpoint, &fingerprint) {
+            checkpoint::write(path, fp, state)?;
+        }
+        if let Some(on_bounce) = hooks.on_bounce {
+            on_bounce(state.bounces);
+        }
+        Ok(())
     };
     let solve_hooks = SolveHooks {
         resume,

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use crate::base::error::{Error, Result};
 use crate::base::memory::peak_rss_bytes;
-use crate::output::arrays::SideArrays;
+use crate::output::arrays::{DenseGrid, SideArrays, SideField};
 use crate::output::baked_mesh::{bake_mesh, write_baked_mesh};
 use crate::output::display::Display;
 use crate::output::falsecolour::{FalseColourImage, FalseColourOptions, false_colour};
@@ -67,6 +67,12 @@ impl Solved {
     /// material.
     pub fn arrays(&self) -> SideArrays {
         SideArrays::new(&self.voxels, &self.solution)
+    }
+
+    /// `field` of side `side` (0 front, 1 back) on the whole voxel grid, NaN where there
+    /// is no surface (see [`DenseGrid`]).
+    pub fn dense(&self, field: SideField, side: usize) -> Result<DenseGrid> {
+        DenseGrid::new(&self.voxels, &self.solution, field, side)
     }
 
     /// The radiosity and irradiance at each probe, as the smooth render reconstructs them;
