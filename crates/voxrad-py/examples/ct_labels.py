@@ -31,7 +31,7 @@ def main() -> None:
         voxel_size=0.5,  # millimetres
     )
     solution = scene.solve(directions=2000, bounces=1)
-    bone = solution.material == scene.materials.index(scene.materials[1])
+    bone = solution.material == 1  # the index of the second material
     top = bone & (solution.normals[:, 2] > 0.99)
     f = float(solution.irradiance[top, 0].mean())
     # A sphere of radius r seen from a plane element at distance h below its centre,
