@@ -214,7 +214,7 @@ pub(crate) struct SolveArgs {
     pub(crate) baked_mesh: Option<PathBuf>,
     /// Also write per voxel side NumPy arrays into DIR (created if missing):
     /// positions.npy, normals.npy, radiosity.npy, irradiance.npy, voxel_side.npy,
-    /// material.npy.
+    /// material.npy, area.npy.
     #[arg(long, value_name = "DIR")]
     pub(crate) npy: Option<PathBuf>,
     /// Also read the radiosity and irradiance at the points of FILE (JSON: a list of

@@ -88,6 +88,7 @@ fn vox_and_npy_in_one_run() {
     assert_eq!(
         files(&arrays),
         [
+            "area.npy",
             "irradiance.npy",
             "material.npy",
             "normals.npy",
@@ -123,6 +124,14 @@ fn vox_and_npy_in_one_run() {
         .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
         .collect();
     assert_eq!(materials.into_iter().collect::<Vec<_>>(), [0, 1, 2, 3]);
+    // Areas in square millimetres: together at least the box's five walls (each about
+    // 0.3 m²), and not much more than those plus the two blocks and the lamp.
+    let (descr, shape, data) = npy(&arrays.join("area.npy"));
+    assert_eq!((descr.as_str(), shape), ("<f4", vec![rows]));
+    let areas = f32s(&data);
+    assert!(areas.iter().all(|&a| a.is_finite() && a >= 0.0));
+    let total: f64 = areas.iter().map(|&a| f64::from(a)).sum();
+    assert!((1.5e6..2.5e6).contains(&total), "{total} mm²");
     // Centres inside the box (millimetres), give or take the margin voxels.
     let (_, _, data) = npy(&arrays.join("positions.npy"));
     for p in f32s(&data).chunks(3) {

@@ -24,6 +24,9 @@ pub struct SideArrays {
     pub voxel_side: Vec<[u32; 2]>,
     /// The side's material: an index into the scene's materials.
     pub material: Vec<u32>,
+    /// The surface area the side carries, scene units squared: the weight of its row in
+    /// a sum of power or an average over a surface (0 where a voxel only touches it).
+    pub area: Vec<f32>,
 }
 
 impl SideArrays {
@@ -46,6 +49,7 @@ impl SideArrays {
                 a.voxel_side.push([i as u32, s as u32]);
                 a.material
                     .push(v.material.side(s).unwrap_or(v.material.front()));
+                a.area.push(v.area[s]);
             }
         }
         a

@@ -10,20 +10,22 @@ use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
 /// The files [`write_npy`] writes, in order.
-pub const NPY_FILES: [&str; 6] = [
+pub const NPY_FILES: [&str; 7] = [
     "positions.npy",
     "normals.npy",
     "radiosity.npy",
     "irradiance.npy",
     "voxel_side.npy",
     "material.npy",
+    "area.npy",
 ];
 
 /// Write per voxel side arrays into directory `dir` (created if missing), one row per
 /// lit side in the PLY's order: `positions` (N×3 `<f4`, voxel centres, scene units),
 /// `normals` (N×3 `<f4`), `radiosity` and `irradiance` (N×3 `<f4`, W/m², linear RGB),
-/// `voxel_side` (N×2 `<u4`: voxel index, side 0 front or 1 back) and `material` (N `<u4`:
-/// the side's material, an index into the scene's materials): the columns of
+/// `voxel_side` (N×2 `<u4`: voxel index, side 0 front or 1 back), `material` (N `<u4`:
+/// the side's material, an index into the scene's materials) and `area` (N `<f4`, the
+/// side's surface area, scene units squared): the columns of
 /// [`SideArrays`].
 ///
 /// NPY v1.0 is written by hand: its header is one line of text, and no crate is needed
@@ -40,7 +42,7 @@ pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<
             .flat_map(|f| f.to_le_bytes())
             .collect()
     };
-    let arrays: [(&str, &str, &[usize], Vec<u8>); 6] = [
+    let arrays: [(&str, &str, &[usize], Vec<u8>); 7] = [
         (NPY_FILES[0], "<f4", &[n, 3], bytes(&rows.positions)),
         (NPY_FILES[1], "<f4", &[n, 3], bytes(&rows.normals)),
         (NPY_FILES[2], "<f4", &[n, 3], bytes(&rows.radiosity)),
@@ -60,6 +62,12 @@ pub fn write_npy(dir: &Path, scene: &VoxelScene, solution: &Solution) -> Result<
             "<u4",
             &[n],
             rows.material.iter().flat_map(|i| i.to_le_bytes()).collect(),
+        ),
+        (
+            NPY_FILES[6],
+            "<f4",
+            &[n],
+            rows.area.iter().flat_map(|a| a.to_le_bytes()).collect(),
         ),
     ];
     for (name, descr, shape, data) in arrays {
@@ -172,6 +180,20 @@ mod tests {
         assert_eq!((descr.as_str(), shape), ("<u4", vec![4]));
         assert_eq!(data, [0u8; 16]);
         assert!(String::from_utf8_lossy(&bytes).contains("'shape': (4,)"));
+        let bytes = read("area.npy");
+        let (descr, shape, data) = parse_npy(&bytes);
+        assert_eq!((descr.as_str(), shape), ("<f4", vec![4]));
+        let areas = floats(data);
+        let voxels = scene.voxels();
+        assert_eq!(
+            areas,
+            [
+                voxels[0].area[0],
+                voxels[1].area[0],
+                voxels[1].area[1],
+                voxels[2].area[0]
+            ]
+        );
         assert_eq!(read("radiosity.npy").len(), 128 + 4 * 3 * 4);
 
         std::fs::write(dir.path().join("file"), b"x").unwrap();
