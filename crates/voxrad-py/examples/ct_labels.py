@@ -4,8 +4,9 @@
 
 A 64^3 label volume holds a sphere (label 1, "lesion") above a slab (label 2, "bone").
 Making label 1 a black emitter of exitance 1 and everything else black, the irradiance
-on a label-2 voxel side is the view factor from that side to label 1, so the mean over
-label 2's sides facing up is the view factor from the slab's top to the sphere.
+on a label-2 voxel side is the view factor from that side to label 1, so its mean over
+label 2's sides facing up, weighted by their area, is the view factor from the slab's
+top to the sphere.
 """
 
 import math
@@ -33,7 +34,10 @@ def main() -> None:
     solution = scene.solve(directions=2000, bounces=1)
     bone = solution.material == 1  # the index of the second material
     top = bone & (solution.normals[:, 2] > 0.99)
-    f = float(solution.irradiance[top, 0].mean())
+    # Area-weighted, as a view factor is: the power label 1 sends to the slab's top
+    # over the top's area (here every such side carries a whole voxel face).
+    a = solution.area[top]
+    f = float((a * solution.irradiance[top, 0]).sum() / a.sum())
     # A sphere of radius r seen from a plane element at distance h below its centre,
     # directly under it: F = (r/h)^2. Averaged over the whole (finite) slab top it is less.
     # In millimetres: the sphere's centre is 22.4 up, the side centres 3.75 (half a

@@ -16,6 +16,10 @@ use crate::convert::{count, float_rows, index_rows, label_volume, vec3};
 use crate::values::{Camera, Material, Sky, Sun, tuple};
 use crate::{guard, to_py};
 
+// `solve`'s default of shadow_rays, written as a literal so that Python's signature (and
+// the stub that stubtest checks against it) shows the number: the library's default.
+const _: () = assert!(voxrad::transport::options::DEFAULT_SHADOW_RAYS == 64);
+
 /// A scene: materials, triangles, voxel solids, sky, sun, camera and the settings its
 /// solve uses unless told otherwise.
 #[pyclass(module = "voxrad")]

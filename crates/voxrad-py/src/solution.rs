@@ -34,6 +34,7 @@ pub(crate) struct Solution {
     irradiance: Array2<f32>,
     voxel_side: Array2<u32>,
     material: Array1<u32>,
+    area: Array1<f32>,
     /// Seconds the whole `solve` call took, for `stats`.
     seconds: f64,
 }
@@ -54,6 +55,7 @@ impl Solution {
                 irradiance,
                 voxel_side,
                 material,
+                area,
             } = solved.arrays();
             Ok(Solution {
                 positions: rows(positions),
@@ -62,6 +64,7 @@ impl Solution {
                 irradiance: rows(irradiance),
                 voxel_side: rows(voxel_side),
                 material: Array1::from_vec(material),
+                area: Array1::from_vec(area),
                 solved,
                 seconds: start.elapsed().as_secs_f64(),
             })
@@ -201,6 +204,13 @@ impl Solution {
     #[getter]
     fn material<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, numpy::PyArray1<u32>>> {
         view(slf, &slf.get().material)
+    }
+
+    /// The surface area each side carries, (n,) float32, scene units²: the weight for
+    /// sums of power and averages over a surface.
+    #[getter]
+    fn area<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, numpy::PyArray1<f32>>> {
+        view(slf, &slf.get().area)
     }
 
     /// The number of rows (lit voxel sides).
@@ -492,7 +502,7 @@ impl Solution {
     }
 
     /// A `pyvista.PolyData` point cloud of the voxel centres with the normals,
-    /// radiosity, irradiance and material attached (copies); an ImportError without
+    /// radiosity, irradiance, material and area attached (copies); an ImportError without
     /// PyVista.
     fn to_pyvista<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyAny>> {
         let py = slf.py();
@@ -512,6 +522,7 @@ impl Solution {
         data.set_item("radiosity", copy(Solution::radiosity(slf)?.into_any())?)?;
         data.set_item("irradiance", copy(Solution::irradiance(slf)?.into_any())?)?;
         data.set_item("material", copy(Solution::material(slf)?.into_any())?)?;
+        data.set_item("area", copy(Solution::area(slf)?.into_any())?)?;
         Ok(cloud)
     }
 

@@ -10,7 +10,7 @@ import pytest
 
 import voxrad
 
-FIELDS = ["positions", "normals", "radiosity", "irradiance", "voxel_side", "material"]
+FIELDS = ["positions", "normals", "radiosity", "irradiance", "voxel_side", "material", "area"]
 
 
 def test_arrays_have_the_documented_shapes_and_dtypes(small_cornell: voxrad.Scene) -> None:
@@ -24,6 +24,8 @@ def test_arrays_have_the_documented_shapes_and_dtypes(small_cornell: voxrad.Scen
     assert s.voxel_side.shape == (n, 2) and s.voxel_side.dtype == np.uint32
     assert s.material.shape == (n,) and s.material.dtype == np.uint32
     assert set(np.unique(s.material)) == {0, 1, 2, 3}
+    assert s.area.shape == (n,) and s.area.dtype == np.float32
+    assert np.all(s.area >= 0) and s.area.max() > 0
     assert np.allclose(np.linalg.norm(s.normals, axis=1), 1.0, atol=1e-5)
     # The light's sides emit: the brightest rows are material 3 ("light").
     light = s.scene.materials[3]

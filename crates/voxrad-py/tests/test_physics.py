@@ -42,8 +42,11 @@ def test_plates_receiver_irradiance_is_the_form_factor() -> None:
     rows = s.material == receiver
     assert rows.sum() >= 32 * 32
     f = parallel_squares_form_factor(1.0, 1.0)
-    got = float(s.irradiance[rows, 0].mean())
+    # Area-weighted: the power the receiver gets over its area.
+    area = s.area[rows]
+    got = float((s.irradiance[rows, 0] * area).sum() / area.sum())
     assert abs(got - f) < 0.03 * f, (got, f)
+    assert abs(area.sum() - 1.0) < 0.01, "the unit square's area"
     # Black plates: nothing is reflected, the emitter's radiosity is its emission.
     assert np.all(s.radiosity[s.material == 0] == 1.0)
 
@@ -54,3 +57,7 @@ def test_a_closed_scene_absorbs_what_it_emits() -> None:
     power = s.stats["power"]
     emitted, absorbed = power["emitted"][0], power["absorbed"][0]
     assert abs(absorbed - emitted) < 1e-3 * emitted, power
+    # The same sums from the arrays: area x E and area x (1 - rho) x H.
+    a = s.area.astype(np.float64)
+    assert abs((a * 1.0).sum() - emitted) < 1e-3 * emitted
+    assert abs((a * 0.5 * s.irradiance[:, 0]).sum() - absorbed) < 1e-3 * absorbed

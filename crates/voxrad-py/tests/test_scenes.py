@@ -76,34 +76,49 @@ def test_builders_and_lights() -> None:
 
 
 def test_from_labels_solves_on_the_volumes_own_lattice() -> None:
-    # A hollow box of label 1 (walls emitting 1 and reflecting 0.5), one voxel thick, with
-    # label 2 (not in the table) a cell inside it that stays empty.
-    vol = np.ones((8, 8, 8), dtype=np.uint8)
-    vol[1:-1, 1:-1, 1:-1] = 0
-    vol[3, 3, 3] = 2
-    wall = voxrad.Material("wall", 0.5, emission=1.0)
-    scene = voxrad.Scene.from_labels(vol, {1: wall}, voxel_size=0.25, origin=(1, 2, 3))
+    # A solid furnace: a closed room of 16^3 empty cells in walls two cells thick, the
+    # outer layer black (label 1), the inner one emitting 1 and reflecting 0.5 (label 2):
+    # B = 2 (1 - 0.5^13) on the inside after 12 bounces, as the library's own test finds.
+    n = 20
+    vol = np.ones((n, n, n), dtype=np.uint8)
+    vol[1:-1, 1:-1, 1:-1] = 2
+    vol[2:-2, 2:-2, 2:-2] = 0
+    materials = {1: voxrad.Material("outer", 0.0), 2: voxrad.Material("inner", 0.5, emission=1.0)}
+    scene = voxrad.Scene.from_labels(vol, materials, voxel_size=0.25, origin=(1, 2, 3))
     assert scene.solid_count == 1
-    assert scene.bounds == ((1.0, 2.0, 3.0), (3.0, 4.0, 5.0))
-    assert scene.resolution == 8
-    s = scene.solve(directions=300, bounces=12)
-    assert s.voxel_size == 0.25
-    # Every row is a wall cell's centre: on the volume's own lattice, inside the volume.
-    cell = (s.positions - np.array([1, 2, 3])) / 0.25 - 0.5
-    assert np.array_equal(cell, np.round(cell))
-    ijk = cell.astype(int)
-    assert ijk.min() >= 0 and ijk.max() <= 7
-    assert np.all(vol[ijk[:, 0], ijk[:, 1], ijk[:, 2]] == 1)
-    # Outer sides see nothing but emit; the closed inside gathers the walls' light.
-    inward = np.einsum("ij,ij->i", s.normals, np.array([2, 3, 4]) - s.positions) > 0
-    assert inward.any() and (~inward).any()
-    assert np.all(s.radiosity >= 1.0) and np.all(s.radiosity <= 2.0)
-    assert s.radiosity[inward].mean() > 1.5 > s.radiosity[~inward].mean()
-    # uint16 labels beyond 255.
-    big = vol.astype(np.uint16) * 300
-    scene16 = voxrad.Scene.from_labels(big, {300: wall})
-    assert scene16.solid_count == 1
-    assert len(scene16.solve(directions=20, bounces=0)) == len(voxrad.Scene.from_labels(vol, {1: wall}).solve(directions=20, bounces=0))
+    assert scene.bounds == ((1.0, 2.0, 3.0), (6.0, 7.0, 8.0))
+    assert scene.resolution == n
+    # The cells that face the cavity across a face; the others (its edges and corners)
+    # only touch it along an edge or at a point and carry no area.
+    empty = np.pad(vol == 0, 1)
+    shifted = [np.roll(empty, d, axis=a) for a in range(3) for d in (1, -1)]
+    facing_cells = np.logical_or.reduce(shifted)[1:-1, 1:-1, 1:-1] & (vol == 2)
+    expected = 2 * (1 - 0.5**13)
+    for conserve, tolerance in [(False, 0.03), (True, 0.005)]:
+        s = scene.solve(directions=400, bounces=12, conserve=conserve)
+        assert s.voxel_size == 0.25
+        # Every row is a wall cell's centre: on the volume's own lattice.
+        cell = (s.positions - np.array([1, 2, 3])) / 0.25 - 0.5
+        assert np.array_equal(cell, np.round(cell))
+        i, j, k = cell.astype(int).T
+        assert np.all(vol[i, j, k] == s.material + 1)
+        facing = facing_cells[i, j, k]
+        assert facing.sum() == 6 * 16 * 16
+        b = s.radiosity[facing]
+        assert abs(b.mean() / expected - 1) <= 0.01, b.mean()
+        assert b.min() >= (1 - tolerance) * expected, b.min()
+        assert np.all(s.radiosity[s.material == 0] == 0)
+
+
+def test_from_labels_takes_uint16_labels_and_leaves_unmapped_ones_empty() -> None:
+    vol = np.zeros((6, 6, 6), dtype=np.uint16)
+    vol[1:5, 1:5, 1:5] = 300
+    vol[2, 2, 2] = 7  # inside the cube: not a surface either way
+    vol[0, 0, 0] = 9  # alone and unmapped: no voxel
+    wall = voxrad.Material("wall", 0.5, emission=1.0)
+    s = voxrad.Scene.from_labels(vol, {300: wall}).solve(directions=20, bounces=0)
+    assert s.positions.min() >= 1 and s.positions.max() <= 5
+    assert np.all(s.radiosity == 1.0)
 
 
 def test_from_labels_index_order_is_numpys() -> None:
