@@ -519,7 +519,7 @@ impl Scene {
         *, resolution = None, directions = None, bounces = None, tolerance = None,
         conserve = None, remainder = false, scheme = "direct", shadow_rays = 64,
         threads = None, progress = None, checkpoint = None, resume = None, cancel = None,
-        max_memory = None, max_voxels = None
+        max_memory = None, max_voxels = None, light_groups = false, ambient_occlusion = false
     ))]
     #[allow(clippy::too_many_arguments)]
     fn solve(
@@ -539,6 +539,8 @@ impl Scene {
         cancel: Option<Bound<'_, crate::solve::CancelToken>>,
         max_memory: Option<Bound<'_, PyAny>>,
         max_voxels: Option<i64>,
+        light_groups: bool,
+        ambient_occlusion: bool,
     ) -> PyResult<crate::solution::Solution> {
         let args = crate::solve::SolveArgs {
             resolution,
@@ -556,6 +558,8 @@ impl Scene {
             cancel,
             max_memory,
             max_voxels,
+            light_groups,
+            ambient_occlusion,
         };
         // Copied and let go: the scene stays usable (and mutable) during the solve.
         let scene = slf.borrow().clone();

@@ -35,6 +35,9 @@ pub(crate) struct Solution {
     voxel_side: Array2<u32>,
     material: Array1<u32>,
     area: Array1<f32>,
+    /// With light groups: their names, and each row's radiosity per group (n, G, 3).
+    group_names: Vec<String>,
+    group_radiosity: Array3<f32>,
     /// Seconds the whole `solve` call took, for `stats`.
     seconds: f64,
 }
@@ -56,7 +59,12 @@ impl Solution {
                 voxel_side,
                 material,
                 area,
+                group_names,
+                group_radiosity,
             } = solved.arrays();
+            let (n, g) = (positions.len(), group_names.len());
+            let group_radiosity = Array3::from_shape_vec((n, g, 3), group_radiosity.into_flattened())
+                .expect("n rows of G groups of 3");
             Ok(Solution {
                 positions: rows(positions),
                 normals: rows(normals),
@@ -65,6 +73,8 @@ impl Solution {
                 voxel_side: rows(voxel_side),
                 material: Array1::from_vec(material),
                 area: Array1::from_vec(area),
+                group_names,
+                group_radiosity,
                 solved,
                 seconds: start.elapsed().as_secs_f64(),
             })
@@ -211,6 +221,23 @@ impl Solution {
     #[getter]
     fn area<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, numpy::PyArray1<f32>>> {
         view(slf, &slf.get().area)
+    }
+
+    /// The light groups kept apart by `solve(light_groups=True)`, in order (the scene's
+    /// `[[lights]]`, then `emitters`, `sky`, `sun`); empty without.
+    #[getter]
+    fn light_groups(&self) -> Vec<String> {
+        self.group_names.clone()
+    }
+
+    /// Each row's radiosity per light group, (n, G, 3) float32, G = `len(light_groups)`:
+    /// the groups add up to `radiosity`, and `(group_radiosity * factors[:, None]).sum(1)`
+    /// (factors (G, 3)) is the radiosity with each group's light so scaled.
+    #[getter]
+    fn group_radiosity<'py>(
+        slf: &Bound<'py, Self>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<f32>>> {
+        view(slf, &slf.get().group_radiosity)
     }
 
     /// The number of rows (lit voxel sides).

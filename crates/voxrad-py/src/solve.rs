@@ -68,6 +68,8 @@ pub(crate) struct SolveArgs<'py, 'a> {
     pub cancel: Option<Bound<'py, CancelToken>>,
     pub max_memory: Option<Bound<'py, PyAny>>,
     pub max_voxels: Option<i64>,
+    pub light_groups: bool,
+    pub ambient_occlusion: bool,
 }
 
 /// The solve's progress, as the library reports it from its worker threads.
@@ -176,6 +178,8 @@ fn request(args: &SolveArgs<'_, '_>) -> PyResult<Request> {
         max_voxels,
         checkpoint: args.checkpoint.clone(),
         resume: args.resume.clone(),
+        light_groups: args.light_groups,
+        ambient_occlusion: args.ambient_occlusion,
     })
 }
 
