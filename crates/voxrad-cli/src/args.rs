@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use voxrad::output::background::Background;
 use voxrad::output::display::ToneCurve;
 use voxrad::output::render::Look;
 use voxrad::transport::options::Scheme;
@@ -162,6 +163,13 @@ pub(crate) struct RenderArgs {
         value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::base::limits::MAX_PIXEL_SAMPLES))
     )]
     pub(crate) samples: u32,
+    /// What rays that leave the scene show: `R,G,B` (linear radiance, drawn through
+    /// --exposure and --tone-map like the scene) or `transparent` (a PNG with alpha; the
+    /// EXR gets an alpha channel, its colours premultiplied) [default: the scene's sky,
+    /// black without one].
+    #[arg(long, value_name = "COLOUR", conflicts_with = "false_color",
+          value_parser = |s: &str| Background::parse(s).map_err(|e| e.to_string()))]
+    pub(crate) background: Option<Background>,
 }
 
 /// `--directions-scheme`: the library's [`Scheme`], spelled for the command line.

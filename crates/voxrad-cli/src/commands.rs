@@ -159,6 +159,7 @@ pub(crate) fn render(args: &RenderArgs) -> anyhow::Result<()> {
                     size,
                     look: look_of(solved.scene()),
                     samples: args.samples,
+                    background: args.background.unwrap_or_default(),
                 };
                 let image = solved.render(None, &options);
                 voxrad::output::image_files::write_png(&output, &image, &display(common))?;

@@ -828,3 +828,76 @@ fn directions_scheme_and_shadow_rays() {
         assert_bad_input(&[], &["solve", "plates", flag, value], value);
     }
 }
+
+/// A lamp quad seen from the front with room around it, under a blue sky: the corners of
+/// the image are rays that escape.
+const FRAMED_TOML: &str = r#"
+[voxels]
+resolution = 8
+
+[solver]
+directions = 50
+bounces = 1
+
+[[materials]]
+name = "lamp"
+reflectance = [0.5, 0.5, 0.5]
+emission = [3.0, 3.0, 3.0]
+
+[[objects]]
+type = "quad"
+material = "lamp"
+vertices = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]
+
+[sky]
+radiance = [0.0, 0.0, 0.5]
+
+[camera]
+position = [0.5, 0.5, 3.0]
+look_at = [0.5, 0.5, 0.0]
+up = [0, 1, 0]
+fov = 40
+width = 16
+height = 16
+"#;
+
+#[test]
+fn background_shows_the_sky_a_colour_or_transparency() {
+    let dir = TempDir::new().unwrap();
+    std::fs::write(dir.path().join("framed.toml"), FRAMED_TOML).unwrap();
+    let render = |out: &str, extra: &[&str]| {
+        let mut args = vec!["render", "framed.toml", "-o", out, "-q"];
+        args.extend(extra);
+        assert_ok(&voxrad(dir.path(), &args));
+        image::open(dir.path().join(out)).unwrap()
+    };
+    // By default the sky: blue corners (radiance 0.5 is sRGB 188), the lamp in the middle.
+    let sky = render("sky.png", &[]).to_rgb8();
+    assert_eq!(sky.get_pixel(0, 0).0, [0, 0, 188]);
+    assert!(sky.get_pixel(8, 8).0[0] > 200, "{:?}", sky.get_pixel(8, 8));
+    let red = render("red.png", &["--background", "1,0,0"]).to_rgb8();
+    assert_eq!(red.get_pixel(0, 0).0, [255, 0, 0]);
+    // Transparent: an RGBA PNG, escaped pixels clear, the lamp opaque.
+    let clear = render("clear.png", &["--background", "transparent"]);
+    assert_eq!(clear.color(), image::ColorType::Rgba8);
+    let clear = clear.to_rgba8();
+    assert_eq!(clear.get_pixel(0, 0).0[3], 0);
+    assert_eq!(clear.get_pixel(8, 8).0[3], 255);
+    assert_eq!(clear.get_pixel(8, 8).0[..3], sky.get_pixel(8, 8).0);
+    for bad in ["red", "1,2", "0,-1,0"] {
+        let args = [
+            "render",
+            "framed.toml",
+            "-o",
+            "bad.png",
+            "--background",
+            bad,
+        ];
+        let out = voxrad(dir.path(), &args);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {err}");
+        assert_eq!(err.lines().count(), 1, "{bad}: {err}");
+        assert!(err.contains("--background"), "{bad}: {err}");
+    }
+    assert!(!dir.path().join("bad.png").exists());
+}

@@ -50,8 +50,8 @@ pub mod voxels;
 pub use base::{Error, Result};
 pub use geom::{Direction, DirectionSet, Grid, Triangle};
 pub use output::{
-    Display, Image, ImageOptions, ImageSize, Look, Probe, ProbeValue, SideArrays, ToneCurve,
-    render_image,
+    Background, Display, Image, ImageOptions, ImageSize, Look, Probe, ProbeValue, SideArrays,
+    ToneCurve, render_image,
 };
 pub use pipeline::{Hooks, Request, Solved};
 pub use scene::{Camera, Material, Scene, Settings, Sky, Sun};

@@ -35,6 +35,7 @@ fn image(look: Look, samples: u32) -> Image {
         },
         look,
         samples,
+        background: Default::default(),
     };
     render_image(scene, voxels, solution, &scene.camera, &options)
 }
@@ -168,6 +169,7 @@ fn voxel_look_at_one_sample_is_the_plain_ray_cast() {
         size,
         look: Look::Voxels,
         samples: 1,
+        background: Default::default(),
     };
     assert_eq!(
         render_image(scene, voxels, solution, &scene.camera, &options),

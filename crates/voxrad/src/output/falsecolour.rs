@@ -313,6 +313,7 @@ mod tests {
                 width,
                 height,
                 pixels,
+                alpha: None,
             },
             hit,
         )

@@ -12,6 +12,10 @@ pub struct Image {
     pub height: u32,
     /// `width * height` pixels; pixel `(x, y)` is at `y * width + x`.
     pub pixels: Vec<[f32; 3]>,
+    /// With a transparent background, each pixel's coverage in `[0, 1]` (the share of its
+    /// samples that met a surface), by which `pixels` are premultiplied; `None` for an
+    /// opaque image.
+    pub alpha: Option<Vec<f32>>,
 }
 
 /// Overrides of the camera's image size.
@@ -82,6 +86,7 @@ mod tests {
             width: 2,
             height: 1,
             pixels: vec![[0.0, 0.5, 1.0], [0.25, 4.0, f32::INFINITY]],
+            alpha: None,
         };
         let clamp = |ev| to_srgb8(&img, &Display::clamp(ev));
         assert_eq!(clamp(0.0), vec![0, 188, 255, 137, 255, 255]);

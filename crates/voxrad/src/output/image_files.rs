@@ -8,45 +8,95 @@ use crate::base::files::write_atomic;
 use crate::output::display::Display;
 use crate::output::image::{Image, to_srgb8};
 
-/// Write `image` as an 8-bit sRGB PNG, shown through `display` (exposure, tone curve).
+/// Write `image` as an 8-bit sRGB PNG, shown through `display` (exposure, tone curve);
+/// with an alpha channel (a transparent background), as RGBA with straight alpha: each
+/// colour is the mean of the samples that met a surface.
 pub fn write_png(path: &Path, image: &Image, display: &Display) -> Result<()> {
-    write_png_rgb8(path, image.width, image.height, &to_srgb8(image, display))
+    let Some(alpha) = &image.alpha else {
+        return write_png_rgb8(path, image.width, image.height, &to_srgb8(image, display));
+    };
+    let rgba: Vec<u8> = image
+        .pixels
+        .iter()
+        .zip(alpha)
+        .flat_map(|(p, &a)| {
+            let straight = if a > 0.0 { p.map(|c| c / a) } else { [0.0; 3] };
+            let [r, g, b] = display.srgb8(straight);
+            [r, g, b, crate::base::colour::to_8bit([a; 3])[0]]
+        })
+        .collect();
+    encode_png(
+        path,
+        image.width,
+        image.height,
+        &rgba,
+        image::ExtendedColorType::Rgba8,
+    )
 }
 
 /// Write `rgb` (`RGBRGB...` 8-bit sRGB, row-major from the top) as a PNG.
 pub fn write_png_rgb8(path: &Path, width: u32, height: u32, rgb: &[u8]) -> Result<()> {
+    encode_png(path, width, height, rgb, image::ExtendedColorType::Rgb8)
+}
+
+fn encode_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    bytes: &[u8],
+    colour: image::ExtendedColorType,
+) -> Result<()> {
     use image::ImageEncoder;
     let mut png = Vec::new();
     image::codecs::png::PngEncoder::new(&mut png)
-        .write_image(rgb, width, height, image::ExtendedColorType::Rgb8)
+        .write_image(bytes, width, height, colour)
         .map_err(|e| Error::Other(format!("{}: PNG encoding failed: {e}", path.display())))?;
     write_atomic(path, |w| w.write_all(&png))
 }
 
 /// Write `image` as an OpenEXR file of linear RGB `f32` radiance, for HDR viewing or
-/// re-exposure without re-solving.
+/// re-exposure without re-solving; with an alpha channel, as RGBA with the colours
+/// premultiplied by it, OpenEXR's convention.
 pub fn write_exr(path: &Path, image: &Image) -> Result<()> {
     use exr::prelude::{Image as ExrImage, SpecificChannels, Vec2, WritableImage};
     let (w, h) = (image.width as usize, image.height as usize);
-    if image.pixels.len() != w * h {
+    if image.pixels.len() != w * h || image.alpha.as_ref().is_some_and(|a| a.len() != w * h) {
         return Err(Error::Other(format!(
             "{}: image has {} pixels, expected {w} x {h}",
             path.display(),
             image.pixels.len()
         )));
     }
-    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-        let [r, g, b] = image.pixels[y * w + x];
-        (r, g, b)
-    });
+    let failed = |e: exr::error::Error| {
+        Error::Other(format!("{}: EXR encoding failed: {e}", path.display()))
+    };
     let mut exr = Cursor::new(Vec::new());
     // Compressed on one thread: parallel blocks land in the file in whatever order they
     // finish, so two runs would write different bytes for the same image.
-    ExrImage::from_channels((w, h), channels)
-        .write()
-        .non_parallel()
-        .to_buffered(&mut exr)
-        .map_err(|e| Error::Other(format!("{}: EXR encoding failed: {e}", path.display())))?;
+    match &image.alpha {
+        None => {
+            let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+                let [r, g, b] = image.pixels[y * w + x];
+                (r, g, b)
+            });
+            ExrImage::from_channels((w, h), channels)
+                .write()
+                .non_parallel()
+                .to_buffered(&mut exr)
+                .map_err(failed)?;
+        }
+        Some(alpha) => {
+            let channels = SpecificChannels::rgba(|Vec2(x, y): Vec2<usize>| {
+                let [r, g, b] = image.pixels[y * w + x];
+                (r, g, b, alpha[y * w + x])
+            });
+            ExrImage::from_channels((w, h), channels)
+                .write()
+                .non_parallel()
+                .to_buffered(&mut exr)
+                .map_err(failed)?;
+        }
+    }
     write_atomic(path, |w| w.write_all(exr.get_ref()))
 }
 
@@ -63,6 +113,7 @@ mod tests {
             width,
             height,
             pixels,
+            alpha: None,
         }
     }
 
@@ -106,6 +157,7 @@ mod tests {
             pixels: (0..width * height)
                 .map(|i| [i as f32, (i % 7) as f32, (i % 13) as f32 * 0.5])
                 .collect(),
+            alpha: None,
         };
         let dir = tempfile::tempdir().unwrap();
         let first = dir.path().join("first.exr");

@@ -216,6 +216,12 @@ pub(crate) struct SurfaceHit {
 /// The nearest triangle along `origin + t dir` and the side it shows; `None` for a miss
 /// or the black back of a one-sided triangle.
 pub(crate) fn surface_hit(bvh: &Bvh, origin: DVec3, dir: DVec3) -> Option<SurfaceHit> {
+    seen(bvh, origin, dir).flatten()
+}
+
+/// What a ray along `origin + t dir` meets: `None` when it escapes the scene,
+/// `Some(None)` for the black back of a one-sided triangle, else the side it sees.
+pub(crate) fn seen(bvh: &Bvh, origin: DVec3, dir: DVec3) -> Option<Option<SurfaceHit>> {
     let hit = bvh.nearest_hit(origin, dir)?;
     let triangle = &bvh.triangles[hit.triangle];
     let facing = if triangle.normal.dot(dir) < 0.0 {
@@ -223,14 +229,14 @@ pub(crate) fn surface_hit(bvh: &Bvh, origin: DVec3, dir: DVec3) -> Option<Surfac
     } else if triangle.two_sided {
         -triangle.normal
     } else {
-        return None;
+        return Some(None);
     };
-    Some(SurfaceHit {
+    Some(Some(SurfaceHit {
         triangle: hit.triangle,
         t: hit.t,
         point: origin + dir * hit.t,
         facing,
-    })
+    }))
 }
 
 /// The small emitters' direct irradiance at `hit`, by `rays` shadow rays jittered by

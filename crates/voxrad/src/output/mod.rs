@@ -4,6 +4,7 @@
 //! and run statistics.
 
 pub mod arrays;
+pub mod background;
 pub mod baked_mesh;
 pub(crate) mod camera;
 pub mod display;
@@ -27,6 +28,7 @@ pub mod vox;
 pub mod voxel_look;
 
 pub use arrays::SideArrays;
+pub use background::Background;
 pub use display::{Display, ToneCurve};
 pub use image::{Image, ImageSize};
 pub use probe::{Probe, ProbeValue};

@@ -4,11 +4,12 @@
 
 use rayon::prelude::*;
 
+use crate::output::background::Background;
 use crate::output::camera::CameraBasis;
 use crate::output::image::{Image, ImageSize};
 use crate::output::triangle_look::{PIXEL_RAYS, TriangleLook};
 use crate::output::voxel_look::shade;
-use crate::scene::{Camera, Scene};
+use crate::scene::{Camera, Scene, Sky};
 use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
@@ -38,7 +39,7 @@ impl Look {
 pub const DEFAULT_PIXEL_SAMPLES: u32 = 4;
 
 /// Everything that shapes an image besides the scene, solution and camera.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImageOptions {
     /// The image size (the camera's unless overridden).
     pub size: ImageSize,
@@ -46,6 +47,8 @@ pub struct ImageOptions {
     pub look: Look,
     /// Samples per pixel, at least 1 (0 is taken as 1).
     pub samples: u32,
+    /// What rays that leave the scene show: by default the scene's sky.
+    pub background: Background,
 }
 
 /// A pixel whose samples' luminances spread over more than this fraction of their mean is
@@ -84,6 +87,7 @@ pub fn subpixel_offsets(samples: u32) -> Vec<(f64, f64)> {
 ///     size: ImageSize { width: Some(32), height: None },
 ///     look: Look::Smooth,
 ///     samples: 1,
+///     background: Default::default(),
 /// };
 /// let image = voxrad::render_image(&scene, &voxels, &solution, &scene.camera, &options);
 /// assert_eq!((image.width, image.height), (32, 32));
@@ -95,12 +99,15 @@ pub fn subpixel_offsets(samples: u32) -> Vec<(f64, f64)> {
 /// # Ok::<(), voxrad::Error>(())
 /// ```
 ///
-/// With [`Look::Voxels`] and one sample this is exactly
+/// With [`Look::Voxels`], one sample and a scene without a sky this is exactly
 /// [`crate::output::voxel_look::render`]. With [`Look::Smooth`] each sample is traced
 /// against `scene.triangles`: a front side shows the radiosity of its surface at the hit
 /// point, from the voxels of its surface around it, the back of a two-sided
-/// triangle that of its back side, the back of a one-sided triangle is black, and so are
-/// misses. Pixels are the mean of their samples.
+/// triangle that of its back side, and the back of a one-sided triangle is black. A ray
+/// that meets nothing shows `options.background`: the sky's radiance along it unless
+/// another is asked for. Pixels are the mean of their samples; with a transparent
+/// background the image has an alpha channel, each pixel's share of samples that met a
+/// surface, and its colours are premultiplied by it.
 pub fn render_image(
     scene: &Scene,
     voxels: &VoxelScene,
@@ -109,10 +116,13 @@ pub fn render_image(
     options: &ImageOptions,
 ) -> Image {
     let (width, height) = options.size.size(camera);
+    let n = width as usize * height as usize;
+    let transparent = options.background == Background::Transparent;
     let mut image = Image {
         width,
         height,
-        pixels: vec![[0.0f32; 3]; width as usize * height as usize],
+        pixels: vec![[0.0f32; 3]; n],
+        alpha: transparent.then(|| vec![0.0; n]),
     };
     // A solution that does not match the scene draws black instead of panicking (the
     // voxel look checks each lookup itself).
@@ -132,14 +142,25 @@ pub fn render_image(
         look,
         voxels,
         solution,
+        background: options.background,
+        sky: scene.sky,
     };
     let offsets = subpixel_offsets(options.samples);
-    let contrasted = sampler.sample_all(&mut image.pixels, &offsets);
+    let mut coverage = vec![0.0f32; n];
+    let contrasted = sampler.sample_all(&mut image.pixels, &mut coverage, &offsets);
     // Pixels across a high-contrast edge (a lamp's rim is a hundred times brighter than
     // the ceiling around it) are resampled more finely.
     let refined = options.samples.saturating_mul(REFINE).min(REFINED_SAMPLES);
     if options.samples >= 2 && refined > options.samples {
-        sampler.refine(&mut image.pixels, &contrasted, &subpixel_offsets(refined));
+        sampler.refine(
+            &mut image.pixels,
+            &mut coverage,
+            &contrasted,
+            &subpixel_offsets(refined),
+        );
+    }
+    if let Some(alpha) = &mut image.alpha {
+        *alpha = coverage;
     }
     image
 }
@@ -153,13 +174,21 @@ struct Sampler<'a> {
     look: Option<TriangleLook<'a>>,
     voxels: &'a VoxelScene,
     solution: &'a Solution,
+    background: Background,
+    sky: Option<Sky>,
 }
 
+/// A pixel's value: its mean radiance, whether its samples disagree, and the share of
+/// them that met a surface.
+type PixelValue = ([f32; 3], bool, f32);
+
 impl Sampler<'_> {
-    /// Pixel `(x, y)` as the mean of the samples at `offsets`, and whether its samples'
-    /// luminances spread over more than [`REFINE_CONTRAST`] of their mean.
-    fn pixel(&self, x: usize, y: usize, offsets: &[(f64, f64)]) -> ([f32; 3], bool) {
+    /// Pixel `(x, y)` as the mean of the samples at `offsets`, whether its samples'
+    /// luminances spread over more than [`REFINE_CONTRAST`] of their mean, and the share
+    /// of its samples that met a surface.
+    fn pixel(&self, x: usize, y: usize, offsets: &[(f64, f64)]) -> PixelValue {
         let mut sum = [0.0f32; 3];
+        let mut hits = 0u32;
         let (mut lo, mut hi) = (f32::INFINITY, 0.0f32);
         let rays = PIXEL_RAYS
             .saturating_mul(self.solution.shadow_rays)
@@ -171,9 +200,18 @@ impl Sampler<'_> {
             let key = (y * self.width + x)
                 * (REFINED_SAMPLES.max(crate::base::limits::MAX_PIXEL_SAMPLES) as usize + 1)
                 + k;
-            let value = match &self.look {
+            let seen = match &self.look {
                 Some(look) => look.shade(self.origin, dir, key, rays),
                 None => shade(self.voxels, self.solution, self.origin, dir),
+            };
+            hits += u32::from(seen.is_some());
+            // An escaped ray shows the background; a transparent one adds nothing.
+            let value = match seen {
+                Some(value) => value,
+                None => self
+                    .background
+                    .radiance(self.sky.as_ref(), dir)
+                    .unwrap_or([0.0; 3]),
             };
             for c in 0..3 {
                 sum[c] += value[c];
@@ -185,20 +223,28 @@ impl Sampler<'_> {
         (
             mean,
             hi - lo > REFINE_CONTRAST * (mean[0] + mean[1] + mean[2]),
+            hits as f32 / offsets.len() as f32,
         )
     }
 
-    /// Every pixel at `offsets`; returns which pixels' samples disagree.
-    fn sample_all(&self, pixels: &mut [[f32; 3]], offsets: &[(f64, f64)]) -> Vec<bool> {
+    /// Every pixel at `offsets`, and its `coverage`; returns which pixels' samples
+    /// disagree.
+    fn sample_all(
+        &self,
+        pixels: &mut [[f32; 3]],
+        coverage: &mut [f32],
+        offsets: &[(f64, f64)],
+    ) -> Vec<bool> {
         let w = self.width;
         let mut contrasted = vec![false; pixels.len()];
         pixels
             .par_chunks_mut(w)
             .zip(contrasted.par_chunks_mut(w))
+            .zip(coverage.par_chunks_mut(w))
             .enumerate()
-            .for_each(|(y, (row, flags))| {
+            .for_each(|(y, ((row, flags), covered))| {
                 for x in 0..row.len() {
-                    (row[x], flags[x]) = self.pixel(x, y, offsets);
+                    (row[x], flags[x], covered[x]) = self.pixel(x, y, offsets);
                 }
             });
         contrasted
@@ -207,7 +253,13 @@ impl Sampler<'_> {
     /// Resample at `fine` offsets the pixels whose own samples disagree (`contrasted`) or
     /// that differ from a neighbour by as much: a thin bright edge can fall between all of
     /// one pixel's samples.
-    fn refine(&self, pixels: &mut [[f32; 3]], contrasted: &[bool], fine: &[(f64, f64)]) {
+    fn refine(
+        &self,
+        pixels: &mut [[f32; 3]],
+        coverage: &mut [f32],
+        contrasted: &[bool],
+        fine: &[(f64, f64)],
+    ) {
         let w = self.width;
         let h = pixels.len() / w.max(1);
         let lum = |p: [f32; 3]| p[0] + p[1] + p[2];
@@ -229,13 +281,17 @@ impl Sampler<'_> {
                         })
             })
             .collect();
-        pixels.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-            for (x, pixel) in row.iter_mut().enumerate() {
-                if refine[y * w + x] {
-                    *pixel = self.pixel(x, y, fine).0;
+        pixels
+            .par_chunks_mut(w)
+            .zip(coverage.par_chunks_mut(w))
+            .enumerate()
+            .for_each(|(y, (row, covered))| {
+                for (x, (pixel, c)) in row.iter_mut().zip(covered).enumerate() {
+                    if refine[y * w + x] {
+                        (*pixel, _, *c) = self.pixel(x, y, fine);
+                    }
                 }
-            }
-        });
+            });
     }
 }
 
@@ -291,6 +347,7 @@ mod tests {
             size: ImageSize::default(),
             look: Look::Smooth,
             samples: 4,
+            background: Background::Sky,
         };
         render_image(scene, voxels, solution, &camera, &options).pixels[4]
     }
@@ -366,6 +423,7 @@ mod tests {
                 size: ImageSize::default(),
                 look: Look::Smooth,
                 samples: 1,
+                background: Background::Sky,
             };
             let pixel = render_image(&scene, &voxels, &solution, &camera, &options).pixels[0];
             assert!(approx(pixel, [expect; 3]), "x = {x}: {pixel:?}");
@@ -432,6 +490,7 @@ mod tests {
             size: ImageSize::default(),
             look: Look::Smooth,
             samples: 1,
+            background: Default::default(),
         };
         let image = render_image(&scene, &voxels, &solution, &camera, &options);
         let basis = CameraBasis::new(&camera, 64, 64).unwrap();
@@ -500,6 +559,7 @@ mod tests {
                 size: ImageSize::default(),
                 look: Look::Smooth,
                 samples,
+                background: Default::default(),
             };
             render_image(&scene, &voxels, &solution, &camera, &options).pixels
         };
@@ -520,6 +580,67 @@ mod tests {
         let (scene, voxels) = quad_scene(false);
         let pixel = centre_pixel(&scene, &voxels, &Solution::default(), 5.0);
         assert_eq!(pixel, [0.0; 3]);
+    }
+
+    /// A 9 x 9 image of the quad from `z = 3` with a 40 degree view: the quad fills the
+    /// middle, rays past its edges escape.
+    fn framed(scene: &Scene, voxels: &VoxelScene, look: Look, background: Background) -> Image {
+        let camera = Camera {
+            position: DVec3::new(0.5, 0.5, 3.0),
+            look_at: DVec3::new(0.5, 0.5, 0.0),
+            up: DVec3::Y,
+            fov_deg: 40.0,
+            width: 9,
+            height: 9,
+        };
+        let options = ImageOptions {
+            size: ImageSize::default(),
+            look,
+            samples: 4,
+            background,
+        };
+        render_image(
+            scene,
+            voxels,
+            &front_red_back_green(voxels),
+            &camera,
+            &options,
+        )
+    }
+
+    #[test]
+    fn escaped_rays_show_the_sky_a_colour_or_nothing() {
+        let (mut scene, voxels) = quad_scene(false);
+        // Seen from +z the sky straight ahead of the camera (-z) is its horizon colour.
+        scene.sky = Some(Sky {
+            zenith: [0.0, 0.0, 3.0],
+            horizon: [0.0, 0.0, 1.0],
+            up: DVec3::Z,
+        });
+        let (corner, centre) = (0, 4 * 9 + 4);
+        for look in [Look::Smooth, Look::Voxels] {
+            let sky = framed(&scene, &voxels, look, Background::Sky);
+            assert!(sky.alpha.is_none());
+            let below = sky.pixels[corner];
+            // Rays below the horizon see the horizon's colour; the quad stays red.
+            assert!(approx(below, [0.0, 0.0, 1.0]), "{look:?}: {below:?}");
+            assert!(approx(sky.pixels[centre], [1.0, 0.0, 0.0]), "{look:?}");
+            let grey = framed(&scene, &voxels, look, Background::Colour([0.25; 3]));
+            assert!(approx(grey.pixels[corner], [0.25; 3]), "{look:?}");
+            let clear = framed(&scene, &voxels, look, Background::Transparent);
+            let alpha = clear.alpha.as_ref().unwrap();
+            assert_eq!((alpha[corner], alpha[centre]), (0.0, 1.0), "{look:?}");
+            assert_eq!(clear.pixels[corner], [0.0; 3]);
+            assert!(approx(clear.pixels[centre], [1.0, 0.0, 0.0]));
+            // A pixel across the quad's edge is partly covered, its colour premultiplied.
+            let edge = (0..81).find(|&k| alpha[k] > 0.0 && alpha[k] < 1.0);
+            let k = edge.expect("a pixel across the edge");
+            assert!((clear.pixels[k][0] - alpha[k]).abs() < 1e-5, "{look:?}");
+        }
+        // Without a sky, the default background is black, as before.
+        scene.sky = None;
+        let black = framed(&scene, &voxels, Look::Smooth, Background::Sky);
+        assert_eq!(black.pixels[corner], [0.0; 3]);
     }
 
     #[test]

@@ -16,7 +16,7 @@
 use glam::DVec3;
 
 use crate::geom::bvh::Bvh;
-use crate::output::lookup::{direct_at, interpolated, reflected_only, surface_hit};
+use crate::output::lookup::{direct_at, interpolated, reflected_only, seen};
 use crate::scene::Scene;
 use crate::transport::direct_light::ExactDirect;
 use crate::transport::solution::Solution;
@@ -62,13 +62,19 @@ impl<'a> TriangleLook<'a> {
 
     /// Radiance seen along `origin + t dir` on the triangles, interpolated from the voxels,
     /// with the direct light recomputed at the hit point (when it is) by `rays` shadow rays
-    /// jittered by `key`, on the triangle's shading normal.
-    pub(crate) fn shade(&self, origin: DVec3, dir: DVec3, key: usize, rays: u32) -> [f32; 3] {
-        let Some(hit) = surface_hit(&self.bvh, origin, dir) else {
-            return [0.0; 3];
+    /// jittered by `key`, on the triangle's shading normal; `None` when the ray escapes.
+    pub(crate) fn shade(
+        &self,
+        origin: DVec3,
+        dir: DVec3,
+        key: usize,
+        rays: u32,
+    ) -> Option<[f32; 3]> {
+        let Some(hit) = seen(&self.bvh, origin, dir)? else {
+            return Some([0.0; 3]);
         };
         let Some(mut b) = interpolated(self.voxels, &self.shown, &self.bvh, &hit) else {
-            return [0.0; 3];
+            return Some([0.0; 3]);
         };
         if let Some((lights, corners)) = &self.exact {
             let (h, rho) = direct_at(&self.bvh, self.voxels, (lights, corners), &hit, (key, rays));
@@ -76,6 +82,6 @@ impl<'a> TriangleLook<'a> {
                 b[c] += rho[c] * h[c];
             }
         }
-        b.map(|c| c * std::f32::consts::FRAC_1_PI)
+        Some(b.map(|c| c * std::f32::consts::FRAC_1_PI))
     }
 }

@@ -82,6 +82,7 @@ fn trace(
         width,
         height,
         pixels,
+        alpha: None,
     };
     (image, hit)
 }
@@ -94,17 +95,22 @@ pub(crate) fn seen_side(scene: &VoxelScene, origin: DVec3, dir: DVec3) -> Option
 }
 
 /// Radiance (`B / pi`) seen along the ray `origin + t dir`, `t >= 0`: the voxel look of a
-/// single ray, for renderers that shade their own samples.
+/// single ray, for renderers that shade their own samples; `None` when the ray leaves the
+/// grid without meeting a voxel (it escapes the scene).
 pub(crate) fn shade(
     scene: &VoxelScene,
     solution: &Solution,
     origin: DVec3,
     dir: DVec3,
-) -> [f32; 3] {
+) -> Option<[f32; 3]> {
+    let i = first_hit(scene, origin, dir)?;
     // A solution that does not match the scene draws black instead of panicking.
-    seen_side(scene, origin, dir)
-        .and_then(|k| solution.radiosity.get(k))
-        .map_or([0.0; 3], |b| b.map(|c| c * std::f32::consts::FRAC_1_PI))
+    Some(
+        scene
+            .shown_side(i, -dir.as_vec3())
+            .and_then(|(shown, side)| solution.radiosity.get(2 * shown + side))
+            .map_or([0.0; 3], |b| b.map(|c| c * std::f32::consts::FRAC_1_PI)),
+    )
 }
 
 /// Index of the first occupied voxel along the ray `origin + t dir`, `t >= 0`: a 3D DDA
