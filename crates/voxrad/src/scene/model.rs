@@ -9,6 +9,7 @@ use crate::geom::triangle::Triangle;
 use crate::scene::camera::Camera;
 use crate::scene::light::{Sky, Sun};
 use crate::scene::material::Material;
+use crate::scene::mesh_part::MeshPart;
 use crate::scene::solid::Solid;
 
 /// Discretisation and solver settings (`[voxels]` and `[solver]`).
@@ -67,6 +68,9 @@ pub struct Scene {
     /// Where each solid came from, for messages (`scene.toml: objects[2]`), index for
     /// index with `solids`; solids added without one are named `solids[i]`.
     pub solid_names: Vec<String>,
+    /// The parts of the mesh files the scene's triangles came from, and their texture
+    /// coordinates, for lightmaps; empty for a scene without mesh objects.
+    pub mesh_parts: Vec<MeshPart>,
     /// Light arriving from outside the scene along every direction that leaves it.
     pub sky: Option<Sky>,
     /// A directional light with exact hard shadows.
@@ -150,6 +154,7 @@ impl Scene {
             triangles: Vec::new(),
             solids: Vec::new(),
             solid_names: Vec::new(),
+            mesh_parts: Vec::new(),
             sky: None,
             sun: None,
             warnings: Vec::new(),

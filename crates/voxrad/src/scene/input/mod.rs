@@ -43,6 +43,12 @@ pub struct MeshTriangle {
     /// Lit on both sides, as the file asks (glTF `doubleSided`); the scene's
     /// `two_sided` can only add to it.
     pub two_sided: bool,
+    /// Index into [`MeshData::parts`]: the part of the file (an OBJ material or group, a
+    /// glTF material) the face belongs to, which gets a lightmap of its own.
+    pub part: u32,
+    /// The corners' texture coordinates, in glTF's convention (origin at the top left,
+    /// `v` down), when the file gives them: what a lightmap is laid out on.
+    pub uv: Option<[[f32; 2]; 3]>,
 }
 
 /// What a reader got out of one mesh file.
@@ -57,6 +63,9 @@ pub struct MeshData {
     /// Why some triangles have no material, for the error when none is set on the
     /// scene side (e.g. `the PLY has no vertex colours`).
     pub no_material: Option<String>,
+    /// The names of the file's parts, which [`MeshTriangle::part`] indexes (a reader that
+    /// gives none has one part, the whole file).
+    pub parts: Vec<String>,
 }
 
 /// A one-line input error `name: msg` (see [`Error::input`]).

@@ -3,7 +3,8 @@
 //! numbers, and parse MTL files ourselves because tobj's MTL parser panics on short
 //! colour lines.
 //!
-//! Read: `v` positions and `f` faces by group and `usemtl`; from MTL files, `newmtl`,
+//! Read: `v` positions, `vt` texture coordinates (for lightmaps) and `f` faces by group
+//! and `usemtl`; from MTL files, `newmtl`,
 //! `Kd` (linear reflectance, each channel below 1) and `Ke` (radiance; emission is
 //! pi x Ke). A missing or unreadable MTL is an error unless the scene sets the
 //! object's `material`, in which case it is a warning.
@@ -58,7 +59,20 @@ fn to_mesh(obj: ObjData, warnings: Vec<String>) -> MeshData {
         warnings,
         ..MeshData::default()
     };
+    // One part per material (or, without one, per group name): a lightmap each.
+    let mut parts: Vec<(Option<usize>, String)> = Vec::new();
     for group in obj.groups {
+        let key = match group.material {
+            Some(k) => (Some(k), String::new()),
+            None => (None, group.name.clone()),
+        };
+        let part = match parts.iter().position(|p| *p == key) {
+            Some(p) => p,
+            None => {
+                parts.push(key);
+                parts.len() - 1
+            }
+        } as u32;
         let material = group.material.and_then(|k| u32::try_from(k).ok());
         if material.is_none() && out.no_material.is_none() && !group.triangles.is_empty() {
             out.no_material = Some(format!(
@@ -67,13 +81,24 @@ fn to_mesh(obj: ObjData, warnings: Vec<String>) -> MeshData {
                 group.name
             ));
         }
+        let uvs = group.uvs.map(Vec::into_iter);
+        let mut uvs = uvs.into_iter().flatten();
         out.triangles
             .extend(group.triangles.into_iter().map(|vertices| MeshTriangle {
                 vertices,
                 material,
                 two_sided: false,
+                part,
+                uv: uvs.next(),
             }));
     }
+    out.parts = parts
+        .into_iter()
+        .map(|(material, group)| match material {
+            Some(k) => out.materials.get(k).map_or(group, |m| m.name.clone()),
+            None => group,
+        })
+        .collect();
     out
 }
 
@@ -83,6 +108,9 @@ struct ObjGroup {
     /// Index into [`ObjData::materials`], if the faces have a known material.
     material: Option<usize>,
     triangles: Vec<[DVec3; 3]>,
+    /// Per triangle, its corners' texture coordinates (`v` flipped to glTF's convention),
+    /// when every face of the group has them.
+    uvs: Option<Vec<[[f32; 2]; 3]>>,
 }
 
 struct ObjData {
@@ -209,6 +237,15 @@ fn groups_of(models: Vec<tobj::Model>, shown: &str) -> std::result::Result<Vec<O
             Some(DVec3::new(s[0].into(), s[1].into(), s[2].into()))
         };
         let mut triangles = Vec::with_capacity(mesh.indices.len() / 3);
+        // tobj gives one texture coordinate per vertex only when every face has them.
+        let uv = |k: u32| -> Option<[f32; 2]> {
+            let start = usize::try_from(k).ok()?.checked_mul(2)?;
+            let s = mesh.texcoords.get(start..start.checked_add(2)?)?;
+            Some([s[0], 1.0 - s[1]])
+        };
+        let textured =
+            !mesh.texcoords.is_empty() && mesh.texcoords.len() / 2 == mesh.positions.len() / 3;
+        let mut uvs = Vec::new();
         for face in mesh.indices.chunks_exact(3) {
             let (Some(a), Some(b), Some(c)) = (vertex(face[0]), vertex(face[1]), vertex(face[2]))
             else {
@@ -221,11 +258,28 @@ fn groups_of(models: Vec<tobj::Model>, shown: &str) -> std::result::Result<Vec<O
                 check_point(p).map_err(|e| format!("{shown}: vertex {e}"))?;
             }
             triangles.push([a, b, c]);
+            if textured {
+                let corners = [uv(face[0]), uv(face[1]), uv(face[2])];
+                let Some(corners) = corners.into_iter().collect::<Option<Vec<_>>>() else {
+                    return Err(format!(
+                        "{shown}: group {:?}: texture coordinate index out of range",
+                        model.name
+                    ));
+                };
+                if corners.iter().flatten().any(|x| !x.is_finite()) {
+                    return Err(format!(
+                        "{shown}: group {:?}: vt: texture coordinate is not a finite number",
+                        model.name
+                    ));
+                }
+                uvs.push([corners[0], corners[1], corners[2]]);
+            }
         }
         groups.push(ObjGroup {
             name: model.name,
             material: mesh.material_id,
             triangles,
+            uvs: textured.then_some(uvs),
         });
     }
     Ok(groups)
@@ -425,5 +479,28 @@ mod tests {
             let e = parse(bad, "t.obj").unwrap_err();
             assert!(e.is_input() && e.to_string().starts_with("t.obj:"), "{e}");
         }
+    }
+
+    #[test]
+    fn texture_coordinates_and_parts_for_lightmaps() {
+        // Group `a` has coordinates (a quad, two triangles), group `b` none.
+        let m = parse(
+            b"v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 0.25\n\
+              g a\nf 1/1 2/2 3/3 4/4\ng b\nf 1 2 3\n",
+            "t.obj",
+        )
+        .unwrap();
+        assert_eq!(m.parts, ["a", "b"]);
+        let parts: Vec<u32> = m.triangles.iter().map(|t| t.part).collect();
+        assert_eq!(parts, [0, 0, 1]);
+        // v is flipped to image rows from the top: vt (0, 0.25) is (0, 0.75).
+        let uv = m.triangles[0].uv.unwrap();
+        assert_eq!(uv[0], [0.0, 1.0]);
+        let all: Vec<[f32; 2]> = m.triangles[..2]
+            .iter()
+            .flat_map(|t| t.uv.unwrap())
+            .collect();
+        assert!(all.contains(&[0.0, 0.75]), "{all:?}");
+        assert_eq!(m.triangles[2].uv, None);
     }
 }

@@ -319,6 +319,9 @@ fn parse_inner(bytes: &[u8], name: &str) -> Result<MeshData> {
                 vertices: [points[idx[0]], points[idx[j]], points[idx[j + 1]]],
                 material,
                 two_sided: false,
+                // A PLY is one part, without texture coordinates.
+                part: 0,
+                uv: None,
             });
         }
     }
@@ -327,6 +330,7 @@ fn parse_inner(bytes: &[u8], name: &str) -> Result<MeshData> {
         materials: palette.materials,
         warnings: Vec::new(),
         no_material: (!has_colour).then(|| "the PLY has no vertex colours".to_string()),
+        parts: vec![label.to_string()],
     })
 }
 

@@ -12,6 +12,7 @@ use crate::base::error::Result;
 use crate::base::limits::MAX_COORDINATE;
 use crate::geom::triangle::is_degenerate;
 use crate::scene::input;
+use crate::scene::mesh_part::MeshPart;
 use crate::scene::model::Scene;
 
 impl Src<'_> {
@@ -86,6 +87,21 @@ impl Src<'_> {
         // The file's materials become scene materials, once each per mesh file.
         let mut local: HashMap<u32, u32> = HashMap::new();
         let before = scene.triangles.len();
+        let label = input::file_label(path_field.get_ref());
+        let mut parts: Vec<MeshPart> = mesh
+            .parts
+            .iter()
+            .map(|name| MeshPart {
+                // A file of one part names its lightmap alone (`cube.obj`).
+                name: match mesh.parts.len() {
+                    1 => label.to_string(),
+                    _ => format!("{label}#{name}"),
+                },
+                object: i,
+                triangles: Vec::new(),
+                uvs: Some(Vec::new()),
+            })
+            .collect();
         for tri in &mesh.triangles {
             let t = tri.vertices.map(|p| p * scale + translate);
             for p in t {
@@ -119,11 +135,25 @@ impl Src<'_> {
             };
             // The object's `two_sided`, when set, wins over the file's.
             let sides = o.two_sided.as_ref().map_or(tri.two_sided, |b| *b.get_ref());
+            if let Some(part) = parts.get_mut(tri.part as usize) {
+                part.triangles.push(scene.triangles.len() as u32);
+                // A part is textured when every one of its faces is.
+                part.uvs = match (part.uvs.take(), tri.uv) {
+                    (Some(mut uvs), Some(uv)) => {
+                        uvs.push(uv);
+                        Some(uvs)
+                    }
+                    _ => None,
+                };
+            }
             scene.add_triangle(t, m, sides);
         }
         if scene.triangles.len() == before {
             return Err(here(format!("{shown}: the mesh has no faces with area")));
         }
+        scene
+            .mesh_parts
+            .extend(parts.into_iter().filter(|p| !p.triangles.is_empty()));
         Ok(())
     }
 }

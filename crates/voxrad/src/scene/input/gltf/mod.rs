@@ -7,6 +7,9 @@
 //! triangle strip and triangle fan, indexed or not (other modes are skipped with a
 //! warning). A node mirrored by its transform keeps its faces' front side.
 //!
+//! Texture coordinates for lightmaps: `TEXCOORD_1`, else `TEXCOORD_0`; one part (one
+//! lightmap) per glTF material.
+//!
 //! Colours, per triangle: reflectance = `baseColorFactor` x the base-colour texture
 //! averaged over the triangle (nine samples on a barycentric grid, sRGB to linear,
 //! the sampler's wrap modes), capped at [`super::MAX_REFLECTANCE`]; emission = pi x
@@ -96,6 +99,8 @@ struct Reader<'a> {
     srgb: [f32; 256],
     out: MeshData,
     palette: Palette<MaterialKey>,
+    /// The glTF material of each of [`MeshData::parts`].
+    parts: Vec<Option<usize>>,
 }
 
 impl<'a> Reader<'a> {
@@ -129,6 +134,7 @@ impl<'a> Reader<'a> {
             srgb: crate::base::colour::srgb_to_linear_table(),
             out: MeshData::default(),
             palette: Palette::default(),
+            parts: Vec::new(),
         };
         let mut blob = gltf.blob;
         for buffer in reader.doc.buffers() {

@@ -49,11 +49,17 @@ impl Reader<'_> {
         }
         let (points, corners) = self.geometry(p, &what, world)?;
         let surface = self.surface(p, &what, points.len())?;
+        let lightmap_uvs = self.lightmap_uvs(p, &what, points.len());
+        let part = self.part(&surface);
         let flip = world.determinant() < 0.0;
         for c in corners {
             let mut v = c.map(|i| points[i as usize]);
+            let mut uv = lightmap_uvs.as_ref().map(|uv| c.map(|i| uv[i as usize]));
             if flip {
                 v.swap(1, 2);
+                if let Some(uv) = &mut uv {
+                    uv.swap(1, 2);
+                }
             }
             let material = match surface.index.is_some() {
                 true => Some(self.material(&surface, c, &what)?),
@@ -63,12 +69,70 @@ impl Reader<'_> {
                 vertices: v,
                 material,
                 two_sided: surface.two_sided,
+                part,
+                uv,
             });
         }
         if surface.index.is_none() && self.out.no_material.is_none() {
             self.out.no_material = Some(format!("{what} has no material"));
         }
         Ok(())
+    }
+
+    /// The part a primitive's triangles belong to: one per glTF material (and one for
+    /// primitives without a material), named after it.
+    fn part(&mut self, surface: &Surface) -> u32 {
+        let k = match self.parts.iter().position(|&m| m == surface.index) {
+            Some(k) => k,
+            None => {
+                self.parts.push(surface.index);
+                let name = match surface.index {
+                    Some(_) => surface.name.clone(),
+                    None => "no material".to_string(),
+                };
+                self.out.parts.push(name);
+                self.parts.len() - 1
+            }
+        };
+        u32::try_from(k).unwrap_or(u32::MAX)
+    }
+
+    /// The texture coordinates a lightmap is laid out on, one per vertex: `TEXCOORD_1`,
+    /// the set engines keep for lightmaps, else `TEXCOORD_0`; `None` without either. A
+    /// set that cannot be read, or holds a non-finite number, is left out with a warning
+    /// (the part then gets a generated atlas): a scene that loaded before still loads.
+    fn lightmap_uvs(
+        &mut self,
+        p: &gltf::Primitive,
+        what: &str,
+        vertices: usize,
+    ) -> Option<Vec<[f32; 2]>> {
+        let set = [1, 0]
+            .into_iter()
+            .find(|&s| p.get(&gltf::Semantic::TexCoords(s)).is_some())?;
+        let accessor = p.get(&gltf::Semantic::TexCoords(set))?;
+        let read = match self.check_accessor(&accessor, what, Kind::TexCoords) {
+            Ok(()) => {
+                let buffers = &self.buffers;
+                let reader = p.reader(|b| buffers.get(b.index()).map(Vec::as_slice));
+                reader
+                    .read_tex_coords(set)
+                    .map(|uv| uv.into_f32().collect::<Vec<[f32; 2]>>())
+            }
+            Err(_) => None,
+        };
+        match read {
+            Some(uv) if uv.len() >= vertices && uv.iter().flatten().all(|x| x.is_finite()) => {
+                Some(uv)
+            }
+            _ => {
+                self.warn(format!(
+                    "{what}: TEXCOORD_{set} cannot be read as one finite coordinate per \
+                     vertex; not used for lightmaps"
+                ));
+                None
+            }
+        }
     }
 
     /// The primitive's vertices in world coordinates, and its triangles' corners (indices
