@@ -21,6 +21,7 @@ pub mod ply;
 pub mod probe;
 pub mod render;
 pub mod stats;
+pub(crate) mod surface_values;
 #[cfg(test)]
 pub(crate) mod testing;
 pub(crate) mod triangle_look;

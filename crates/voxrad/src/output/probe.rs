@@ -23,11 +23,10 @@ use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::geom::bvh::Bvh;
-use crate::output::lookup::{direct_at, interpolated, reflected_only, surface_hit};
+use crate::output::lookup::surface_hit;
 use crate::output::render::Look;
+use crate::output::surface_values::SurfaceValues;
 use crate::scene::Scene;
-use crate::transport::direct_light::ExactDirect;
 use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 use crate::{Error, Result};
@@ -127,31 +126,7 @@ pub fn probe_values(
             })
             .collect();
     }
-    let bvh = Bvh::new(&scene.triangles);
-    let exact = ExactDirect::new(voxels, solution);
-    let corners = if exact.is_some() {
-        bvh.corner_normals(&scene.triangles)
-    } else {
-        Vec::new()
-    };
-    // With the direct light recomputed at the point, the voxels give only the rest.
-    let (b, e) = match &exact {
-        Some(_) => (
-            reflected_only(voxels, solution),
-            (solution.irradiance.iter().zip(&solution.direct))
-                .map(|(h, d)| [0, 1, 2].map(|c| (h[c] - d[c]).max(0.0)))
-                .collect(),
-        ),
-        None => (solution.radiosity.clone(), solution.irradiance.clone()),
-    };
-    let shown_b = Solution {
-        radiosity: b,
-        ..Solution::default()
-    };
-    let shown_h = Solution {
-        radiosity: e,
-        ..Solution::default()
-    };
+    let values = SurfaceValues::new(scene, voxels, solution);
     let rays = RAYS_PER_SIDE_RAY
         .saturating_mul(solution.shadow_rays)
         .min(crate::base::limits::MAX_SHADOW_RAYS);
@@ -160,17 +135,9 @@ pub fn probe_values(
         .par_iter()
         .enumerate()
         .map(|(i, p)| {
-            let hit = surface_hit(&bvh, p.point + p.normal * h, -p.normal)
+            let hit = surface_hit(values.bvh(), p.point + p.normal * h, -p.normal)
                 .filter(|hit| hit.t <= 2.0 * h)?;
-            let mut radiosity = interpolated(voxels, &shown_b, &bvh, &hit)?;
-            let mut irradiance = interpolated(voxels, &shown_h, &bvh, &hit)?;
-            if let Some(exact) = &exact {
-                let (direct, rho) = direct_at(&bvh, voxels, (exact, &corners), &hit, (i, rays));
-                for c in 0..3 {
-                    radiosity[c] += rho[c] * direct[c];
-                    irradiance[c] += direct[c];
-                }
-            }
+            let (radiosity, irradiance) = values.at(&hit, (i, rays))?;
             Some(ProbeValue {
                 radiosity,
                 irradiance,
