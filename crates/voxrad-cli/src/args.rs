@@ -7,6 +7,7 @@ use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use voxrad::output::background::Background;
 use voxrad::output::display::ToneCurve;
+use voxrad::output::lightmap::LightmapQuantity;
 use voxrad::output::render::Look;
 use voxrad::transport::options::Scheme;
 
@@ -204,6 +205,22 @@ impl From<LookArg> for Look {
     }
 }
 
+/// `--lightmap-quantity`: the library's [`LightmapQuantity`], spelled for the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum QuantityArg {
+    Radiosity,
+    Irradiance,
+}
+
+impl From<QuantityArg> for LightmapQuantity {
+    fn from(quantity: QuantityArg) -> LightmapQuantity {
+        match quantity {
+            QuantityArg::Radiosity => LightmapQuantity::Radiosity,
+            QuantityArg::Irradiance => LightmapQuantity::Irradiance,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 pub(crate) struct SolveArgs {
     #[command(flatten)]
@@ -220,6 +237,30 @@ pub(crate) struct SolveArgs {
     /// baked into each vertex: .ply, .glb or .gltf.
     #[arg(long, value_name = "FILE")]
     pub(crate) baked_mesh: Option<PathBuf>,
+    /// Also bake lightmaps into DIR (created if missing): for every part of each mesh
+    /// object (an OBJ or glTF material), <file>-<part>.exr (linear, W/m²) and .png
+    /// (display colours), on the file's own texture coordinates (glTF TEXCOORD_1, else
+    /// TEXCOORD_0; OBJ vt) or a generated atlas, and lightmaps.glb showing them.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) lightmap: Option<PathBuf>,
+    /// Texels a side of each lightmap (a generated atlas is cropped to what it uses).
+    #[arg(long, value_name = "N", requires = "lightmap",
+          default_value_t = voxrad::output::lightmap::DEFAULT_LIGHTMAP_SIZE,
+          value_parser = clap::value_parser!(u32).range(
+              i64::from(voxrad::base::limits::MIN_LIGHTMAP_SIZE)
+                  ..=i64::from(voxrad::base::limits::MAX_LIGHTMAP_SIZE)))]
+    pub(crate) lightmap_size: u32,
+    /// What the lightmaps hold: radiosity (the light a surface sends out, its colour
+    /// included: what it looks like) or irradiance (the light arriving, for engines that
+    /// multiply it by the surface's albedo).
+    #[arg(
+        long,
+        value_enum,
+        value_name = "QUANTITY",
+        requires = "lightmap",
+        default_value = "radiosity"
+    )]
+    pub(crate) lightmap_quantity: QuantityArg,
     /// Also write per voxel side NumPy arrays into DIR (created if missing):
     /// positions.npy, normals.npy, radiosity.npy, irradiance.npy, voxel_side.npy.
     #[arg(long, value_name = "DIR")]

@@ -209,9 +209,23 @@ pub(crate) fn solve(args: &SolveArgs) -> anyhow::Result<()> {
         Some(path) => voxrad::output::probe::read_probes(path)?,
         None => Vec::new(),
     };
+    // The lightmaps' folder, checked like the arrays'; its files depend on the scene's
+    // meshes, but its GLB's name is known.
+    let lightmap_glb = match &args.lightmap {
+        Some(dir) => {
+            voxrad::output::npy::check_npy_dir(dir)?;
+            Some(dir.join(voxrad::output::lightmap::GLB_NAME))
+        }
+        None => None,
+    };
+    let lightmap_options = voxrad::output::lightmap::LightmapOptions {
+        size: args.lightmap_size,
+        quantity: args.lightmap_quantity.into(),
+    };
     let outputs = [
         Some(&output),
         args.baked_mesh.as_ref(),
+        lightmap_glb.as_ref(),
         common.stats.as_ref(),
         common.checkpoint.as_ref(),
         args.probes_out.as_ref(),
@@ -227,15 +241,30 @@ pub(crate) fn solve(args: &SolveArgs) -> anyhow::Result<()> {
                 scene.name
             )));
         }
+        // A lightmap holds about 100 bytes a texel while it is baked and encoded.
+        let lightmaps = match &args.lightmap {
+            Some(_) if scene.mesh_parts.is_empty() => {
+                return Err(input(format!(
+                    "--lightmap: {} has no mesh objects to bake lightmaps on (quads, boxes \
+                     and voxel solids have no texture coordinates; use --baked-mesh for \
+                     vertex colours)",
+                    scene.name
+                )));
+            }
+            Some(_) => (scene.mesh_parts.len() as u64)
+                .saturating_mul(u64::from(args.lightmap_size).pow(2))
+                .saturating_mul(100),
+            None => 0,
+        };
         let per_voxel = match format {
             VoxelFormat::Glb | VoxelFormat::Gltf => 600,
             VoxelFormat::Ply | VoxelFormat::Vox => 0,
         } + if args.baked_mesh.is_some() { 200 } else { 0 };
         if per_voxel == 0 {
-            return Ok(0);
+            return Ok(lightmaps);
         }
         let voxels = voxrad::voxels::estimate::estimate_voxels(scene, scene.settings.resolution)?;
-        Ok(voxels.saturating_mul(per_voxel))
+        Ok(voxels.saturating_mul(per_voxel).saturating_add(lightmaps))
     };
 
     with_threads(common.threads, || {
@@ -258,6 +287,15 @@ pub(crate) fn solve(args: &SolveArgs) -> anyhow::Result<()> {
             }
             if let Some(dir) = &args.npy {
                 solved.write_npy(dir)?;
+                wrote.push(dir);
+            }
+            if let Some(dir) = &args.lightmap {
+                let notes = solved.write_lightmaps(dir, &lightmap_options, &display)?;
+                if !common.quiet {
+                    for note in notes {
+                        eprintln!("warning: --lightmap: {note}");
+                    }
+                }
                 wrote.push(dir);
             }
             if let Some(path) = &args.probes_out {

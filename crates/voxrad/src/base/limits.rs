@@ -24,3 +24,8 @@ pub const MAX_CELLS: u64 = 1 << 30;
 pub const MAX_SHADOW_RAYS: u32 = 65_536;
 /// Most samples an image may take per pixel (`--samples`).
 pub const MAX_PIXEL_SAMPLES: u32 = 256;
+/// Smallest and largest accepted lightmap side, in texels (`--lightmap-size`): below 16
+/// a dilated island is mostly gutter; 8192 is the largest texture engines commonly load.
+pub const MIN_LIGHTMAP_SIZE: u32 = 16;
+/// See [`MIN_LIGHTMAP_SIZE`].
+pub const MAX_LIGHTMAP_SIZE: u32 = 8192;

@@ -136,6 +136,18 @@ impl Bvh {
         }
     }
 
+    /// Per triangle of the `count` it was built over, its index among the traced ones
+    /// (what a [`Hit`] names); `None` for a degenerate one left out.
+    pub(crate) fn traced_indices(&self, count: usize) -> Vec<Option<u32>> {
+        let mut traced = vec![None; count];
+        for (k, &i) in self.source.iter().enumerate() {
+            if let Some(slot) = traced.get_mut(i as usize) {
+                *slot = Some(k as u32);
+            }
+        }
+        traced
+    }
+
     /// Per triangle (in [`Hit`] order), a normal at each corner for smooth shading: the
     /// area-weighted mean normal of the triangles sharing that corner (vertices welded by
     /// position) that turn from this one by less than 40 degrees. A curved mesh then

@@ -69,7 +69,7 @@ pub fn write_mesh_gltf(
 
 /// A GLB container: the header, the JSON chunk and the binary chunk, each padded to four
 /// bytes.
-fn write_glb(path: &Path, json: &[u8], bin: &[u8]) -> Result<()> {
+pub(crate) fn write_glb(path: &Path, json: &[u8], bin: &[u8]) -> Result<()> {
     let json_pad = json.len().next_multiple_of(4) - json.len();
     let bin_pad = bin.len().next_multiple_of(4) - bin.len();
     let total = 12 + 8 + json.len() + json_pad + 8 + bin.len() + bin_pad;
@@ -141,7 +141,7 @@ fn document(
 }
 
 /// The bounding box of `points`, which glTF requires of positions; `None` when empty.
-fn bounds(points: &[[f32; 3]]) -> Option<([f32; 3], [f32; 3])> {
+pub(crate) fn bounds(points: &[[f32; 3]]) -> Option<([f32; 3], [f32; 3])> {
     let mut lo = [f32::INFINITY; 3];
     let mut hi = [f32::NEG_INFINITY; 3];
     for p in points {
@@ -154,13 +154,13 @@ fn bounds(points: &[[f32; 3]]) -> Option<([f32; 3], [f32; 3])> {
 }
 
 /// A glTF document being built over one binary buffer.
-struct Builder {
-    root: Root,
+pub(crate) struct Builder {
+    pub(crate) root: Root,
     bin: Vec<u8>,
 }
 
 impl Builder {
-    fn new() -> Builder {
+    pub(crate) fn new() -> Builder {
         let mut root = Root::default();
         root.asset.generator = Some(format!("voxrad {}", env!("CARGO_PKG_VERSION")));
         Builder {
@@ -186,7 +186,7 @@ impl Builder {
     }
 
     /// A vertex attribute of float triples, in a view of its own.
-    fn vec3s(
+    pub(crate) fn vec3s(
         &mut self,
         data: &[[f32; 3]],
         name: &str,
@@ -213,8 +213,31 @@ impl Builder {
         })
     }
 
+    /// A vertex attribute of float pairs (texture coordinates), in a view of its own.
+    pub(crate) fn vec2s(&mut self, data: &[[f32; 2]], name: &str) -> Index<Accessor> {
+        let bytes: Vec<u8> = data
+            .iter()
+            .flat_map(|a| a.iter().flat_map(|f| f.to_le_bytes()))
+            .collect();
+        let view = self.view(&bytes, Target::ArrayBuffer);
+        self.root.push(Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(data.len()),
+            component_type: Valid(GenericComponentType(ComponentType::F32)),
+            extensions: None,
+            extras: Default::default(),
+            type_: Valid(Type::Vec2),
+            min: None,
+            max: None,
+            name: Some(name.into()),
+            normalized: false,
+            sparse: None,
+        })
+    }
+
     /// Triangle indices as u32 scalars.
-    fn indices(&mut self, indices: &[u32]) -> Index<Accessor> {
+    pub(crate) fn indices(&mut self, indices: &[u32]) -> Index<Accessor> {
         let bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
         let view = self.view(&bytes, Target::ElementArrayBuffer);
         self.root.push(Accessor {
@@ -275,7 +298,7 @@ impl Builder {
     }
 
     /// The document with its buffer declared: in the GLB's binary chunk, or embedded.
-    fn finish(mut self, kind: GltfKind) -> (Root, Vec<u8>) {
+    pub(crate) fn finish(mut self, kind: GltfKind) -> (Root, Vec<u8>) {
         let uri = match kind {
             GltfKind::Glb => None,
             GltfKind::Json => Some(format!(

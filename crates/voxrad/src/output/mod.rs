@@ -13,6 +13,7 @@ pub mod formats;
 pub mod gltf;
 pub mod image;
 pub mod image_files;
+pub mod lightmap;
 pub(crate) mod lookup;
 pub mod mesh;
 pub mod npy;

@@ -12,6 +12,9 @@ use crate::output::falsecolour::{FalseColourImage, FalseColourOptions, false_col
 use crate::output::formats::VoxelFormat;
 use crate::output::gltf::{GltfKind, write_gltf};
 use crate::output::image::{Image, ImageSize};
+use crate::output::lightmap::{
+    Lightmap, LightmapOptions, bake_lightmaps, lay_out, write_lightmaps,
+};
 use crate::output::npy::write_npy;
 use crate::output::ply::write_ply;
 use crate::output::probe::{Probe, ProbeValue, probe_values};
@@ -56,6 +59,41 @@ impl Solved {
         let mesh = bake_mesh(&self.scene, &self.voxels, &self.solution, 1.0);
         write_baked_mesh(path, &mesh, display)?;
         Ok((mesh.unmatched, mesh.positions.len()))
+    }
+
+    /// A lightmap of every mesh part (see [`crate::output::lightmap`]), and what the run
+    /// should tell: parts whose file coordinates could not be used, and texels that found
+    /// no voxel of their surface.
+    pub fn lightmaps(&self, options: &LightmapOptions) -> Result<(Vec<Lightmap>, Vec<String>)> {
+        let (layouts, mut notes) = lay_out(&self.scene, options)?;
+        let lightmaps = bake_lightmaps(
+            &self.scene,
+            &self.voxels,
+            &self.solution,
+            &layouts,
+            options.quantity,
+        );
+        for l in lightmaps.iter().filter(|l| l.unmatched > 0) {
+            notes.push(format!(
+                "{}: {} texels found no voxel of their surface and took their neighbours' light",
+                l.name, l.unmatched
+            ));
+        }
+        Ok((lightmaps, notes))
+    }
+
+    /// Bake the lightmaps ([`Solved::lightmaps`]) and write them into `dir` (created if
+    /// missing): per part `<stem>.exr` and `<stem>.png`, and `lightmaps.glb` showing them
+    /// (see [`write_lightmaps`]). Returns what the run should tell.
+    pub fn write_lightmaps(
+        &self,
+        dir: &Path,
+        options: &LightmapOptions,
+        display: &Display,
+    ) -> Result<Vec<String>> {
+        let (lightmaps, notes) = self.lightmaps(options)?;
+        write_lightmaps(dir, &self.scene, &lightmaps, display)?;
+        Ok(notes)
     }
 
     /// Write the per-side arrays as NumPy files into `dir`.
