@@ -39,6 +39,14 @@ fn check_quad(m: &MeshData) {
     assert!((a[1] + b[1] - 1.0).abs() <= 2.0 / 255.0, "{a:?} {b:?}");
     assert!((a[0] - 0.5 * a[1]).abs() <= 1.0 / 255.0, "{a:?}");
     assert_eq!(a[1], a[2]);
+    // One part, named after the material, laid out on TEXCOORD_0 (no TEXCOORD_1):
+    // corners 0, 1, 2 of the quad.
+    assert_eq!(m.parts, ["glow"]);
+    assert!(m.triangles.iter().all(|t| t.part == 0));
+    assert_eq!(
+        m.triangles[0].uv,
+        Some([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    );
 }
 
 #[test]
