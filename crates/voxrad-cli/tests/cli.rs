@@ -878,12 +878,36 @@ fn background_shows_the_sky_a_colour_or_transparency() {
     let red = render("red.png", &["--background", "1,0,0"]).to_rgb8();
     assert_eq!(red.get_pixel(0, 0).0, [255, 0, 0]);
     // Transparent: an RGBA PNG, escaped pixels clear, the lamp opaque.
-    let clear = render("clear.png", &["--background", "transparent"]);
+    let clear = render(
+        "clear.png",
+        &["--background", "transparent", "--exr", "clear.exr"],
+    );
     assert_eq!(clear.color(), image::ColorType::Rgba8);
     let clear = clear.to_rgba8();
     assert_eq!(clear.get_pixel(0, 0).0[3], 0);
     assert_eq!(clear.get_pixel(8, 8).0[3], 255);
     assert_eq!(clear.get_pixel(8, 8).0[..3], sky.get_pixel(8, 8).0);
+    // The EXR has an alpha channel: 0 where rays escaped, 1 on the lamp.
+    let exr = exr::prelude::read_first_rgba_layer_from_file(
+        dir.path().join("clear.exr"),
+        |size, _| {
+            (
+                size.width(),
+                vec![[0.0f32; 4]; size.width() * size.height()],
+            )
+        },
+        |(w, px), pos, (r, g, b, a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = [r, g, b, a]
+        },
+    )
+    .unwrap();
+    let (_, px) = &exr.layer_data.channel_data.pixels;
+    assert!(
+        exr.layer_data.channel_data.channels.3.is_some(),
+        "no A channel"
+    );
+    assert_eq!(px[0], [0.0; 4]);
+    assert_eq!(px[8 * 16 + 8][3], 1.0);
     for bad in ["red", "1,2", "0,-1,0"] {
         let args = [
             "render",
