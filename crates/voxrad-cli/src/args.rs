@@ -5,7 +5,9 @@ use std::path::PathBuf;
 
 use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use voxrad::output::background::Background;
 use voxrad::output::display::ToneCurve;
+use voxrad::output::lightmap::LightmapQuantity;
 use voxrad::output::render::Look;
 use voxrad::transport::options::Scheme;
 
@@ -176,6 +178,13 @@ pub(crate) struct RenderArgs {
         value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::base::limits::MAX_PIXEL_SAMPLES))
     )]
     pub(crate) samples: u32,
+    /// What rays that leave the scene show: `R,G,B` (linear radiance, drawn through
+    /// --exposure and --tone-map like the scene) or `transparent` (a PNG with alpha; the
+    /// EXR gets an alpha channel, its colours premultiplied) [default: the scene's sky,
+    /// black without one].
+    #[arg(long, value_name = "COLOUR", conflicts_with = "false_color",
+          value_parser = |s: &str| Background::parse(s).map_err(|e| e.to_string()))]
+    pub(crate) background: Option<Background>,
 }
 
 /// `--directions-scheme`: the library's [`Scheme`], spelled for the command line.
@@ -210,6 +219,22 @@ impl From<LookArg> for Look {
     }
 }
 
+/// `--lightmap-quantity`: the library's [`LightmapQuantity`], spelled for the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub(crate) enum QuantityArg {
+    Radiosity,
+    Irradiance,
+}
+
+impl From<QuantityArg> for LightmapQuantity {
+    fn from(quantity: QuantityArg) -> LightmapQuantity {
+        match quantity {
+            QuantityArg::Radiosity => LightmapQuantity::Radiosity,
+            QuantityArg::Irradiance => LightmapQuantity::Irradiance,
+        }
+    }
+}
+
 #[derive(Debug, Args)]
 pub(crate) struct SolveArgs {
     #[command(flatten)]
@@ -226,6 +251,30 @@ pub(crate) struct SolveArgs {
     /// baked into each vertex: .ply, .glb or .gltf.
     #[arg(long, value_name = "FILE")]
     pub(crate) baked_mesh: Option<PathBuf>,
+    /// Also bake lightmaps into DIR (created if missing): for every part of each mesh
+    /// object (an OBJ or glTF material), <file>-<part>.exr (linear, W/m²) and .png
+    /// (display colours), on the file's own texture coordinates (glTF TEXCOORD_1, else
+    /// TEXCOORD_0; OBJ vt) or a generated atlas, and lightmaps.glb showing them.
+    #[arg(long, value_name = "DIR")]
+    pub(crate) lightmap: Option<PathBuf>,
+    /// Texels a side of each lightmap (a generated atlas is cropped to what it uses).
+    #[arg(long, value_name = "N", requires = "lightmap",
+          default_value_t = voxrad::output::lightmap::DEFAULT_LIGHTMAP_SIZE,
+          value_parser = clap::value_parser!(u32).range(
+              i64::from(voxrad::base::limits::MIN_LIGHTMAP_SIZE)
+                  ..=i64::from(voxrad::base::limits::MAX_LIGHTMAP_SIZE)))]
+    pub(crate) lightmap_size: u32,
+    /// What the lightmaps hold: radiosity (the light a surface sends out, its colour
+    /// included: what it looks like) or irradiance (the light arriving, for engines that
+    /// multiply it by the surface's albedo).
+    #[arg(
+        long,
+        value_enum,
+        value_name = "QUANTITY",
+        requires = "lightmap",
+        default_value = "radiosity"
+    )]
+    pub(crate) lightmap_quantity: QuantityArg,
     /// Also write per voxel side NumPy arrays into DIR (created if missing):
     /// positions.npy, normals.npy, radiosity.npy, irradiance.npy, voxel_side.npy,
     /// material.npy, area.npy.
@@ -282,6 +331,11 @@ pub(crate) struct RelightArgs {
         value_parser = clap::value_parser!(u32).range(1..=i64::from(voxrad::base::limits::MAX_PIXEL_SAMPLES))
     )]
     pub(crate) samples: u32,
+    /// What images show where rays leave the scene (as `voxrad render --background`)
+    /// [default: the relit scene's sky, black without one].
+    #[arg(long, value_name = "COLOUR",
+          value_parser = |s: &str| Background::parse(s).map_err(|e| e.to_string()))]
+    pub(crate) background: Option<Background>,
 }
 
 /// `GROUP=F` of `--scale`.

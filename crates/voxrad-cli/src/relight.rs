@@ -112,6 +112,7 @@ pub(crate) fn relight(args: &RelightArgs) -> anyhow::Result<()> {
                                 size,
                                 look: look(solved.scene()),
                                 samples: args.samples,
+                                background: args.background.unwrap_or_default(),
                             };
                             solved.render(None, &options)
                         });

@@ -63,8 +63,9 @@ impl Solution {
                 group_radiosity,
             } = solved.arrays();
             let (n, g) = (positions.len(), group_names.len());
-            let group_radiosity = Array3::from_shape_vec((n, g, 3), group_radiosity.into_flattened())
-                .expect("n rows of G groups of 3");
+            let group_radiosity =
+                Array3::from_shape_vec((n, g, 3), group_radiosity.into_flattened())
+                    .expect("n rows of G groups of 3");
             Ok(Solution {
                 positions: rows(positions),
                 normals: rows(normals),
@@ -153,6 +154,8 @@ fn image_args(
             size,
             look,
             samples: count(Some(samples), "samples", 1, MAX_PIXEL_SAMPLES)?.unwrap_or(1),
+            // The scene's sky where rays escape, as `voxrad render` draws it by default.
+            background: Default::default(),
         },
         false_colour: false_color.then_some(FalseColourOptions {
             scale_max,
@@ -234,9 +237,7 @@ impl Solution {
     /// the groups add up to `radiosity`, and `(group_radiosity * factors[:, None]).sum(1)`
     /// (factors (G, 3)) is the radiosity with each group's light so scaled.
     #[getter]
-    fn group_radiosity<'py>(
-        slf: &Bound<'py, Self>,
-    ) -> PyResult<Bound<'py, numpy::PyArray3<f32>>> {
+    fn group_radiosity<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, numpy::PyArray3<f32>>> {
         view(slf, &slf.get().group_radiosity)
     }
 

@@ -4,6 +4,7 @@
 //! and run statistics.
 
 pub mod arrays;
+pub mod background;
 pub mod baked_mesh;
 pub(crate) mod camera;
 pub mod display;
@@ -12,6 +13,7 @@ pub mod formats;
 pub mod gltf;
 pub mod image;
 pub mod image_files;
+pub mod lightmap;
 pub(crate) mod lookup;
 pub mod mesh;
 pub mod npy;
@@ -20,6 +22,7 @@ pub mod ply;
 pub mod probe;
 pub mod render;
 pub mod stats;
+pub(crate) mod surface_values;
 #[cfg(test)]
 pub(crate) mod testing;
 pub(crate) mod triangle_look;
@@ -27,6 +30,7 @@ pub mod vox;
 pub mod voxel_look;
 
 pub use arrays::{DenseGrid, SideArrays, SideField};
+pub use background::Background;
 pub use display::{Display, ToneCurve};
 pub use image::{Image, ImageSize};
 pub use probe::{Probe, ProbeValue};
