@@ -188,3 +188,65 @@ fn sun_behind_a_surface_does_not_light_it() {
     let (vs, sol) = common::run(&s, 16, 100, 1);
     assert_eq!(common::max_irradiance(&vs, &sol, m), 0.0);
 }
+
+/// Probes, lightmaps and the smooth render take the sun's light at the point (one
+/// shadow ray towards it), so a shadow edge is as sharp as the geometry: a twentieth of
+/// a voxel either side of the box's exact shadow line reads dark and fully lit, where
+/// the voxels alone blur the edge over a voxel or two. The same reading away from the
+/// edge is what the voxels give.
+#[test]
+fn probes_see_the_sun_shadow_edge_at_the_point() {
+    use voxrad::pipeline::{Hooks, Request, solve};
+    use voxrad::{Probe, ProbeValue};
+    let (mut s, _) = floor();
+    let black = s.add_material("box", [0.0; 3], [0.0; 3]);
+    s.add_box(DVec3::new(0.4, 0.0, 0.4), DVec3::new(0.6, 0.3, 0.6), black);
+    let e = 1000.0f32;
+    let elevation = 45f64.to_radians();
+    s.sun = Some(Sun {
+        direction: DVec3::new(elevation.cos(), elevation.sin(), 0.0),
+        irradiance: [e; 3],
+    });
+    let resolution = 32;
+    let request = Request {
+        resolution: Some(resolution),
+        directions: Some(200),
+        bounces: Some(1),
+        ..Request::default()
+    };
+    request.apply(&mut s).unwrap();
+    let solved = solve(s, &request, Hooks::default()).unwrap();
+    let voxel = 1.0 / resolution as f64;
+    // The shadow ends at x = 0.4 - 0.3 / tan(45 deg) = 0.1.
+    let edge = 0.1;
+    let probe = |x: f64, z: f64| Probe {
+        name: format!("{x} {z}"),
+        point: DVec3::new(x, 0.0, z),
+        normal: DVec3::Y,
+    };
+    let read = |p: Probe| -> f32 {
+        let v: Option<ProbeValue> = solved.probes(&[p])[0];
+        v.expect("a probe on the floor").irradiance[0]
+    };
+    let direct = e * elevation.sin() as f32;
+    for dz in [0.45, 0.5, 0.55] {
+        let inside = read(probe(edge + 0.05 * voxel, dz));
+        let outside = read(probe(edge - 0.05 * voxel, dz));
+        assert!(
+            inside < 1e-3 * direct,
+            "in the shadow at z = {dz}: {inside}"
+        );
+        assert!(
+            (outside / direct - 1.0).abs() < 1e-3,
+            "lit at z = {dz}: {outside} vs {direct}"
+        );
+        // Along the shadow's side edge (z = 0.4) too.
+        let beside = read(probe(0.3, 0.4 - 0.05 * voxel));
+        let under = read(probe(0.3, 0.4 + 0.05 * voxel));
+        assert!((beside / direct - 1.0).abs() < 1e-3, "{beside}");
+        assert!(under < 1e-3 * direct, "{under}");
+    }
+    // Far from any edge the probe reads what the voxels hold.
+    let far = read(probe(0.85, 0.15));
+    assert!((far / direct - 1.0).abs() < 1e-3, "{far}");
+}

@@ -8,7 +8,6 @@ use glam::{DVec3, Vec3};
 
 use crate::base::error::{Error, Result};
 use crate::geom::bvh::Bvh;
-use crate::transport::direct_light::ExactDirect;
 use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
@@ -189,11 +188,14 @@ pub(crate) const SMOOTH_RADIUS: f64 = 2.0;
 
 /// Per side, the radiosity less what its reflectance makes of the direct light the shadow
 /// rays gathered: emission plus reflected indirect light.
-pub(crate) fn reflected_only(voxels: &VoxelScene, solution: &Solution) -> Vec<[f32; 3]> {
-    solution
-        .radiosity
+pub(crate) fn reflected_only(
+    voxels: &VoxelScene,
+    radiosity: &[[f32; 3]],
+    direct: &[[f32; 3]],
+) -> Vec<[f32; 3]> {
+    radiosity
         .iter()
-        .zip(&solution.direct)
+        .zip(direct)
         .enumerate()
         .map(|(k, (b, h))| {
             let rho = voxels
@@ -239,16 +241,14 @@ pub(crate) fn seen(bvh: &Bvh, origin: DVec3, dir: DVec3) -> Option<Option<Surfac
     }))
 }
 
-/// The small emitters' direct irradiance at `hit`, by `rays` shadow rays jittered by
-/// `key`, on the triangle's shading normal (`corners` from [`Bvh::corner_normals`]), and
-/// the reflectance of the triangle's material.
-pub(crate) fn direct_at(
+/// The shading normal at `hit` (interpolated from the triangle's corners, on the side
+/// the ray sees) and the hit triangle's reflectance.
+pub(crate) fn shading(
     bvh: &Bvh,
     voxels: &VoxelScene,
-    (lights, corners): (&ExactDirect, &[[DVec3; 3]]),
+    corners: &[[DVec3; 3]],
     hit: &SurfaceHit,
-    (key, rays): (usize, u32),
-) -> ([f32; 3], [f32; 3]) {
+) -> (DVec3, [f32; 3]) {
     let triangle = &bvh.triangles[hit.triangle];
     let rho = voxels
         .materials()
@@ -260,7 +260,7 @@ pub(crate) fn direct_at(
     } else {
         -shading
     };
-    (lights.irradiance((hit.point, shading), key, rays), rho)
+    (shading, rho)
 }
 
 /// The radiosity (or, given irradiances, the irradiance) of `solution`'s voxels

@@ -9,16 +9,16 @@
 //! of in voxel-sized steps.
 //!
 //! Where the solve gathered small emitters' light by shadow rays, the direct light is
-//! recomputed where each camera ray lands: the voxels then give only the rest,
-//! `B - rho H_direct`, which varies slowly, and shadows and the shading of curved surfaces
-//! come out as sharp as the triangles.
+//! recomputed where each camera ray lands, and so is the sun's (one shadow ray towards
+//! it): the voxels then give only the rest, `B - rho H_direct`, which varies slowly, and
+//! shadows and the shading of curved surfaces come out as sharp as the triangles. The
+//! reading is [`SurfaceValues`]', shared with probes and lightmaps.
 
 use glam::DVec3;
 
-use crate::geom::bvh::Bvh;
-use crate::output::lookup::{direct_at, interpolated, reflected_only, seen};
+use crate::output::lookup::seen;
+use crate::output::surface_values::SurfaceValues;
 use crate::scene::Scene;
-use crate::transport::direct_light::ExactDirect;
 use crate::transport::solution::Solution;
 use crate::voxels::model::VoxelScene;
 
@@ -29,34 +29,16 @@ use crate::voxels::model::VoxelScene;
 /// sixteen times gained 0.05 % more for several seconds more.
 pub(crate) const PIXEL_RAYS: u32 = 4;
 
-/// What the smooth look traces and shades with: the triangles' hierarchy, the small
-/// emitters and the triangles' corner normals when the direct light is recomputed, and
-/// the radiosity the voxels contribute.
+/// What the smooth look traces and shades with: the solution read on the triangles as
+/// probes and lightmaps read it.
 pub(crate) struct TriangleLook<'a> {
-    bvh: Bvh,
-    exact: Option<(ExactDirect, Vec<[DVec3; 3]>)>,
-    voxels: &'a VoxelScene,
-    /// The solution, or without the direct light when it is recomputed per ray.
-    shown: std::borrow::Cow<'a, Solution>,
+    values: SurfaceValues<'a>,
 }
 
 impl<'a> TriangleLook<'a> {
     pub(crate) fn new(scene: &Scene, voxels: &'a VoxelScene, solution: &'a Solution) -> Self {
-        let bvh = Bvh::new(&scene.triangles);
-        let exact = ExactDirect::new(voxels, solution)
-            .map(|lights| (lights, bvh.corner_normals(&scene.triangles)));
-        let shown = match &exact {
-            Some(_) => std::borrow::Cow::Owned(Solution {
-                radiosity: reflected_only(voxels, solution),
-                ..Solution::default()
-            }),
-            None => std::borrow::Cow::Borrowed(solution),
-        };
         TriangleLook {
-            bvh,
-            exact,
-            voxels,
-            shown,
+            values: SurfaceValues::new(scene, voxels, solution),
         }
     }
 
@@ -70,18 +52,13 @@ impl<'a> TriangleLook<'a> {
         key: usize,
         rays: u32,
     ) -> Option<[f32; 3]> {
-        let Some(hit) = seen(&self.bvh, origin, dir)? else {
+        let Some(hit) = seen(self.values.bvh(), origin, dir)? else {
             return Some([0.0; 3]);
         };
-        let Some(mut b) = interpolated(self.voxels, &self.shown, &self.bvh, &hit) else {
-            return Some([0.0; 3]);
-        };
-        if let Some((lights, corners)) = &self.exact {
-            let (h, rho) = direct_at(&self.bvh, self.voxels, (lights, corners), &hit, (key, rays));
-            for c in 0..3 {
-                b[c] += rho[c] * h[c];
-            }
-        }
+        let b = self
+            .values
+            .radiosity_at(&hit, (key, rays))
+            .unwrap_or([0.0; 3]);
         Some(b.map(|c| c * std::f32::consts::FRAC_1_PI))
     }
 }

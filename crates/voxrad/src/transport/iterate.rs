@@ -115,6 +115,7 @@ pub(crate) fn iterate(
         },
         // The solver hands it over: `iterate` only borrows it.
         direct: Vec::new(),
+        sun: Vec::new(),
         groups,
     })
 }

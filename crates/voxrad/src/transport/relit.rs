@@ -124,6 +124,17 @@ impl Solution {
         }
         let ones = vec![[1.0; 3]; group.len()];
         let g = group.len();
+        // The sun's share at voxel resolution, which renderers replace by the exact one.
+        let sun_factor = group
+            .names
+            .iter()
+            .position(|n| n == crate::scene::groups::SUN_GROUP)
+            .map_or([1.0; 3], |k| factors[k]);
+        let sun = self
+            .sun
+            .iter()
+            .map(|s| [0, 1, 2].map(|c| s[c] * sun_factor[c]))
+            .collect();
         let group = GroupSolution {
             names: group.names.clone(),
             radiosity: scaled(&group.radiosity, factors),
@@ -146,6 +157,10 @@ impl Solution {
                 .map(|(f, s)| [0, 1, 2].map(|c| f[c] * s[c] as f64))
                 .collect(),
         };
-        Ok(self.clone().combined(group, &ones))
+        Ok(Solution {
+            sun,
+            ..self.clone()
+        }
+        .combined(group, &ones))
     }
 }

@@ -38,6 +38,10 @@ pub struct Solution {
     /// small emitters (a renderer can recompute it exactly where its rays land); empty
     /// when the lines carried all the light.
     pub(crate) direct: Vec<[f32; 3]>,
+    /// Per side, the sun's irradiance as its line partition gave it (a part of
+    /// `external`), so that a renderer can replace it by the sun's exact light at its
+    /// points; empty without a sun.
+    pub(crate) sun: Vec<[f32; 3]>,
     /// With light groups: each group's share of the radiosity, irradiance and direct
     /// light; the fields above hold their sums.
     pub(crate) groups: Option<GroupSolution>,
@@ -116,6 +120,12 @@ impl Solution {
     /// when the directions carried all the light.
     pub fn direct(&self) -> &[[f32; 3]] {
         &self.direct
+    }
+
+    /// Per side, the sun's direct irradiance as the sun's line partition gave it (part of
+    /// [`external`](Self::external), at voxel resolution); empty without a sun.
+    pub fn sun(&self) -> &[[f32; 3]] {
+        &self.sun
     }
 
     /// Per bounce `k >= 1`, the change of each channel's total flux relative to it:

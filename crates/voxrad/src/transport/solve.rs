@@ -140,6 +140,7 @@ pub fn solve_with(
     };
     let solution = Solution {
         direct: std::mem::take(&mut prep.direct),
+        sun: std::mem::take(&mut prep.sun),
         ..solution
     };
     Ok(match groups {
