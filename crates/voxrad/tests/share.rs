@@ -139,11 +139,17 @@ fn three_workers_give_the_one_process_solution_to_rounding() {
         conserve: true,
         ..plain
     };
+    // Light groups: each pass's sums hold a colour per group and side, shared alike.
+    let groups = SolveOptions {
+        light_groups: true,
+        ..direct
+    };
     for (vs, options) in [
         (&cornell, plain),
         (&cornell, direct),
         (&cornell, conserve),
         (&sky, plain),
+        (&sky, groups),
     ] {
         let one = solve(vs, &options, &NoProgress).unwrap();
         let many = shared(vs, &options, 3);
@@ -156,5 +162,6 @@ fn three_workers_give_the_one_process_solution_to_rounding() {
         close(many[0].irradiance(), one.irradiance());
         assert_eq!(many[0].bounces(), one.bounces());
         assert_eq!(many[0].direct().len(), one.direct().len());
+        assert_eq!(many[0].groups().is_some(), options.light_groups);
     }
 }

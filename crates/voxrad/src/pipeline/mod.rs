@@ -231,14 +231,76 @@ impl Solved {
 /// estimate of the voxel count) and again before solving (from the exact count), and so
 /// is `request.max_voxels`: a run too big fails at once with an input error naming what
 /// to lower.
-pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
+pub fn solve(scene: Scene, request: &Request, mut hooks: Hooks) -> Result<Solved> {
+    let sharing = hooks.share.is_some();
+    let ready = prepare(&scene, request, hooks.extra_bytes, sharing);
+    // Before any work: every worker of a shared solve learns whether all of them are
+    // ready, on the same voxel scene, so that none waits for one that has stopped.
+    let agreed = match hooks.share.as_deref_mut() {
+        Some(share) => share.agree(match &ready {
+            Ok(ready) => Ok(ready.fingerprint.as_ref().expect("computed when sharing")),
+            Err(err) => Err(err),
+        }),
+        None => Ok(()),
+    };
+    // A worker's own error first; then another's.
+    let ready = ready?;
+    agreed?;
+    let Ready {
+        voxels,
+        voxelize_seconds,
+        estimated_bytes,
+        fingerprint,
+        resume,
+    } = ready;
+
+    let t = Instant::now();
+    let options = request.options(&scene);
+    let resumed_at = resume.as_ref().map(|s| s.bounces);
+    let solution = solve_checkpointed(&voxels, &options, request, fingerprint, resume, hooks)?;
+    let mut warnings = Vec::new();
+    if request.remainder && solution.remainder().is_none() {
+        warnings.push(format!(
+            "--remainder: the decay is measured from the last two bounces of this run, \
+             which computed {}; nothing was added",
+            solution.bounces() - resumed_at.unwrap_or(0)
+        ));
+    }
+    Ok(Solved {
+        seconds: Seconds {
+            voxelize: voxelize_seconds,
+            solve: t.elapsed().as_secs_f64(),
+            total: 0.0,
+        },
+        scene,
+        voxels,
+        solution,
+        estimated_bytes,
+        resumed_at,
+        warnings,
+    })
+}
+
+/// What [`solve`] has checked and made before its first pass.
+struct Ready {
+    voxels: VoxelScene,
+    voxelize_seconds: f64,
+    estimated_bytes: u64,
+    /// With a checkpoint, a resume or a shared solve.
+    fingerprint: Option<Fingerprint>,
+    resume: Option<SolverState>,
+}
+
+/// Everything of [`solve`] before the solver's work: the limits, the voxels, the state
+/// to resume from. What fails here fails before any pass, on every worker alike.
+fn prepare(scene: &Scene, request: &Request, extra_bytes: u64, sharing: bool) -> Result<Ready> {
     let settings = scene.settings;
     // Before voxelising: the voxeliser's and the solver's allocations follow the count.
     let limit = MemoryLimit::new(request.max_memory);
     let threads = rayon::current_num_threads();
-    let guess = estimate_voxels(&scene, settings.resolution)?;
+    let guess = estimate_voxels(scene, settings.resolution)?;
     // The voxeliser's own grid: a solid's lattice when the scene has solids.
-    let grid = scene_grid(&scene, settings.resolution)?;
+    let grid = scene_grid(scene, settings.resolution)?;
     let groups = match request.light_groups {
         true => scene.light_groups()?.len(),
         false => 1,
@@ -246,7 +308,7 @@ pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
     let needed = |voxels: u64, dims| {
         estimated_solve_bytes(voxels, dims, settings.directions, threads)
             .saturating_add(light_group_bytes(voxels, groups))
-            .saturating_add(hooks.extra_bytes)
+            .saturating_add(extra_bytes)
             .saturating_add((scene.triangles.len() as u64).saturating_mul(BYTES_PER_TRIANGLE))
     };
     let what = |voxels: String| {
@@ -272,7 +334,7 @@ pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
     )?;
 
     let t = Instant::now();
-    let voxels = voxelize(&scene, settings.resolution)?;
+    let voxels = voxelize(scene, settings.resolution)?;
     let voxelize_seconds = t.elapsed().as_secs_f64();
     let count = voxels.len() as u64;
     too_many(count, "voxelised to")?;
@@ -283,49 +345,32 @@ pub fn solve(scene: Scene, request: &Request, hooks: Hooks) -> Result<Solved> {
         estimated_bytes,
         &what(format!("{count} voxels")),
     )?;
-
-    let t = Instant::now();
-    let options = request.options(&scene);
-    let (solution, resumed_at) = solve_checkpointed(&voxels, &options, request, hooks)?;
-    let mut warnings = Vec::new();
-    if request.remainder && solution.remainder().is_none() {
-        warnings.push(format!(
-            "--remainder: the decay is measured from the last two bounces of this run, \
-             which computed {}; nothing was added",
-            solution.bounces() - resumed_at.unwrap_or(0)
-        ));
-    }
-    Ok(Solved {
-        seconds: Seconds {
-            voxelize: voxelize_seconds,
-            solve: t.elapsed().as_secs_f64(),
-            total: 0.0,
-        },
-        scene,
+    let options = request.options(scene);
+    let fingerprint = (request.checkpoint.is_some() || request.resume.is_some() || sharing)
+        .then(|| checkpoint::fingerprint(&voxels, &options));
+    let resume = match (&request.resume, &fingerprint) {
+        (Some(path), Some(fp)) => Some(checkpoint::read(path, fp, &options)?),
+        _ => None,
+    };
+    Ok(Ready {
         voxels,
-        solution,
+        voxelize_seconds,
         estimated_bytes,
-        resumed_at,
-        warnings,
+        fingerprint,
+        resume,
     })
 }
 
-/// Solve, resuming from `request.resume` and saving to `request.checkpoint` after every
-/// bounce when they are given; with the bounce it resumed at.
+/// Solve, from `resume` when given and saving to `request.checkpoint` after every
+/// bounce when asked.
 fn solve_checkpointed(
     voxels: &VoxelScene,
     options: &SolveOptions,
     request: &Request,
+    fingerprint: Option<Fingerprint>,
+    resume: Option<SolverState>,
     hooks: Hooks,
-) -> Result<(Solution, Option<u32>)> {
-    let fingerprint: Option<Fingerprint> = (request.checkpoint.is_some()
-        || request.resume.is_some())
-    .then(|| checkpoint::fingerprint(voxels, options));
-    let resume = match (&request.resume, &fingerprint) {
-        (Some(path), Some(fp)) => Some(checkpoint::read(path, fp, options)?),
-        _ => None,
-    };
-    let resumed_at = resume.as_ref().map(|s| s.bounces);
+) -> Result<Solution> {
     let mut save = |state: &SolverState| match (&request.checkpoint, &fingerprint) {
         (Some(path), Some(fp)) => checkpoint::write(path, fp, state),
         _ => Ok(()),
@@ -337,8 +382,7 @@ fn solve_checkpointed(
         // Reborrowed for this solve's shorter lifetime.
         share: hooks.share.map(|s| s as &mut dyn WorkShare),
     };
-    let solution = solve_with(voxels, options, hooks.progress, solve_hooks)?;
-    Ok((solution, resumed_at))
+    solve_with(voxels, options, hooks.progress, solve_hooks)
 }
 
 /// The solution of `scene` (with `request` applied, as when it was solved) kept with its

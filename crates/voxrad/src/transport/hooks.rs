@@ -4,7 +4,8 @@
 use std::ops::Range;
 use std::sync::atomic::AtomicBool;
 
-use crate::base::error::Result;
+use crate::base::error::{Error, Result};
+use crate::transport::checkpoint::Fingerprint;
 use crate::transport::state::SolverState;
 use crate::transport::sums::PassSums;
 
@@ -58,4 +59,16 @@ pub trait WorkShare {
     /// The whole direct light per side from this worker's own (zero outside its voxels),
     /// as [`combine`](WorkShare::combine).
     fn combine_direct(&mut self, own: Vec<[f32; 3]>) -> Result<Vec<[f32; 3]>>;
+    /// Called once by every worker before any work ([`pipeline::solve`] does, after
+    /// voxelising): this worker's voxel scene's fingerprint, or the error that stops it.
+    /// It must return an error on every worker that is ready when another has failed or
+    /// when the fingerprints differ (workers of different scenes would add up nonsense);
+    /// a worker that has failed returns its own error whatever this returns. The default
+    /// trusts the workers to agree.
+    ///
+    /// [`pipeline::solve`]: crate::pipeline::solve
+    fn agree(&mut self, own: std::result::Result<&Fingerprint, &Error>) -> Result<()> {
+        let _ = own;
+        Ok(())
+    }
 }
