@@ -50,23 +50,34 @@ fn solve_scene(
     start: Instant,
     extra_bytes: &dyn Fn(&Scene) -> anyhow::Result<u64>,
 ) -> anyhow::Result<Solved> {
-    let request = request(common);
+    let mut request = request(common);
+    // In a cluster only rank 0 talks and writes (the checkpoint too); a plain run leads.
+    let quiet = common.quiet || !crate::leads();
+    if !crate::leads() {
+        request.checkpoint = None;
+    }
     let mut scene = Scene::load(&common.scene)?;
-    if !common.quiet {
+    if !quiet {
         for warning in &scene.warnings {
             eprintln!("warning: {warning}");
         }
     }
     request.apply(&mut scene)?;
     let extra = extra_bytes(&scene)?;
-    let bar = (!common.quiet).then(|| Bar::new("solving", start));
+    let bar = (!quiet).then(|| Bar::new("solving", start));
     let progress: &dyn Progress = match &bar {
         Some(bar) => bar,
         None => &NoProgress,
     };
+    #[cfg(feature = "mpi")]
+    let mut share = crate::cluster::place().map(crate::cluster::share::MpiShare::new);
     let hooks = Hooks {
         progress,
         extra_bytes: extra,
+        #[cfg(feature = "mpi")]
+        share: share
+            .as_mut()
+            .map(|s| s as &mut dyn voxrad::transport::hooks::WorkShare),
         ..Hooks::default()
     };
     let solved = voxrad::pipeline::solve(scene, &request, hooks);
@@ -74,7 +85,7 @@ fn solve_scene(
         bar.finish();
     }
     let solved = solved?;
-    if !common.quiet {
+    if !quiet {
         for warning in solved.warnings() {
             eprintln!("warning: {warning}");
         }
@@ -139,6 +150,9 @@ pub(crate) fn render(args: &RenderArgs) -> anyhow::Result<()> {
     with_threads(common.threads, || {
         let start = Instant::now();
         let solved = solve_scene(common, start, &image_bytes)?;
+        if !crate::leads() {
+            return Ok(());
+        }
         // All outputs or none: a failing second file must not leave the first.
         voxrad::base::files::write_group(|| {
             let mut scale = None;
@@ -241,6 +255,9 @@ pub(crate) fn solve(args: &SolveArgs) -> anyhow::Result<()> {
     with_threads(common.threads, || {
         let start = Instant::now();
         let solved = solve_scene(common, start, &extra_bytes)?;
+        if !crate::leads() {
+            return Ok(());
+        }
         // All outputs or none: a failing third file must not leave the first two.
         voxrad::base::files::write_group(|| {
             let display = display(common);
@@ -339,6 +356,10 @@ pub(crate) fn with_threads<T: Send>(
 pub(crate) fn check_outputs<'a>(
     paths: impl IntoIterator<Item = &'a PathBuf>,
 ) -> anyhow::Result<()> {
+    // Only rank 0 of a cluster writes; the others' probes would race for the same files.
+    if !crate::leads() {
+        return Ok(());
+    }
     let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
     for path in paths {
         // A folder the run will create (--npy) is probed at its parent.

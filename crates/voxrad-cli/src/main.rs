@@ -5,6 +5,8 @@
 
 mod args;
 mod bench;
+#[cfg(feature = "mpi")]
+mod cluster;
 mod commands;
 mod progress;
 mod relight;
@@ -24,6 +26,9 @@ fn main() -> ExitCode {
         Err(err) => return clap_exit(&err),
     };
     install_panic_hook();
+    // Under an MPI launcher: this rank's place in the job, MPI finalised when dropped.
+    #[cfg(feature = "mpi")]
+    let universe = cluster::start();
     #[cfg(unix)]
     stop_on_signals();
     let result = panic::catch_unwind(AssertUnwindSafe(|| run(cli)));
@@ -34,18 +39,52 @@ fn main() -> ExitCode {
             std::thread::park();
         }
     }
-    match result {
+    let code = match result {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(err)) => {
-            eprintln!("error: {}", voxrad::base::one_line(&format!("{err:#}")));
             let input = err
                 .downcast_ref::<voxrad::Error>()
                 .is_some_and(voxrad::Error::is_input);
-            ExitCode::from(if input { 2 } else { 1 })
+            let code = if input { 2 } else { 1 };
+            // In a cluster the error is printed once, by one rank (see `cluster`).
+            #[cfg(feature = "mpi")]
+            if let Some(quiet) = cluster::on_error(&err, code) {
+                drop(universe);
+                return ExitCode::from(quiet);
+            }
+            report(&err);
+            ExitCode::from(code)
         }
-        // The panic hook has printed the one error line.
-        Err(_) => ExitCode::from(1),
-    }
+        // The panic hook has printed the one error line. In a cluster the other ranks
+        // may wait for this one: stop them.
+        Err(_) => {
+            #[cfg(feature = "mpi")]
+            if cluster::place().is_some_and(|p| p.ranks > 1) {
+                mpi::traits::Communicator::abort(&cluster::world(), 1);
+            }
+            ExitCode::from(1)
+        }
+    };
+    #[cfg(feature = "mpi")]
+    drop(universe);
+    code
+}
+
+/// Print the one `error:` line (naming the rank in a cluster, but for rank 0).
+fn report(err: &anyhow::Error) {
+    #[cfg(feature = "mpi")]
+    cluster::report(err);
+    #[cfg(not(feature = "mpi"))]
+    eprintln!("error: {}", voxrad::base::one_line(&format!("{err:#}")));
+}
+
+/// Whether this process talks to the user and writes outputs: always in a plain run;
+/// rank 0 only in a cluster.
+pub(crate) fn leads() -> bool {
+    #[cfg(feature = "mpi")]
+    return cluster::leads();
+    #[cfg(not(feature = "mpi"))]
+    true
 }
 
 /// Report a clap error as one `error: ...` line (help and version print as clap formats them).
@@ -134,7 +173,10 @@ fn stop_on_signals() {
             } else {
                 ""
             };
-            eprintln!("{clear}error: stopped by {name}; unfinished outputs removed");
+            // Every rank of a cluster gets the signal; rank 0 speaks for the job.
+            if leads() {
+                eprintln!("{clear}error: stopped by {name}; unfinished outputs removed");
+            }
             std::process::exit(128 + signal);
         }
     });

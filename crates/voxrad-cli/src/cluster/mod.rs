@@ -1,0 +1,142 @@
+//! Cluster mode (`--features mpi`): one solve shared by the ranks of an MPI job.
+//!
+//! Every rank parses the same command, loads and voxelises the same scene and runs the
+//! same solve; [`share::MpiShare`] gives each its share of every pass and adds the
+//! ranks' sums. Only rank 0 shows progress, writes outputs, checkpoints and the summary,
+//! and prints errors. A binary started without an MPI launcher never initialises MPI and
+//! runs as the plain one.
+//!
+//! Errors: up to the solve's agreement ([`share::MpiShare::agree`], which the pipeline
+//! calls after voxelising) every rank takes part in one exchange of status codes, whether
+//! it got there or failed on the way, so that the job stops on every rank with the error
+//! printed once. After it, an error on one rank (an unwritable checkpoint) cannot be
+//! told to ranks waiting in a reduction: that rank prints it and aborts the job.
+
+pub(crate) mod share;
+
+use std::sync::OnceLock;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use mpi::environment::Universe;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+
+/// This process's place in the job, once MPI is initialised.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Place {
+    pub(crate) rank: usize,
+    pub(crate) ranks: usize,
+}
+
+static PLACE: OnceLock<Place> = OnceLock::new();
+/// Set once this rank has taken part in the agreement: from then on a failing rank can
+/// only abort the job.
+static AGREED: AtomicBool = AtomicBool::new(false);
+/// Set when the agreement said another rank reports the error: this one exits quietly.
+static QUIET_CODE: OnceLock<u8> = OnceLock::new();
+/// Set when the agreement stopped the job: every rank knows and none waits for another.
+static TOGETHER: AtomicBool = AtomicBool::new(false);
+
+/// Environment variables the common launchers set for every process they start
+/// (OpenMPI's mpirun, MPICH's and Intel's hydra, PMIx launchers such as Slurm's srun).
+const LAUNCHED: [&str; 4] = ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "PMI_RANK"];
+
+/// Initialise MPI when a launcher started this process; `None` (no MPI at all) when not,
+/// so that the plain command behaves exactly as without the feature. The returned
+/// universe finalises MPI when dropped.
+pub(crate) fn start() -> Option<Universe> {
+    if !LAUNCHED.iter().any(|v| std::env::var_os(v).is_some()) {
+        return None;
+    }
+    // The solve calls MPI from a rayon pool's thread, one call at a time.
+    let (universe, _) = mpi::initialize_with_threading(mpi::Threading::Serialized)?;
+    let world = universe.world();
+    let place = Place {
+        rank: usize::try_from(world.rank()).expect("a rank is not negative"),
+        ranks: usize::try_from(world.size()).expect("a size is positive"),
+    };
+    PLACE.set(place).expect("started once");
+    Some(universe)
+}
+
+/// This process's place in an MPI job; `None` outside one.
+pub(crate) fn place() -> Option<Place> {
+    PLACE.get().copied()
+}
+
+/// Whether this process writes outputs and talks to the user: rank 0, or a plain run.
+pub(crate) fn leads() -> bool {
+    place().is_none_or(|p| p.rank == 0)
+}
+
+/// The world communicator. MPI_COMM_WORLD is a constant handle: making it where it is
+/// needed keeps the non-`Send` communicator out of the thread pool's closures.
+pub(crate) fn world() -> SimpleCommunicator {
+    SimpleCommunicator::world()
+}
+
+/// Status codes of the agreement: 0 ready, else the exit code of this rank's error.
+pub(crate) const READY: u64 = 0;
+
+/// The agreement: every rank puts down `code` and, when ready, its fingerprint's words;
+/// every rank gets every rank's, in rank order.
+pub(crate) fn exchange(own: [u64; share::RECORD]) -> Vec<[u64; share::RECORD]> {
+    AGREED.store(true, Ordering::SeqCst);
+    let world = world();
+    let mut all = vec![0u64; share::RECORD * world.size() as usize];
+    world.all_gather_into(&own[..], &mut all[..]);
+    all.chunks_exact(share::RECORD)
+        .map(|c| c.try_into().expect("records of RECORD words"))
+        .collect()
+}
+
+/// Another rank reports the job's error; this one exits with `code`, silently.
+pub(crate) fn quiet(code: u8) {
+    let _ = QUIET_CODE.set(code);
+}
+
+/// The agreement stopped the job on every rank: each may end as a plain run does.
+pub(crate) fn stop_together() {
+    TOGETHER.store(true, Ordering::SeqCst);
+}
+
+/// How a rank ends after `err` with exit code `code`: `None` to print the error and exit
+/// as a plain run does; `Some(code)` to exit silently with it (another rank has printed).
+/// A rank that fails after the agreement, while others may wait for it in a reduction,
+/// prints its error and aborts the job (with `code`), which does not return.
+pub(crate) fn on_error(err: &anyhow::Error, code: u8) -> Option<u8> {
+    let place = place()?;
+    if let Some(&quiet) = QUIET_CODE.get() {
+        return Some(quiet);
+    }
+    if !AGREED.load(Ordering::SeqCst) {
+        // Failed before the agreement (bad flags, a missing file): the others learn of
+        // it here, and the first failing rank, by rank, prints.
+        let mut record = [0u64; share::RECORD];
+        record[0] = u64::from(code);
+        let all = exchange(record);
+        let first = all
+            .iter()
+            .position(|r| r[0] != READY)
+            .expect("this rank failed");
+        if first != place.rank {
+            return Some(u8::try_from(all[first][0]).unwrap_or(1));
+        }
+        return None;
+    }
+    if place.ranks > 1 && !TOGETHER.load(Ordering::SeqCst) {
+        report(err);
+        // The others wait in a collective that will not come: stop the whole job now.
+        world().abort(i32::from(code));
+    }
+    None
+}
+
+/// Print `err` as the one `error:` line, naming the rank when it is not rank 0.
+pub(crate) fn report(err: &anyhow::Error) {
+    let line = voxrad::base::one_line(&format!("{err:#}"));
+    match place() {
+        Some(p) if p.rank != 0 => eprintln!("error: rank {}: {line}", p.rank),
+        _ => eprintln!("error: {line}"),
+    }
+}
