@@ -85,6 +85,10 @@ fn solve_scene(
         bar.finish();
     }
     let solved = solved?;
+    #[cfg(feature = "mpi")]
+    if let Some(share) = &share {
+        crate::cluster::set_stats(share.gather_timings());
+    }
     if !quiet {
         for warning in solved.warnings() {
             eprintln!("warning: {warning}");
@@ -305,7 +309,13 @@ fn finish(
 ) -> anyhow::Result<()> {
     let total = start.elapsed().as_secs_f64();
     if let Some(path) = &common.stats {
-        voxrad::output::stats::write_stats(path, &solved.stats(total, false_colour))?;
+        #[allow(unused_mut)] // set in cluster mode only
+        let mut stats = solved.stats(total, false_colour);
+        #[cfg(feature = "mpi")]
+        {
+            stats.cluster = crate::cluster::stats();
+        }
+        voxrad::output::stats::write_stats(path, &stats)?;
     }
     if !common.quiet {
         let files = wrote
@@ -322,6 +332,11 @@ fn finish(
             .map(|s| format!("; false colour {} {} to {} W/m²", s.scale, s.min, s.max))
             .unwrap_or_default();
         let (seconds, solution) = (solved.seconds(), solved.solution());
+        #[cfg(feature = "mpi")]
+        let resumed = match crate::cluster::stats() {
+            Some(c) => format!("{resumed} on {} ranks", c.ranks),
+            None => resumed,
+        };
         eprintln!(
             "{}: {} voxels, {} directions, {} bounces{resumed}; voxelize {:.2} s, solve {:.2} s, total {:.2} s{scale}; wrote {files}",
             solved.scene().name,

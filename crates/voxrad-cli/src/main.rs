@@ -187,6 +187,22 @@ pub(crate) fn input(message: impl Into<String>) -> anyhow::Error {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
+    #[cfg(feature = "mpi")]
+    if cluster::place().is_some_and(|p| p.ranks > 1) {
+        // Only a solve is shared; anything else would run (and write) once a rank.
+        let name = match cli.command {
+            Command::Render(_) | Command::Solve(_) => None,
+            Command::Relight(_) => Some("relight"),
+            Command::Scenes => Some("scenes"),
+            Command::Bench(_) | Command::BenchRow(_) => Some("bench"),
+        };
+        if let Some(name) = name {
+            return Err(input(format!(
+                "voxrad {name}: runs on one process; start it without mpirun \
+                 (only solve and render share their work among ranks)"
+            )));
+        }
+    }
     match cli.command {
         Command::Scenes => {
             let names = Scene::builtin_names();

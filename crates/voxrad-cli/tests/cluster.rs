@@ -121,10 +121,22 @@ mod mpi_runs {
             let name = format!("np{np}");
             let mut many = args.clone();
             let ply = format!("{name}.ply");
-            many.extend(["-o", &ply, "--npy", &name]);
+            let stats = format!("{name}.json");
+            many.extend(["-o", &ply, "--npy", &name, "--stats", &stats]);
             let out = mpirun(dir.path(), np, &many);
             assert_ok(&out);
             assert!(stderr(&out).is_empty(), "quiet: {}", stderr(&out));
+            // Rank 0's stats hold every rank's timings.
+            let json: serde_json::Value =
+                serde_json::from_slice(&std::fs::read(dir.path().join(&stats)).unwrap()).unwrap();
+            assert_eq!(json["cluster"]["ranks"], np);
+            let per_rank = json["cluster"]["per_rank"].as_array().unwrap();
+            assert_eq!(per_rank.len(), np);
+            assert!(
+                per_rank
+                    .iter()
+                    .all(|r| r["compute"].as_f64().unwrap() > 0.0)
+            );
             let [r, i] = arrays(&dir.path().join(&name));
             close(&r, &radiosity, &format!("{scene} np {np} radiosity"));
             close(&i, &irradiance, &format!("{scene} np {np} irradiance"));

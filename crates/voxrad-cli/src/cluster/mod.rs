@@ -69,6 +69,19 @@ pub(crate) fn leads() -> bool {
     place().is_none_or(|p| p.rank == 0)
 }
 
+/// The job's timings, gathered after the solve, for rank 0's `--stats`.
+static STATS: OnceLock<voxrad::output::stats::ClusterStats> = OnceLock::new();
+
+/// Keep the job's timings (see [`STATS`]).
+pub(crate) fn set_stats(stats: voxrad::output::stats::ClusterStats) {
+    let _ = STATS.set(stats);
+}
+
+/// The job's timings, once the solve is done; `None` in a plain run.
+pub(crate) fn stats() -> Option<voxrad::output::stats::ClusterStats> {
+    STATS.get().cloned()
+}
+
 /// The world communicator. MPI_COMM_WORLD is a constant handle: making it where it is
 /// needed keeps the non-`Send` communicator out of the thread pool's closures.
 pub(crate) fn world() -> SimpleCommunicator {

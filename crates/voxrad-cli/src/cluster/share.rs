@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use mpi::collective::SystemOperation;
 use mpi::traits::*;
+use voxrad::output::stats::{ClusterStats, RankSeconds};
 use voxrad::transport::checkpoint::Fingerprint;
 use voxrad::transport::hooks::WorkShare;
 use voxrad::transport::sums::PassSums;
@@ -44,6 +45,26 @@ pub(crate) struct MpiShare {
 }
 
 impl MpiShare {
+    /// Every rank's timings, gathered on every rank (a collective: called by all after
+    /// the solve), for rank 0's `--stats`.
+    pub(crate) fn gather_timings(&self) -> ClusterStats {
+        let t = self.timings;
+        let own = [t.compute, t.wait, t.communicate].map(|d| d.as_secs_f64());
+        let mut all = vec![0f64; 3 * self.place.ranks];
+        world().all_gather_into(&own[..], &mut all[..]);
+        ClusterStats {
+            ranks: self.place.ranks,
+            per_rank: all
+                .chunks_exact(3)
+                .map(|c| RankSeconds {
+                    compute: c[0],
+                    wait: c[1],
+                    communicate: c[2],
+                })
+                .collect(),
+        }
+    }
+
     pub(crate) fn new(place: Place) -> MpiShare {
         MpiShare {
             place,
@@ -83,6 +104,7 @@ impl MpiShare {
         self.timings.wait += t2 - t;
         let out = exchange(self);
         self.since = Instant::now();
+        // What follows the last exchange (the iteration's own work) is compute too.
         self.timings.communicate += self.since - t2;
         out
     }

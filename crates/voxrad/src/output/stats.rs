@@ -53,6 +53,30 @@ pub struct Stats {
     /// The scale of a false-colour render (`render --false-color`), absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub false_colour: Option<FalseColourScale>,
+    /// A solve shared by the ranks of a cluster: how many, and where each one's time
+    /// went; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cluster: Option<ClusterStats>,
+}
+
+/// The ranks of a cluster solve and where each one's solve time went.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct ClusterStats {
+    /// Ranks of the job.
+    pub ranks: usize,
+    /// Per rank, in rank order.
+    pub per_rank: Vec<RankSeconds>,
+}
+
+/// Where one rank's solve time went, seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct RankSeconds {
+    /// Sweeping its own direction pairs and shooting its own shadow rays.
+    pub compute: f64,
+    /// Waiting at the end of a pass for the slowest rank.
+    pub wait: f64,
+    /// Moving and adding the sums once every rank was there.
+    pub communicate: f64,
 }
 
 /// The irradiance range a false-colour image's colour map spans, W/m².

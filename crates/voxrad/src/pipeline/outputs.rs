@@ -116,6 +116,7 @@ impl Solved {
             remainder: self.solution.remainder(),
             power: Some(self.solution.power_balance(&self.voxels)),
             false_colour,
+            cluster: None,
         }
     }
 }
