@@ -4,11 +4,12 @@
 //! counts; SIGTERM and a killed rank end the job at once. Without the feature these
 //! tests say they are skipped.
 
+/// Stands for the cluster tests in a build without the feature, so that cargo's report
+/// says they were skipped and why.
 #[cfg(not(feature = "mpi"))]
 #[test]
-fn cluster_tests_need_the_mpi_feature() {
-    eprintln!("skipped: the cluster tests need `--features mpi` (and mpirun)");
-}
+#[ignore = "skipped: the cluster tests need --features mpi (and OpenMPI's mpirun)"]
+fn cluster_tests_need_the_mpi_feature() {}
 
 #[cfg(feature = "mpi")]
 mod common;
@@ -203,6 +204,10 @@ mod mpi_runs {
         assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
         assert!(one_error_line(&out).contains("no/such/dir"));
         assert!(!dir.path().join("x.ply").exists());
+        // Only solve and render share their work; the rest would run once a rank.
+        let out = wait(spawn(dir.path(), &[(2, &["scenes"])]));
+        assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+        assert!(one_error_line(&out).contains("voxrad scenes: runs on one process"));
     }
 
     #[test]

@@ -34,7 +34,8 @@ static PLACE: OnceLock<Place> = OnceLock::new();
 static AGREED: AtomicBool = AtomicBool::new(false);
 /// Set when the agreement said another rank reports the error: this one exits quietly.
 static QUIET_CODE: OnceLock<u8> = OnceLock::new();
-/// Set when the agreement stopped the job: every rank knows and none waits for another.
+/// Set when no rank waits for another any more: the agreement stopped the job (every
+/// rank knows), or the solve's last collective is behind (only rank 0's writes follow).
 static TOGETHER: AtomicBool = AtomicBool::new(false);
 
 /// Environment variables the common launchers set for every process they start
@@ -75,6 +76,8 @@ static STATS: OnceLock<voxrad::output::stats::ClusterStats> = OnceLock::new();
 /// Keep the job's timings (see [`STATS`]).
 pub(crate) fn set_stats(stats: voxrad::output::stats::ClusterStats) {
     let _ = STATS.set(stats);
+    // Gathered after the solve's last reduction: a failing write need not abort.
+    stop_together();
 }
 
 /// The job's timings, once the solve is done; `None` in a plain run.
@@ -108,7 +111,7 @@ pub(crate) fn quiet(code: u8) {
     let _ = QUIET_CODE.set(code);
 }
 
-/// The agreement stopped the job on every rank: each may end as a plain run does.
+/// No rank waits for another any more: each may end as a plain run does.
 pub(crate) fn stop_together() {
     TOGETHER.store(true, Ordering::SeqCst);
 }
