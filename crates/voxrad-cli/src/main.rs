@@ -42,6 +42,9 @@ fn main() -> ExitCode {
     let code = match result {
         Ok(Ok(())) => ExitCode::SUCCESS,
         Ok(Err(err)) => {
+            // The run's end is this error: a signal from here on (mpirun stopping the
+            // other ranks of a failed job) must not add a second line.
+            ENDING.store(true, Ordering::SeqCst);
             let input = err
                 .downcast_ref::<voxrad::Error>()
                 .is_some_and(voxrad::Error::is_input);
@@ -147,6 +150,9 @@ fn install_panic_hook() {
 /// then exit with 128 + the signal's number (130 for Ctrl-C). Outputs are written only at
 /// the end and atomically, so what is left is either complete or nothing; a checkpoint
 /// already saved stays valid.
+/// Set once the run ends in an error, which is its one line.
+static ENDING: AtomicBool = AtomicBool::new(false);
+
 /// Set by the signal handler before it removes unfinished outputs.
 static STOPPING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
@@ -174,7 +180,7 @@ fn stop_on_signals() {
                 ""
             };
             // Every rank of a cluster gets the signal; rank 0 speaks for the job.
-            if leads() {
+            if leads() && !ENDING.load(Ordering::SeqCst) {
                 eprintln!("{clear}error: stopped by {name}; unfinished outputs removed");
             }
             std::process::exit(128 + signal);

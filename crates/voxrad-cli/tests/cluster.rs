@@ -99,9 +99,14 @@ mod mpi_runs {
         ["radiosity.npy", "irradiance.npy"].map(|f| npy(&dir.join(f)))
     }
 
+    /// voxrad's one error line. OpenMPI's own diagnostics (`[host:pid] ...`, which `-q`
+    /// does not always silence under load) are not voxrad's and are left out.
     fn one_error_line(out: &Output) -> String {
         let err = stderr(out);
-        let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+        let lines: Vec<&str> = err
+            .lines()
+            .filter(|l| !l.trim().is_empty() && !l.starts_with('['))
+            .collect();
         assert_eq!(lines.len(), 1, "one error line expected:\n{err}");
         assert!(lines[0].starts_with("error: "), "{err}");
         lines[0].to_string()
@@ -271,6 +276,10 @@ mod mpi_runs {
 
     /// A long solve on two ranks, started with a checkpoint; returns once one is saved.
     fn long_job(dir: &Path) -> Child {
+        long_job_saving(dir, "c.ckpt")
+    }
+
+    fn long_job_saving(dir: &Path, checkpoint: &str) -> Child {
         let args = [
             "solve",
             "cornell",
@@ -283,13 +292,13 @@ mod mpi_runs {
             "--threads",
             "1",
             "--checkpoint",
-            "c.ckpt",
+            checkpoint,
             "-o",
             "x.ply",
         ];
         let child = spawn(dir, &[(2, &args)]);
         let start = Instant::now();
-        while !dir.join("c.ckpt").exists() {
+        while !dir.join(checkpoint).exists() {
             assert!(start.elapsed() < LIMIT, "no checkpoint written");
             std::thread::sleep(Duration::from_millis(50));
         }
@@ -367,6 +376,50 @@ mod mpi_runs {
             "took {:?}",
             start.elapsed()
         );
+    }
+
+    #[test]
+    fn rank_0_failing_mid_run_ends_the_job_with_its_error() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        let child = long_job_saving(dir.path(), "sub/c.ckpt");
+        // The next checkpoint cannot be written: rank 0 fails while rank 1 waits for it.
+        std::fs::remove_dir_all(dir.path().join("sub")).unwrap();
+        let start = Instant::now();
+        let out = wait(child);
+        assert!(!out.status.success());
+        assert!(one_error_line(&out).contains("c.ckpt"));
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "took {:?}",
+            start.elapsed()
+        );
+    }
+
+    #[test]
+    fn render_on_two_ranks_writes_one_image() {
+        let dir = tempfile::tempdir().unwrap();
+        let args = [
+            "render",
+            "cornell",
+            "-q",
+            "--resolution",
+            "16",
+            "--directions",
+            "100",
+            "--bounces",
+            "1",
+            "--width",
+            "64",
+            "--height",
+            "48",
+            "-o",
+            "r.png",
+        ];
+        let out = mpirun(dir.path(), 2, &args);
+        assert_ok(&out);
+        let image = image::open(dir.path().join("r.png")).unwrap();
+        assert_eq!((image.width(), image.height()), (64, 48));
     }
 
     unsafe extern "C" {
