@@ -160,6 +160,7 @@ impl Solved {
             remainder: self.solution.remainder(),
             power: Some(self.solution.power_balance(&self.voxels)),
             false_colour,
+            cluster: None,
         }
     }
 }
