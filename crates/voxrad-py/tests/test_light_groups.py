@@ -9,11 +9,10 @@ import numpy as np
 import voxrad
 
 LAMPS = Path(__file__).resolve().parents[3] / "examples" / "lamps.toml"
-LOW = {"resolution": 16, "directions": 150, "bounces": 3}
 
 
 def test_groups_add_up_and_rescale_like_a_fresh_solve() -> None:
-    scene = voxrad.load(str(LAMPS), **LOW)
+    scene = voxrad.load(str(LAMPS), resolution=16, directions=150, bounces=3)
     s = scene.solve(light_groups=True, scheme="plain")
     assert s.light_groups == ["lamps", "emitters", "sky", "sun"]
     g = s.group_radiosity
@@ -25,7 +24,9 @@ def test_groups_add_up_and_rescale_like_a_fresh_solve() -> None:
     factors = np.array([[1, 1, 1], [1, 1, 1], [1, 1, 1], [0, 0, 0]], dtype=np.float32)
     relit = (g * factors[None, :, :]).sum(axis=1)
     text = LAMPS.read_text().replace("irradiance = 3.0", "irradiance = 0.0")
-    fresh = voxrad.Scene.from_toml(text, path=str(LAMPS)).solve(scheme="plain", **LOW)
+    fresh = voxrad.Scene.from_toml(text, path=str(LAMPS)).solve(
+        scheme="plain", resolution=16, directions=150, bounces=3
+    )
     assert np.abs(relit - fresh.radiosity).max() <= 1e-5 * top
 
 
