@@ -301,6 +301,38 @@ impl Solution {
         self.solved.warnings().to_vec()
     }
 
+    /// This solution relit without a new solve (it must come from
+    /// `solve(light_groups=True)`): each group named in `scale` (a factor) or `tint` (R, G,
+    /// B factors) scaled, each in `off` turned off; a new `Solution` whose arrays, images
+    /// and exports show the changed lights, as `voxrad relight` writes them.
+    #[pyo3(signature = (*, scale = None, tint = None, off = None))]
+    fn relight(
+        &self,
+        py: Python<'_>,
+        scale: Option<std::collections::HashMap<String, f32>>,
+        tint: Option<std::collections::HashMap<String, [f32; 3]>>,
+        off: Option<Vec<String>>,
+    ) -> PyResult<Solution> {
+        let start = Instant::now();
+        let mut changes = voxrad::pipeline::Relight::new();
+        // Sorted: the changes to one group multiply, and a fixed order rounds the same.
+        let mut scales: Vec<_> = scale.unwrap_or_default().into_iter().collect();
+        scales.sort_by(|a, b| a.0.cmp(&b.0));
+        for (name, f) in scales {
+            changes = changes.scale(&name, f);
+        }
+        let mut tints: Vec<_> = tint.unwrap_or_default().into_iter().collect();
+        tints.sort_by(|a, b| a.0.cmp(&b.0));
+        for (name, rgb) in tints {
+            changes = changes.tint(&name, rgb);
+        }
+        for name in off.unwrap_or_default() {
+            changes = changes.off(&name);
+        }
+        let relit = py.detach(|| self.solved.relit(&changes)).map_err(to_py)?;
+        Solution::new(relit, start)
+    }
+
     /// The run's statistics, with the keys of the CLI's `--stats` JSON.
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -246,3 +246,30 @@ fn relighting_refuses_what_it_cannot_do() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn relighting_in_memory_is_relighting_the_checkpoint() {
+    let dir = folder("in-memory");
+    let ckpt = dir.join("solve.ckpt");
+    let mut req = request(Scheme::Direct, false, true);
+    req.checkpoint = Some(ckpt.clone());
+    let mut scene = lamps();
+    req.apply(&mut scene).unwrap();
+    let kept = solve(scene, &req, Hooks::default()).unwrap();
+    let in_memory = kept.relit(&changes()).unwrap();
+    let mut scene = lamps();
+    let plain = request(Scheme::Direct, false, false);
+    plain.apply(&mut scene).unwrap();
+    let from_file = relight(scene, &plain, &ckpt, &changes(), Hooks::default()).unwrap();
+    let (a, b) = (in_memory.solution(), from_file.solution());
+    assert!(relative_difference(a.radiosity(), b.radiosity()) < 1e-6);
+    assert!(relative_difference(a.irradiance(), b.irradiance()) < 1e-6);
+    assert_eq!(in_memory.scene().materials, from_file.scene().materials);
+    // A solve without groups cannot be relit.
+    let mut scene = lamps();
+    plain.apply(&mut scene).unwrap();
+    let ungrouped = solve(scene, &plain, Hooks::default()).unwrap();
+    let e = ungrouped.relit(&changes()).err().unwrap().to_string();
+    assert!(e.contains("no light groups"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

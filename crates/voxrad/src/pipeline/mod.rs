@@ -469,6 +469,42 @@ pub fn relight(
     })
 }
 
+impl Solved {
+    /// This solve relit by `changes`, in memory: the same as [`relight`] from its
+    /// checkpoint, for a solve made with [`Request::light_groups`]. No sweep, no shadow
+    /// ray; the relit scene's emitters, sky and sun are scaled too.
+    pub fn relit(&self, changes: &Relight) -> Result<Solved> {
+        let Some(groups) = self.solution.groups().and(self.voxels.light_groups()) else {
+            return Err(Error::input(format!(
+                "{}: relight: the solve kept no light groups (solve with --light-groups)",
+                self.scene.name
+            )));
+        };
+        let t = Instant::now();
+        let factors = changes.factors(groups)?;
+        let solution = self.solution.relit(&factors)?;
+        let scene = relight::relit_scene(self.scene.clone(), groups, &factors);
+        let voxels = self
+            .voxels
+            .clone()
+            .with_emission(&scene.materials)
+            .with_light(scene.sky, scene.sun);
+        Ok(Solved {
+            seconds: Seconds {
+                voxelize: 0.0,
+                solve: t.elapsed().as_secs_f64(),
+                total: 0.0,
+            },
+            scene,
+            voxels,
+            solution,
+            estimated_bytes: self.estimated_bytes,
+            resumed_at: self.resumed_at,
+            warnings: Vec::new(),
+        })
+    }
+}
+
 /// Run `work` on a rayon pool of `threads` threads (all cores when `None`), so that the
 /// library's parallel loops use that many.
 pub fn with_threads<T: Send>(
