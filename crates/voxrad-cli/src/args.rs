@@ -132,6 +132,10 @@ pub(crate) struct Common {
     /// grey, 1 white).
     #[arg(long)]
     pub(crate) ao: bool,
+    /// With --ao: surfaces farther than D along a line (scene units) count as open, as
+    /// a bake's occlusion distance [default: any surface occludes].
+    #[arg(long, value_name = "D", requires = "ao")]
+    pub(crate) ao_distance: Option<f64>,
     /// No progress bar and no summary line.
     #[arg(short, long)]
     pub(crate) quiet: bool,

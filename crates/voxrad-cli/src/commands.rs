@@ -36,6 +36,7 @@ pub(crate) fn request(common: &Common) -> Request {
         resume: common.resume.clone(),
         light_groups: common.light_groups,
         ambient_occlusion: common.ao,
+        ao_distance: common.ao_distance,
     }
 }
 

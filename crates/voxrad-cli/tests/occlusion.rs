@@ -51,6 +51,17 @@ fn an_open_quad_is_white_and_one() {
         }
         assert_eq!(&row[12..15], &[255.0, 255.0, 255.0], "{row:?}");
     }
+    // A reach changes nothing for a side that sees nothing; without --ao it is refused.
+    let out = voxrad(
+        dir.path(),
+        &[&args[..], &["--ao-distance", "0.5", "-o", "near.ply"]].concat(),
+    );
+    assert_ok(&out);
+    let out = voxrad(
+        dir.path(),
+        &["solve", "quad.toml", "--ao-distance", "0.5", "-o", "x.ply"],
+    );
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
     // Light groups have nothing to keep apart here.
     let before = files(dir.path());
     let out = voxrad(

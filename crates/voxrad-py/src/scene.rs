@@ -519,7 +519,8 @@ impl Scene {
         *, resolution = None, directions = None, bounces = None, tolerance = None,
         conserve = None, remainder = false, scheme = "direct", shadow_rays = 64,
         threads = None, progress = None, checkpoint = None, resume = None, cancel = None,
-        max_memory = None, max_voxels = None, light_groups = false, ambient_occlusion = false
+        max_memory = None, max_voxels = None, light_groups = false, ambient_occlusion = false,
+        ao_distance = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn solve(
@@ -541,6 +542,7 @@ impl Scene {
         max_voxels: Option<i64>,
         light_groups: bool,
         ambient_occlusion: bool,
+        ao_distance: Option<f64>,
     ) -> PyResult<crate::solution::Solution> {
         let args = crate::solve::SolveArgs {
             resolution,
@@ -560,6 +562,7 @@ impl Scene {
             max_voxels,
             light_groups,
             ambient_occlusion,
+            ao_distance,
         };
         // Copied and let go: the scene stays usable (and mutable) during the solve.
         let scene = slf.borrow().clone();

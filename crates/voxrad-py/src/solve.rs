@@ -70,6 +70,7 @@ pub(crate) struct SolveArgs<'py, 'a> {
     pub max_voxels: Option<i64>,
     pub light_groups: bool,
     pub ambient_occlusion: bool,
+    pub ao_distance: Option<f64>,
 }
 
 /// The solve's progress, as the library reports it from its worker threads.
@@ -180,6 +181,7 @@ fn request(args: &SolveArgs<'_, '_>) -> PyResult<Request> {
         resume: args.resume.clone(),
         light_groups: args.light_groups,
         ambient_occlusion: args.ambient_occlusion,
+        ao_distance: args.ao_distance,
     })
 }
 

@@ -92,3 +92,63 @@ fn an_unblocked_side_is_fully_open() {
         assert!((a - 1.0).abs() < 1e-4, "voxel {i}: {a}");
     }
 }
+
+#[test]
+fn a_reach_leaves_open_what_lies_beyond_it() {
+    // Within a reach R of the centre of a plate, the facing plate one unit away is the
+    // disc of radius a = sqrt(R^2 - 1) under it (a < 0.5: inside the square), whose form
+    // factor from the point is a^2 / (a^2 + 1).
+    let reach = 1.1f64;
+    let a2 = reach * reach - 1.0;
+    let exact = 1.0 - a2 / (a2 + 1.0);
+    let request = Request {
+        resolution: Some(64),
+        directions: Some(4000),
+        ambient_occlusion: true,
+        ao_distance: Some(reach),
+        ..Request::default()
+    };
+    let scene = request.load("plates").unwrap();
+    let (_, voxels, solution) = solve(scene, &request, Hooks::default())
+        .unwrap()
+        .into_parts();
+    let grid = voxels.grid();
+    let centre: Vec<f64> = voxels
+        .voxels()
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            let p = grid.center(v.pos);
+            (p.x - 0.5).abs() < 0.02 && (p.y - 0.5).abs() < 0.02 && v.side_normal(0).z.abs() > 0.9
+        })
+        .map(|(i, _)| solution.radiosity()[2 * i][0] as f64)
+        .collect();
+    let mean = centre.iter().sum::<f64>() / centre.len() as f64;
+    assert!(
+        (mean - exact).abs() < 0.01 * exact,
+        "{mean} against the exact {exact}"
+    );
+    // Beyond the plates' distance nothing occludes; and the reach needs --ao.
+    let open = Request {
+        ao_distance: Some(0.5),
+        ..request.clone()
+    };
+    let scene = open.load("plates").unwrap();
+    let (_, _, solution) = solve(scene, &open, Hooks::default()).unwrap().into_parts();
+    assert!(
+        solution
+            .radiosity()
+            .iter()
+            .all(|b| b[0] == 0.0 || (b[0] - 1.0).abs() < 1e-4)
+    );
+    let wrong = Request {
+        ambient_occlusion: false,
+        ..request
+    };
+    let scene = wrong.load("plates").unwrap();
+    let e = solve(scene, &wrong, Hooks::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("--ao-distance"), "{e}");
+}

@@ -209,6 +209,7 @@ class Scene:
         max_voxels: int | None = None,
         light_groups: bool = False,
         ambient_occlusion: bool = False,
+        ao_distance: float | None = None,
     ) -> Solution: ...
 
 @final

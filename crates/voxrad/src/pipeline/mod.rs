@@ -92,6 +92,9 @@ pub struct Request {
     /// place of the radiosity and the irradiance (one pass, no bounce; the scene's
     /// materials, lights and bounce count are not used).
     pub ambient_occlusion: bool,
+    /// With `ambient_occlusion`: surfaces farther than this along a line (scene units)
+    /// count as open; `None`: any surface occludes.
+    pub ao_distance: Option<f64>,
 }
 
 impl Default for Request {
@@ -111,6 +114,7 @@ impl Default for Request {
             resume: None,
             light_groups: false,
             ambient_occlusion: false,
+            ao_distance: None,
         }
     }
 }
@@ -152,7 +156,7 @@ impl Request {
             ..SolveOptions::from(&scene.settings)
         };
         match self.ambient_occlusion {
-            true => occlusion::occlusion_options(options),
+            true => occlusion::occlusion_options(options, self.ao_distance),
             false => options,
         }
     }
@@ -249,6 +253,11 @@ impl Solved {
 pub fn solve(scene: Scene, request: &Request, mut hooks: Hooks) -> Result<Solved> {
     // Scenes built in code are checked here; a scene file's were when it was parsed.
     scene.check()?;
+    if request.ao_distance.is_some() && !request.ambient_occlusion {
+        return Err(Error::input(
+            "--ao-distance: only with --ao (the ambient occlusion)",
+        ));
+    }
     if request.ambient_occlusion && request.light_groups {
         return Err(Error::input(
             "--ao: ambient occlusion has no lights to keep apart (not with --light-groups)",

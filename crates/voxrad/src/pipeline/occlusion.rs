@@ -36,7 +36,7 @@ pub(super) fn occlusion_scene(mut scene: Scene) -> Scene {
 
 /// The options of an ambient-occlusion solve: one plain gather, nothing estimated beyond
 /// it and nothing balanced (the fraction is geometric, not a power balance).
-pub(super) fn occlusion_options(options: SolveOptions) -> SolveOptions {
+pub(super) fn occlusion_options(options: SolveOptions, reach: Option<f64>) -> SolveOptions {
     SolveOptions {
         bounces: 1,
         conserve: false,
@@ -44,6 +44,7 @@ pub(super) fn occlusion_options(options: SolveOptions) -> SolveOptions {
         remainder: false,
         scheme: Scheme::Plain,
         light_groups: false,
+        ao_reach: reach,
         ..options
     }
 }

@@ -94,6 +94,9 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
             h.u32(g.map_or(u32::MAX, |g| g as u32));
         }
     }
+    if let Some(reach) = options.ao_reach {
+        h.f64(reach);
+    }
     if options.scheme == crate::transport::options::Scheme::Direct {
         // Exact shadow rays see the triangles themselves, finer than the voxels.
         h.u32(options.shadow_rays);

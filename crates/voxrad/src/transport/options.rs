@@ -31,6 +31,10 @@ pub struct SolveOptions {
     /// [`LightGroups`](crate::scene::LightGroups)): every visit carries a colour a group,
     /// and the solution holds each group's radiosity, to be scaled without a new solve.
     pub light_groups: bool,
+    /// For ambient occlusion (`--ao-distance`): surfaces farther than this along a line
+    /// (scene units) count as open, in the first gather only (the one that measures what
+    /// each side sees). `None`: every surface occludes.
+    pub ao_reach: Option<f64>,
 }
 
 /// How light is carried between surfaces.
@@ -59,6 +63,7 @@ impl SolveOptions {
             scheme: Scheme::Plain,
             shadow_rays: DEFAULT_SHADOW_RAYS,
             light_groups: false,
+            ao_reach: None,
         }
     }
 }
@@ -77,12 +82,22 @@ impl From<&Settings> for SolveOptions {
             scheme: Scheme::Direct,
             shadow_rays: DEFAULT_SHADOW_RAYS,
             light_groups: false,
+            ao_reach: None,
         }
     }
 }
 
 /// Validate direction, bounce and shadow-ray counts.
 pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
+    if options
+        .ao_reach
+        .is_some_and(|d| !(d.is_finite() && d > 0.0))
+    {
+        return Err(Error::input(format!(
+            "--ao-distance: must be a positive distance, got {}",
+            options.ao_reach.unwrap_or_default()
+        )));
+    }
     if options.scheme == Scheme::Direct
         && (options.shadow_rays == 0 || options.shadow_rays > MAX_SHADOW_RAYS)
     {

@@ -53,6 +53,9 @@ pub(crate) struct Prepared {
     /// when the lines carry the emitters' light too. When set, the lines carry `B - E`.
     /// With light groups, `groups` colours a side, as every per-side value of a pass.
     pub direct: Vec<[f32; 3]>,
+    /// With a distance-limited ambient occlusion: the reach, voxels; what the first gather
+    /// meets farther along a line counts as open (see `SolveOptions::ao_reach`).
+    pub ao_reach: Option<f32>,
     /// The light groups solved apart, at least 1: every per-side value a pass carries
     /// (B, H, the gathered light, the direct light) is this many colours a side,
     /// consecutive (`k * groups + g`).
@@ -120,6 +123,7 @@ impl Prepared {
             sky: scene.sky().copied(),
             sun: Vec::new(),
             direct: Vec::new(),
+            ao_reach: None,
             groups: 1,
             emission_group: Vec::new(),
             sky_group: 0,

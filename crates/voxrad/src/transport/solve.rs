@@ -72,6 +72,9 @@ pub fn solve_with(
     }
     let dirs = DirectionSet::with_at_least(options.directions);
     let mut prep = Prepared::new(scene, &dirs);
+    prep.ao_reach = options
+        .ao_reach
+        .map(|d| (d / scene.grid().voxel_size) as f32);
     if let Some(groups) = groups {
         prep = prep.with_groups(scene, groups);
     }

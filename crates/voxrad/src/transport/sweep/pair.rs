@@ -273,6 +273,20 @@ impl PairSweep<'_> {
         Some((side, cos, shown))
     }
 
+    /// How far along `view` receiver side `(i, side)` meets voxel `q`'s plane, voxels
+    /// (infinite for a plane along the line).
+    #[inline]
+    fn distance(&self, i: u32, side: usize, q: u32, view: Vec3) -> f32 {
+        let (r, q) = (&self.records[i as usize], &self.records[q as usize]);
+        let height = q.normal.dot(surface_point(r, side, q)) + q.height[0];
+        let along = q.normal.dot(view).abs();
+        if along < 1e-6 {
+            f32::INFINITY
+        } else {
+            (height / along).abs()
+        }
+    }
+
     /// The part of receiver `i`'s line along `view` that voxel `q` leaves uncovered.
     #[inline]
     fn uncovered(&self, i: u32, view: Vec3, q: u32) -> f32 {
@@ -299,11 +313,19 @@ impl PairSweep<'_> {
             return 0.0;
         };
         let w = cos * self.weight * through;
+        // A distance-limited occlusion counts what lies beyond its reach as open; only
+        // the measuring gather (the occlusion's one pass) pays for the test.
+        let far = MEASURE
+            && seen != NONE
+            && self
+                .prep
+                .ao_reach
+                .is_some_and(|reach| self.distance(i, side, seen, view) > reach);
         // SAFETY: voxel `i` lies on a line of this block.
         let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
         // SAFETY: as `sums`; only dereferenced while measuring, when it is allocated.
         let geometry = || unsafe { &mut *geometry.add(i as usize) };
-        if seen == NONE {
+        if seen == NONE || far {
             if MEASURE {
                 geometry().escape[side] += w;
                 if !self.sky.0.is_null() {
