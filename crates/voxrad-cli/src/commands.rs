@@ -111,16 +111,7 @@ pub(crate) fn render(args: &RenderArgs) -> anyhow::Result<()> {
     if args.scale_max.is_some_and(|m| !(m.is_finite() && m > 0.0)) {
         return Err(input("--scale-max: must be a positive number of W/m²"));
     }
-    positive("--width", args.width)?;
-    positive("--height", args.height)?;
-    for (flag, value) in [("--width", args.width), ("--height", args.height)] {
-        if value.is_some_and(|v| v > voxrad::base::limits::MAX_IMAGE_SIDE) {
-            return Err(input(format!(
-                "{flag}: must be at most {}",
-                voxrad::base::limits::MAX_IMAGE_SIDE
-            )));
-        }
-    }
+    check_image_size(args.width, args.height)?;
     let output = args
         .output
         .clone()
@@ -344,6 +335,22 @@ pub(crate) fn solve(args: &SolveArgs) -> anyhow::Result<()> {
             finish(common, &solved, start, &wrote, None)
         })
     })
+}
+
+/// `--width` and `--height`, when given, between 1 and the image side limit: checked
+/// before any work, and so that no size from the command line allocates without bound.
+pub(crate) fn check_image_size(width: Option<u32>, height: Option<u32>) -> anyhow::Result<()> {
+    positive("--width", width)?;
+    positive("--height", height)?;
+    for (flag, value) in [("--width", width), ("--height", height)] {
+        if value.is_some_and(|v| v > voxrad::base::limits::MAX_IMAGE_SIDE) {
+            return Err(input(format!(
+                "{flag}: must be at most {}",
+                voxrad::base::limits::MAX_IMAGE_SIDE
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Write the stats file if asked for, and print the summary line unless quiet.

@@ -11,8 +11,8 @@ use voxrad::output::render::{ImageOptions, Look};
 use voxrad::pipeline::{Hooks, Relight};
 use voxrad::scene::Scene;
 
-use crate::args::{RelightArgs, positive};
-use crate::commands::{check_outputs, display, request, with_threads};
+use crate::args::RelightArgs;
+use crate::commands::{check_image_size, check_outputs, display, request, with_threads};
 use crate::input;
 
 /// What one `-o` file is.
@@ -68,8 +68,7 @@ pub(crate) fn relight(args: &RelightArgs) -> anyhow::Result<()> {
             )));
         }
     }
-    positive("--width", args.width)?;
-    positive("--height", args.height)?;
+    check_image_size(args.width, args.height)?;
     let outputs: Vec<(PathBuf, Output)> = args
         .output
         .iter()

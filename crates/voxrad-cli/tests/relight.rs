@@ -150,7 +150,11 @@ fn relight_refuses_with_one_line_and_no_file() {
         &["--checkpoint", "plain.ckpt", "-o", "plain.ply"],
     ));
     let before = files(d);
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["s.ckpt", "--width", "100000", "-o", "x.png"],
+            "--width: must be at most",
+        ),
         (
             &["s.ckpt", "--scale", "lamp=2", "-o", "x.ply"],
             "no light group `lamp`",
