@@ -427,7 +427,8 @@ fn solve_checkpointed(
 
 /// The solution of `scene` (with `request` applied, as when it was solved) kept with its
 /// light groups in `checkpoint` (`--light-groups --checkpoint`), relit by `relight`: no
-/// sweep, no shadow ray. The checkpoint must match the scene and the request's options
+/// bounce swept again and no shadow ray (only the sun's one line partition, when there is
+/// a sun, for each side's sun light). The checkpoint must match the scene and the request's options
 /// (resolution, directions, conserve, scheme); the bounces are the checkpoint's. The
 /// returned [`Solved`] holds the relit scene, so that every output (images included) shows
 /// the changed lights.
