@@ -1,7 +1,9 @@
 """Translate a voxrad scene TOML into a Mitsuba 3 scene (variant scalar_rgb).
 
 Supported objects: quad, triangle, box and mesh (OBJ only; `scale` then
-`translate`, as voxrad places meshes). Materials become `diffuse` BSDFs (wrapped
+`translate`, as voxrad places meshes), and the light from outside: `[sky]` (a
+`constant` emitter, or an `envmap` for a gradient) and `[sun]` (a `directional`
+emitter); see light_from_outside. Materials become `diffuse` BSDFs (wrapped
 in `twosided` for two-sided objects); an emitting material becomes an `area`
 emitter of radiance E / pi (voxrad's `emission` is the exitance E). The camera
 is voxrad's pinhole (vertical fov, pixel centres at +0.5, box filter).
@@ -27,6 +29,7 @@ import tempfile
 import tomllib
 
 import mitsuba as mi
+import numpy as np
 
 if mi.variant() is None:
     mi.set_variant("scalar_rgb")
@@ -162,10 +165,81 @@ def shapes(path: str) -> tuple[dict, list]:
             if two:
                 notes.append(f"objects[{i}]: two-sided emitter emits on its front only in Mitsuba")
         out[name] = shape
-    for key in ("sky", "sun"):
-        if key in doc:
-            notes.append(f"[{key}] is not translated")
+    out.update(light_from_outside(doc, path, notes))
     return out, notes
+
+
+# Rows of the gradient sky's bitmap (latitude-longitude, constant along a row): the
+# gradient is linear in sin(elevation), not in the row's angle, and the envmap
+# interpolates bilinearly between row centres, so the rows must be fine. At 2048 rows
+# the interpolation error is below 1e-6 of (zenith - horizon) (second derivative of
+# cos over a row of pi / 2048 radians), far under a probe reference's noise.
+_SKY_ROWS = 2048
+
+
+def _sky_bitmap(zenith, horizon) -> "mi.Bitmap":
+    # Row i covers polar angle theta = pi (i + 0.5) / rows from the envmap's +y axis
+    # (Mitsuba's latitude-longitude convention: v = theta / pi, top row straight up).
+    theta = np.pi * (np.arange(_SKY_ROWS) + 0.5) / _SKY_ROWS
+    t = np.maximum(np.cos(theta), 0.0)  # sin(elevation), 0 on and below the horizon
+    z, h = np.array(zenith, float), np.array(horizon, float)
+    rows = h[None, :] + (z - h)[None, :] * t[:, None]
+    img = np.repeat(rows[:, None, :], 4, axis=1).astype(np.float32)
+    return mi.Bitmap(img)
+
+
+def _frame_with_y(up) -> "mi.ScalarTransform4f":
+    """A rotation taking +y (the envmap's zenith) to `up`; the turn about `up` is
+    arbitrary, the gradient being the same at every azimuth."""
+    u = np.array(up, float) / np.linalg.norm(up)
+    a = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 0.0, 1.0])
+    x = np.cross(u, a)
+    x /= np.linalg.norm(x)
+    z = np.cross(x, u)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2] = x, u, z
+    return mi.ScalarTransform4f(m.tolist())
+
+
+def light_from_outside(doc: dict, path: str, notes: list) -> dict:
+    """Mitsuba emitters for the TOML's [sky] and [sun].
+
+    [sky]: voxrad gathers radiance horizon + (zenith - horizon) max(0, sin elevation)
+    along each direction that leaves the scene. A uniform sky (`radiance`, or zenith ==
+    horizon) is a `constant` emitter, exact. A gradient becomes an `envmap` whose rows
+    hold that function of elevation (see _SKY_ROWS), turned so that its zenith is
+    voxrad's `up` (default: the camera's `up`, as voxrad's parser does).
+
+    [sun]: voxrad's `direction` points from the scene towards the sun; Mitsuba's
+    `directional` emitter takes the direction the light travels, so it gets the
+    opposite. voxrad's `irradiance` (times `colour`) is the W/m^2 on a surface facing
+    the sun, which is exactly Mitsuba's `irradiance` parameter."""
+    out = {}
+    sky = doc.get("sky")
+    if sky is not None:
+        if "radiance" in sky:
+            zen = hor = [float(x) for x in sky["radiance"]]
+        else:
+            zen = [float(x) for x in sky["zenith"]]
+            hor = [float(x) for x in sky["horizon"]]
+        if zen == hor:
+            out["sky"] = {"type": "constant", "radiance": {"type": "rgb", "value": zen}}
+        else:
+            up = sky.get("up", doc.get("camera", {}).get("up", [0, 1, 0]))
+            out["sky"] = {"type": "envmap", "bitmap": _sky_bitmap(zen, hor),
+                          "to_world": _frame_with_y([float(x) for x in up])}
+            notes.append(f"[sky] gradient as a {_SKY_ROWS}-row envmap")
+    sun = doc.get("sun")
+    if sun is not None:
+        d = [float(x) for x in sun["direction"]]
+        n = math.sqrt(sum(x * x for x in d))
+        if n == 0:
+            raise SystemExit(f"{path}: sun.direction must be nonzero")
+        col = [float(x) for x in sun.get("colour", sun.get("color", [1.0, 1.0, 1.0]))]
+        e = float(sun["irradiance"])
+        out["sun"] = {"type": "directional", "direction": [-x / n for x in d],
+                      "irradiance": {"type": "rgb", "value": [e * c for c in col]}}
+    return out
 
 
 def scene_dict(path: str, spp: int = 64, width: int | None = None, height: int | None = None,
