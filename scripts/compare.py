@@ -27,6 +27,11 @@ channels ("B") and per channel. "At point" is what `voxrad solve --probes` reads
 the smooth look's reconstruction there (interpolated voxels, and the small emitters'
 direct light by shadow rays at p itself), the value an image shows at p.
 
+Quantity: what the reference's probe JSON says it holds ("quantity", radiosity unless
+reference.py ran with --irradiance); for irradiance, voxrad's irradiance.npy and the
+probes' "irradiance" are compared instead of its radiosity (the sky-only scene, whose
+reflectances are 0). --no-image compares the probes only (no render, no ladder).
+
 Image error: relative RMSE = sqrt(mean over pixels (v - r)^2) / mean(r), on the
 luminance Y = 0.2126 R + 0.7152 G + 0.0722 B, against the reference image; "all" is
 every pixel, "no emitter" leaves out the pixels that see an emitter and a one-pixel rim
@@ -104,25 +109,35 @@ def main() -> None:
     ap.add_argument("--ladder", default="4,16,64,256,1024", help="Mitsuba spp to time beside voxrad")
     ap.add_argument("--no-mitsuba", action="store_true", help="use the stored ladder instead of re-timing Mitsuba")
     ap.add_argument("--skip-voxrad", action="store_true", help="reuse WORK's outputs (times from WORK/times.json)")
+    ap.add_argument("--no-image", action="store_true",
+                    help="probes only: no voxrad render, no image comparison, no Mitsuba ladder (a reference "
+                         "without an image, e.g. reference.py --skip-image)")
     a = ap.parse_args(argv)
 
     spec = common.load_probes(a.probes)
     toml = spec["scene"]
     with open(a.results + "-probes.json") as f:
-        probes = json.load(f)["probes"]
-    ref = common.read_exr(os.path.join(a.refs, "reference.exr"))
-    ref_se = common.read_exr(os.path.join(a.refs, "reference_stderr.exr"))
-    ref_var = (ref_se @ common.LUM) ** 2
-    H, W = ref.shape[:2]
+        pj = json.load(f)
+    probes = pj["probes"]
+    # What the reference's probes hold (reference.py --irradiance: H, for a scene with
+    # every reflectance 0); voxrad's matching quantity is read from its outputs.
+    quantity = pj.get("quantity", "radiosity")
+    if not a.no_image:
+        ref = common.read_exr(os.path.join(a.refs, "reference.exr"))
+        ref_se = common.read_exr(os.path.join(a.refs, "reference_stderr.exr"))
+        ref_var = (ref_se @ common.LUM) ** 2
+        H, W = ref.shape[:2]
     thr = common.emitter_luminance_threshold(toml)
     os.makedirs(a.work, exist_ok=True)
     exr = os.path.join(a.work, "voxrad.exr")
     times_path = os.path.join(a.work, "times.json")
 
     if not a.skip_voxrad:
-        t_render = run([a.voxrad, "render", toml, "--width", str(W), "--height", str(H), "--exr", exr,
-                        "-o", os.path.join(a.work, "voxrad.png"), "--stats",
-                        os.path.join(a.work, "render-stats.json"), "-q"] + extra)
+        t_render = None
+        if not a.no_image:
+            t_render = run([a.voxrad, "render", toml, "--width", str(W), "--height", str(H), "--exr", exr,
+                            "-o", os.path.join(a.work, "voxrad.png"), "--stats",
+                            os.path.join(a.work, "render-stats.json"), "-q"] + extra)
         points = os.path.join(a.work, "probe-points.json")
         with open(points, "w") as f:
             json.dump([dict(name=pr["name"], point=pr["position"], normal=pr["normal"]) for pr in probes], f)
@@ -140,13 +155,15 @@ def main() -> None:
     npy = os.path.join(a.work, "npy")
     pos = np.load(f"{npy}/positions.npy").astype(np.float64)
     nrm = np.load(f"{npy}/normals.npy").astype(np.float64)
-    rad = np.load(f"{npy}/radiosity.npy").astype(np.float64)
+    rad = np.load(f"{npy}/{quantity}.npy").astype(np.float64)
     with open(os.path.join(a.work, "probe-values.json")) as f:
-        at_point = {v["name"]: v["radiosity"] for v in json.load(f)}
+        at_point = {v["name"]: v[quantity] for v in json.load(f)}
 
+    rtxt = "no render" if times.get("render_wall_s") is None else \
+        f"render (solve + render) {times['render_wall_s']:.1f} s wall"
     print(f"\nvoxrad {' '.join(extra) or '(scene defaults)'}: {st['voxels']} voxels, {st['directions']} directions, "
-          f"{st['bounces']} bounces, voxel {voxel:.4g}; render (solve + render) {times['render_wall_s']:.1f} s wall, "
-          f"solve alone {st['seconds']['solve']:.1f} s")
+          f"{st['bounces']} bounces, voxel {voxel:.4g}; {rtxt}, solve process {times['solve_wall_s']:.1f} s wall, "
+          f"solve alone {st['seconds']['solve']:.1f} s; quantity compared: {quantity}")
     print(f"\nprobes (radius {a.radius} voxels):")
     print(f"{'probe':34s} {'Mitsuba B':>10s} {'+-':>7s} {'voxrad B':>10s} {'n':>4s} {'err B':>8s} {'err R':>8s} {'err G':>8s} {'err B(lue)':>10s} {'at point':>9s} {'err':>8s}")
     prow = []
@@ -176,8 +193,23 @@ def main() -> None:
              if r.get("point_rel_err_mean") is not None and r["name"] not in emitters]
     if perrs:
         print(f"at the points (voxrad solve --probes): worst |err B| {max(perrs) * 100:.2f} %, "
+              f"median {np.median(perrs) * 100:.2f} %, "
               f"mean {np.mean(perrs) * 100:.2f} %, {sum(e <= 0.02 for e in perrs)} of {len(perrs)} within 2 %, "
               f"{sum(e <= 0.03 for e in perrs)} within 3 %")
+    summary = dict(quantity=quantity,
+                   sides_worst=float(max(errs)), sides_median=float(np.median(errs)), sides_mean=float(np.mean(errs)),
+                   point_worst=float(max(perrs)) if perrs else None,
+                   point_median=float(np.median(perrs)) if perrs else None,
+                   point_mean=float(np.mean(perrs)) if perrs else None)
+    if a.no_image:
+        out = dict(label=a.label, voxrad=a.voxrad, flags=extra, stats={k: st[k] for k in
+                   ("voxels", "directions", "bounces", "resolution", "voxel_size", "seconds")},
+                   times=times, probe_radius_voxels=a.radius, probes=prow, summary=summary)
+        path = a.out_json or f"{a.results}-voxrad-{a.label}.json"
+        with open(path, "w") as f:
+            json.dump(out, f, indent=1)
+        print(f"\nwrote {path}")
+        return
 
     vx = common.read_exr(exr)
     ve = common.image_errors(vx, ref, thr, ref_var, a.mask_grow)
@@ -228,7 +260,7 @@ def main() -> None:
 
     out = dict(label=a.label, voxrad=a.voxrad, flags=extra, stats={k: st[k] for k in
                ("voxels", "directions", "bounces", "resolution", "voxel_size", "seconds")},
-               times=times, probe_radius_voxels=a.radius, probes=prow, image=ve,
+               times=times, probe_radius_voxels=a.radius, probes=prow, summary=summary, image=ve,
                mitsuba_rows=rows, mitsuba_retimed=not a.no_mitsuba, equal=cmp)
     path = a.out_json or f"{a.results}-voxrad-{a.label}.json"
     with open(path, "w") as f:

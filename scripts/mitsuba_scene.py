@@ -117,8 +117,10 @@ def camera_dict(cam: dict, width: int, height: int, spp: int, seed: int = 0) -> 
     }
 
 
-def shapes(path: str) -> tuple[dict, list]:
-    """Mitsuba shape dicts for every object of the TOML, and a list of notes."""
+def shapes(path: str, reflectance: float | None = None) -> tuple[dict, list]:
+    """Mitsuba shape dicts for every object of the TOML, and a list of notes.
+    `reflectance`: every material's reflectance replaced by this grey (the irradiance
+    mode of scene_dict)."""
     doc = load_toml(path)
     base = os.path.dirname(os.path.abspath(path))
     mats = {m["name"]: m for m in doc.get("materials", [])}
@@ -158,6 +160,8 @@ def shapes(path: str) -> tuple[dict, list]:
         else:
             raise SystemExit(f"{path}: objects[{i}]: type {kind!r} is not translated")
         mat = mats[mname]
+        if reflectance is not None:
+            mat = dict(mat, reflectance=[reflectance] * 3)
         shape["bsdf"] = _bsdf(mat, two)
         e = [float(x) for x in mat.get("emission", [0, 0, 0])]
         if any(x > 0 for x in e):
@@ -243,17 +247,33 @@ def light_from_outside(doc: dict, path: str, notes: list) -> dict:
 
 
 def scene_dict(path: str, spp: int = 64, width: int | None = None, height: int | None = None,
-               max_depth: int = -1, seed: int = 0, sensor: dict | None = None) -> tuple[dict, dict]:
+               max_depth: int = -1, seed: int = 0, sensor: dict | None = None,
+               irradiance: bool = False) -> tuple[dict, dict]:
     """A dict for mi.load_dict: the TOML's shapes, a `path` integrator of the given
     max_depth (-1: unbounded, Russian roulette from depth 5) and voxrad's camera at
-    the TOML's size (or width/height), or `sensor` if given."""
+    the TOML's size (or width/height), or `sensor` if given.
+
+    irradiance=True: what a meter reads is then the irradiance H instead of B. Allowed
+    only for a scene whose reflectances are all 0 and which emits nothing itself (its
+    light comes from [sky]/[sun]): there H is the direct light alone, so every surface
+    is given reflectance 1 and the path stops after one reflection (max_depth 2),
+    and B = 1 * H_direct = H exactly (voxrad's B would be 0)."""
     doc = load_toml(path)
+    if irradiance:
+        for m in doc.get("materials", []):
+            if any(float(x) != 0 for x in m.get("reflectance", [0, 0, 0])) or \
+                    any(float(x) != 0 for x in m.get("emission", [0, 0, 0])):
+                raise SystemExit(f"{path}: material {m['name']!r}: the irradiance mode needs every reflectance "
+                                 "and emission 0 (then H is the sky's and sun's direct light only)")
+        if any(o["type"] == "mesh" and "material" not in o for o in doc.get("objects", [])):
+            raise SystemExit(f"{path}: the irradiance mode needs every mesh to name a material")
+        max_depth = 2
     cam = dict(doc.get("camera", {}))
     if "position" not in cam or "look_at" not in cam:
         raise SystemExit(f"{path}: give [camera] position and look_at (the defaults are not reproduced)")
     w = width or int(cam.get("width", 512))
     h = height or int(cam.get("height", 512))
-    sh, notes = shapes(path)
+    sh, notes = shapes(path, reflectance=1.0 if irradiance else None)
     d = {"type": "scene", "integrator": {"type": "path", "max_depth": int(max_depth)}}
     d.update(sh)
     d["sensor"] = sensor if sensor is not None else camera_dict(cam, w, h, spp, seed)

@@ -51,9 +51,10 @@ def write_exr(path: str, a: np.ndarray) -> None:
     mi.Bitmap(np.ascontiguousarray(a, dtype=np.float32)).write(path)
 
 
-def render_image(toml: str, w: int, h: int, spp: int, seed: int, max_depth: int) -> tuple[np.ndarray, float]:
+def render_image(toml: str, w: int, h: int, spp: int, seed: int, max_depth: int,
+                 irradiance: bool = False) -> tuple[np.ndarray, float]:
     t = time.perf_counter()
-    d, _ = ms.scene_dict(toml, spp=spp, width=w, height=h, max_depth=max_depth, seed=seed)
+    d, _ = ms.scene_dict(toml, spp=spp, width=w, height=h, max_depth=max_depth, seed=seed, irradiance=irradiance)
     scene = mi.load_dict(d)
     img = np.array(mi.render(scene, spp=spp, seed=seed), dtype=np.float64)
     return img, time.perf_counter() - t
@@ -69,6 +70,9 @@ def main() -> None:
     ap.add_argument("--spp", type=int, default=4096, help="reference samples per pixel, in all")
     ap.add_argument("--passes", type=int, default=8, help="independent passes the reference spp is split into")
     ap.add_argument("--max-depth", type=int, default=-1)
+    ap.add_argument("--irradiance", action="store_true",
+                    help="probes and image hold the irradiance H, not B: for a scene whose reflectances are all 0 "
+                         "(mitsuba_scene.scene_dict's irradiance mode); the JSON says quantity = irradiance")
     ap.add_argument("--probe-spp", type=int, default=65536, help="samples per probe batch")
     ap.add_argument("--probe-target", type=float, default=0.002, help="relative standard error to reach")
     ap.add_argument("--probe-min-batches", type=int, default=8)
@@ -87,7 +91,10 @@ def main() -> None:
         "scene": os.path.relpath(toml, os.path.dirname(os.path.abspath(a.results))),
         "mitsuba": mi.__version__,
         "variant": mi.variant(),
-        "integrator": {"type": "path", "max_depth": a.max_depth},
+        "integrator": {"type": "path", "max_depth": 2 if a.irradiance else a.max_depth},
+        # radiosity: B = pi L of a radiancemeter; irradiance: the same meter on the scene
+        # with reflectance 1 everywhere and one reflection (scene_dict's irradiance mode).
+        "quantity": "irradiance" if a.irradiance else "radiosity",
     }
 
     ref_path = os.path.join(a.out, "reference.exr")
@@ -96,7 +103,7 @@ def main() -> None:
         per = a.spp // a.passes
         imgs, secs = [], 0.0
         for k in range(a.passes):
-            img, s = render_image(toml, a.width, a.height, per, k, a.max_depth)
+            img, s = render_image(toml, a.width, a.height, per, k, a.max_depth, a.irradiance)
             imgs.append(img)
             secs += s
             print(f"reference pass {k + 1}/{a.passes}: {per} spp, {s:.1f} s", flush=True)
@@ -126,7 +133,7 @@ def main() -> None:
         allv = [v for o in doc["objects"] if "vertices" in o for v in o["vertices"]] + [p.tolist() for _, p, _ in pts]
         allv = np.array(allv, float)
         offset = 1e-3 * float(np.linalg.norm(allv.max(0) - allv.min(0)))
-        d, _ = ms.scene_dict(toml, spp=16, width=8, height=8, max_depth=a.max_depth)
+        d, _ = ms.scene_dict(toml, spp=16, width=8, height=8, max_depth=a.max_depth, irradiance=a.irradiance)
         sensors = []
         for i, (pr, p, n) in enumerate(pts):
             d[f"probe_{i}"] = {
@@ -184,7 +191,7 @@ def main() -> None:
         thr = common.emitter_luminance_threshold(toml)
         rows = []
         for spp in [int(x) for x in a.ladder.split(",")]:
-            img, s = render_image(toml, ref.shape[1], ref.shape[0], spp, 1000 + spp, a.max_depth)
+            img, s = render_image(toml, ref.shape[1], ref.shape[0], spp, 1000 + spp, a.max_depth, a.irradiance)
             write_exr(os.path.join(a.out, f"mitsuba_spp{spp}.exr"), img)
             e = common.image_errors(img, ref, thr, ref_var)
             rows.append(dict(spp=spp, seconds=s, **e))
