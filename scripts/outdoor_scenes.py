@@ -5,8 +5,9 @@
 Writes scripts/scenes/outdoor.toml (ground, a box, a floating two-sided plate and Spot
 under a uniform sky and a sun at 40 degrees), outdoor-sky.toml (the same geometry under
 the same sky, no sun, every reflectance 0: a probe's irradiance is then exactly the sky
-it sees) and their probe files. One geometry definition writes both TOMLs, so that they
-cannot drift apart.
+it sees), outdoor-sun.toml (the sun alone, reflectances kept: the split by source) and
+their probe files (the same probes). One geometry definition writes all the TOMLs, so
+that they cannot drift apart.
 
 The Spot probes are where rays along chosen axes first hit the mesh (found with
 Mitsuba; the triangle's geometric normal). The belly and "under the belly" probes are
@@ -60,12 +61,17 @@ def fmt(v) -> str:
     return "[" + ", ".join("%.9g" % x for x in v) + "]"
 
 
-def toml(sky_only: bool) -> str:
+def toml(variant: str) -> str:
+    """variant: "full" (sky and sun), "sky" (sky only, reflectance 0: the sky's
+    visibility), "sun" (sun only, reflectances kept: its direct light and bounces)."""
+    sky_only = variant == "sky"
     (x0, z0), (x1, z1) = PLATE
     g = GROUND
     head = ("# Sky-only variant of outdoor.toml (written by scripts/outdoor_scenes.py): the same\n"
             "# geometry and sky, no sun, every reflectance 0, so a probe's irradiance is the sky\n"
             "# it sees (its sky visibility times pi L) and nothing else.\n") if sky_only else (
+            "# Sun-only variant of outdoor.toml (written by scripts/outdoor_scenes.py): the same\n"
+            "# geometry, materials and sun, no sky: the sun's direct light and its bounces.\n") if variant == "sun" else (
             "# Outdoor scene for the Mitsuba comparison (written by scripts/outdoor_scenes.py; edit\n"
             "# that, not this): a 6 x 6 ground, a box standing on it, a floating two-sided plate and\n"
             "# Spot (OBJ, ../shared/data/meshes/spot.obj) under a uniform sky and a sun at 40 degrees\n"
@@ -108,10 +114,7 @@ path = "../../../shared/data/meshes/spot.obj"
 material = "hide"
 translate = {fmt(SPOT_T)}
 
-[sky]
-radiance = {fmt(SKY_L)}
-up = [0, 1, 0]
-
+{"" if variant == "sun" else f"[sky]{chr(10)}radiance = {fmt(SKY_L)}{chr(10)}up = [0, 1, 0]{chr(10)}"}
 {sun}
 [camera]
 position = [-0.6, 2.3, -4.0]
@@ -214,11 +217,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check-only", action="store_true", help="check the stored probe files, write nothing")
     a = ap.parse_args()
-    full, sky = os.path.join(SCENES, "outdoor.toml"), os.path.join(SCENES, "outdoor-sky.toml")
+    full = os.path.join(SCENES, "outdoor.toml")
+    variants = {"full": "outdoor", "sky": "outdoor-sky", "sun": "outdoor-sun"}
     if not a.check_only:
-        for path, only in ((full, False), (sky, True)):
-            with open(path, "w") as f:
-                f.write(toml(only))
+        for v, stem in variants.items():
+            with open(os.path.join(SCENES, stem + ".toml"), "w") as f:
+                f.write(toml(v))
     d, _ = ms.scene_dict(full, spp=1, width=4, height=4)
     scene = mi.load_dict(d)
     voxel = 2 * GROUND / 256
@@ -243,10 +247,10 @@ def main() -> None:
                    "triangle's geometric normal. `sunlit`: the sun reaches the point (Mitsuba shadow ray); "
                    "`clearance_voxels_256`: rings of up to that many voxels (6 / 256) around the probe stay on "
                    "the same surface and in the same sun visibility (10 = checked no further).")
-        for path, scene_name in (("outdoor.probes.json", "outdoor.toml"), ("outdoor-sky.probes.json", "outdoor-sky.toml")):
-            with open(os.path.join(SCENES, path), "w") as f:
-                json.dump({"scene": scene_name, "comment": comment, "probes": probes}, f, indent=1)
-        print("wrote", full, sky, "and their probe files")
+        for stem in variants.values():
+            with open(os.path.join(SCENES, stem + ".probes.json"), "w") as f:
+                json.dump({"scene": stem + ".toml", "comment": comment, "probes": probes}, f, indent=1)
+        print("wrote", ", ".join(s + ".toml" for s in variants.values()), "in", SCENES, "and their probe files")
 
 
 if __name__ == "__main__":
