@@ -111,6 +111,18 @@ pub fn dominant_axis(v: [i32; 3]) -> usize {
     }
 }
 
+/// [`dominant_axis`] of a real direction in double precision (ties broken the same way).
+pub fn dominant_axis_f64(v: glam::DVec3) -> usize {
+    let a = v.abs();
+    if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    }
+}
+
 /// [`dominant_axis`] of a real direction (ties broken the same way).
 pub fn dominant_axis_f32(v: glam::Vec3) -> usize {
     let a = v.abs();

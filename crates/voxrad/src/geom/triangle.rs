@@ -64,6 +64,13 @@ pub fn convex_touches_cube(pts: &[DVec3], axes: &[DVec3], c: DVec3) -> bool {
 
 /// Area (grid units squared) of the triangle clipped to the cube `[corner, corner + 1]`.
 pub fn clipped_area(tri: &[DVec3; 3], corner: DVec3) -> f64 {
+    clipped_moment(tri, corner).0
+}
+
+/// The triangle clipped to the cube `[corner, corner + 1]`: its area and its centroid
+/// (`corner` when the area is 0).
+pub fn clipped_moment(tri: &[DVec3; 3], corner: DVec3) -> (f64, DVec3) {
+    let none = (0.0, corner);
     let mut poly: Vec<DVec3> = tri.to_vec();
     for axis in 0..3 {
         for (bound, keep_below) in [(corner[axis], false), (corner[axis] + 1.0, true)] {
@@ -88,7 +95,7 @@ pub fn clipped_area(tri: &[DVec3; 3], corner: DVec3) -> f64 {
             }
             poly = out;
             if poly.len() < 3 {
-                return 0.0;
+                return none;
             }
         }
     }
@@ -96,13 +103,30 @@ pub fn clipped_area(tri: &[DVec3; 3], corner: DVec3) -> f64 {
     // (whose lower face it is), not twice: triangles on the faces of a solid's lattice
     // (a ground quad under a .vox model) keep their area.
     if (0..3).any(|a| poly.iter().all(|p| p[a] == corner[a] + 1.0)) {
-        return 0.0;
+        return none;
     }
+    // A fan from the first vertex: the area is the length of the summed cross products,
+    // the centroid the mean of the fan triangles' centroids weighted by their signed areas
+    // along that sum.
     let mut sum = DVec3::ZERO;
-    for i in 1..poly.len() - 1 {
-        sum += (poly[i] - poly[0]).cross(poly[i + 1] - poly[0]);
+    let parts: Vec<(DVec3, DVec3)> = (1..poly.len() - 1)
+        .map(|i| {
+            let cross = (poly[i] - poly[0]).cross(poly[i + 1] - poly[0]);
+            sum += cross;
+            (cross, (poly[0] + poly[i] + poly[i + 1]) / 3.0)
+        })
+        .collect();
+    let len = sum.length();
+    if len == 0.0 {
+        return none;
     }
-    0.5 * sum.length()
+    let axis = sum / len;
+    let centroid = parts
+        .iter()
+        .map(|(cross, c)| *c * cross.dot(axis))
+        .sum::<DVec3>()
+        / len;
+    (0.5 * len, centroid)
 }
 
 /// Closest point of triangle `t` to `p` (Ericson, Real-Time Collision Detection, 5.1.5).

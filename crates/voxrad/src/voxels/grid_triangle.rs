@@ -4,7 +4,7 @@ use glam::DVec3;
 
 use crate::geom::grid::Grid;
 use crate::geom::triangle::{
-    Triangle, clipped_area, closest_point_on_triangle, convex_touches_cube,
+    Triangle, clipped_area, clipped_moment, closest_point_on_triangle, convex_touches_cube,
 };
 
 /// A triangle in grid coordinates.
@@ -135,24 +135,23 @@ impl GridTriangle {
     /// Area of the triangle inside the unit square around `c`, both projected along the
     /// normal's dominant axis.
     pub fn footprint_coverage(&self, c: DVec3) -> f64 {
-        let n = self.normal.abs();
-        let (u, v) = if n.x >= n.y && n.x >= n.z {
-            (1, 2)
-        } else if n.y >= n.z {
-            (0, 2)
-        } else {
-            (0, 1)
-        };
+        self.footprint_moment(c).0
+    }
+
+    /// [`footprint_coverage`](Self::footprint_coverage) and the offset of that covered
+    /// part's centroid from `c`, in the square's plane (the dominant axis' component 0).
+    pub fn footprint_moment(&self, c: DVec3) -> (f64, DVec3) {
+        let w = crate::geom::directions::dominant_axis_f64(self.normal);
         // Reuse the 3D clipper on the flattened triangle: put it in the cube's mid-plane.
-        let w = 3 - u - v;
         let flat = self.v.map(|p| {
-            let mut q = DVec3::ZERO;
-            q[u] = p[u];
-            q[v] = p[v];
+            let mut q = p;
             q[w] = c[w];
             q
         });
-        clipped_area(&flat, c - 0.5)
+        let (area, centroid) = clipped_moment(&flat, c - 0.5);
+        let mut offset = centroid - c;
+        offset[w] = 0.0;
+        (area, offset)
     }
 
     /// Distance from `p` to the triangle.

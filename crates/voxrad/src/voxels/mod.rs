@@ -6,6 +6,7 @@
 pub(crate) mod claims;
 pub(crate) mod edges;
 pub mod estimate;
+pub(crate) mod free_rim;
 pub mod grid;
 pub(crate) mod grid_triangle;
 pub mod model;
@@ -18,5 +19,5 @@ pub mod voxelize;
 
 pub use estimate::estimate_voxels;
 pub use grid::scene_grid;
-pub use model::{EdgeSurface, SideMaterials, Voxel, VoxelScene};
+pub use model::{EdgeSurface, FreeRim, SideMaterials, Voxel, VoxelScene};
 pub use voxelize::voxelize;

@@ -35,6 +35,23 @@ pub struct EdgeSurface {
     pub plane: u32,
 }
 
+/// The free rim of a surface through a partly covered voxel, as a straight line.
+///
+/// A partly covered voxel showed its radiosity over its covered fraction of every line
+/// and counted the rest dark, so a plate in the sky looked half a voxel larger all round
+/// and more at grazing angles: a point under a floating plate got 4 to 7 % too little sky
+/// at resolution 64. With the rim, a line covers what crosses the plane on the surface's
+/// side of it, and the rest sees past the voxel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FreeRim {
+    /// Unit direction of the rim line.
+    pub axis: Vec3,
+    /// Unit direction in the surface's plane, square to the rim, into the surface.
+    pub into: Vec3,
+    /// The voxel centre's offset from the rim line, square to it (voxels).
+    pub offset: Vec3,
+}
+
 /// A surface voxel with the heights of its sides, as a solid's surface extraction makes
 /// it (no proxies, no edges, full coverage).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -144,6 +161,8 @@ pub struct VoxelScene {
     pub(super) back_height: Vec<f32>,
     /// Edge voxels: every surface through them.
     pub(super) edges: HashMap<u32, Vec<EdgeSurface>>,
+    /// Partly covered voxels on a free rim: where the rim runs.
+    pub(super) rims: HashMap<u32, FreeRim>,
     /// Per voxel: the curved smooth surface it lies on (see [`VoxelScene::smooth_surface`]),
     /// or `NO_SURFACE`.
     pub(super) smooth: Vec<u32>,
@@ -177,6 +196,7 @@ impl VoxelScene {
             height: vec![0.0; n],
             back_height: vec![0.0; n],
             edges: HashMap::new(),
+            rims: HashMap::new(),
             smooth: vec![NO_SURFACE; n],
         }
     }
@@ -269,8 +289,15 @@ impl VoxelScene {
                 (remap[i as usize], surfaces)
             })
             .collect();
+        let rims = self
+            .rims
+            .into_iter()
+            .filter(|(i, _)| remap[*i as usize] != NO_PROXY)
+            .map(|(i, rim)| (remap[i as usize], rim))
+            .collect();
         let mut vs = VoxelScene::new(self.grid, voxels, self.materials);
         debug_assert_eq!(vs.voxels.len(), proxy.len());
+        vs.rims = rims;
         vs.height = height;
         vs.back_height = back_height;
         vs.coverage = coverage;
@@ -441,6 +468,12 @@ impl VoxelScene {
     /// surface, about 1/2 on a free edge, 1/4 at a free corner).
     pub fn coverage(&self, i: usize) -> f32 {
         self.coverage[i]
+    }
+
+    /// Where the surface's free rim runs through partly covered voxel `i` (`None` inside
+    /// a surface, where surfaces meet, and where no rim stands clearly to one side).
+    pub fn free_rim(&self, i: usize) -> Option<&FreeRim> {
+        self.rims.get(&(i as u32))
     }
 
     /// Index of the voxel at integer grid position `p`, if any.

@@ -27,8 +27,9 @@ use crate::scene::Material;
 use crate::scene::Scene;
 use crate::voxels::claims::{Claim, cover, key, neighbours, resolve, unkey};
 use crate::voxels::edges::{convex_edge, on_an_edge};
+use crate::voxels::free_rim::free_rim;
 use crate::voxels::grid_triangle::GridTriangle;
-use crate::voxels::model::{EdgeSurface, NO_PROXY, NO_SURFACE, Voxel, VoxelScene};
+use crate::voxels::model::{EdgeSurface, FreeRim, NO_PROXY, NO_SURFACE, Voxel, VoxelScene};
 use crate::voxels::planes::{plane_ids, smooth_surface_ids};
 use crate::voxels::proxies::{near_other_surface, nearest_surface_voxel};
 
@@ -142,6 +143,8 @@ struct Built {
     owner_smooth: Vec<u32>,
     /// Edge voxels: the voxel, its surfaces, and where each face leaves a convex edge.
     edges: Vec<(u32, EdgeClaims, Option<[Vec3; 2]>)>,
+    /// Partly covered voxels: where their surface's rim runs.
+    rims: Vec<(u32, FreeRim)>,
 }
 
 impl Built {
@@ -187,8 +190,13 @@ impl Built {
                 smooth_ids[owner]
             });
             // Where surfaces meet, the voxel is not a free edge: it covers the whole line.
-            b.coverage
-                .push(if edge { 1.0 } else { cover(pos, group, tris) });
+            let coverage = if edge { 1.0 } else { cover(pos, group, tris) };
+            if coverage < 1.0 && !backing {
+                if let Some(rim) = free_rim(pos, claims, (tris, planes), owner, grid) {
+                    b.rims.push((b.voxels.len() as u32, rim));
+                }
+            }
+            b.coverage.push(coverage);
             if edge {
                 let sides = edge_claims(group, tris, planes, centre);
                 let leaves = convex_edge(group, tris, planes, &sides);
@@ -248,6 +256,11 @@ impl Built {
                 vs.coverage[i] = 1.0;
             }
         }
+        vs.rims = self
+            .rims
+            .into_iter()
+            .filter(|&(i, _)| vs.coverage[i as usize] < 1.0)
+            .collect();
         for i in 0..vs.voxels.len() {
             if needs_proxy[i] {
                 let surface = (owner_planes[i], owner_smooth[i], vs.voxels[i].normal);
