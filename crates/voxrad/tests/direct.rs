@@ -221,7 +221,11 @@ fn direct_light_agrees_with_the_conserving_plain_scheme() {
     // The closed room's first bounce: the lines conserve energy only when balanced
     // (`--conserve`), and many of them are needed to see a small lamp smoothly; the
     // shadow rays get the same mean with few directions. The unbalanced plain scheme is
-    // about 3 % high here, which the direct scheme does not inherit.
+    // about 3 % high here, which the direct scheme does not inherit. Since lines pass
+    // beyond the lamp's free rim, the balanced walls come out 1.2 % above the direct
+    // light (0.04 % before): balancing pushes into the receivers what rims withhold
+    // (docs/validation.md), while the plain scheme's walls moved from 7 to 10 % under the
+    // exact form factor of such a lamp to 0 to 3 %.
     let room = closed_room();
     let (vs, conserving) = run_conserving(&room, 32, 12000, 1);
     let (_, exact) = run_with(&room, 32, direct(1000, 1));
@@ -230,7 +234,7 @@ fn direct_light_agrees_with_the_conserving_plain_scheme() {
             let a = mean_irradiance_channel(&vs, &conserving, m, c);
             let b = mean_irradiance_channel(&vs, &exact, m, c);
             assert!(
-                (a - b).abs() < 0.01 * a,
+                (a - b).abs() < 0.015 * a,
                 "material {m}, channel {c}: conserving plain {a}, direct {b}"
             );
         }

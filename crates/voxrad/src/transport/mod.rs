@@ -38,6 +38,7 @@ pub(crate) mod prepared;
 pub mod progress;
 pub mod reference;
 pub(crate) mod relit;
+pub(crate) mod rim;
 pub(crate) mod shown;
 pub(crate) mod silhouette;
 pub mod solution;

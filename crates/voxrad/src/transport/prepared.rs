@@ -2,13 +2,17 @@
 //! rules they share: which consecutive voxels of a line make one run, which side
 //! receives, and what a receiver sees of the voxel it meets.
 
+use std::collections::HashMap;
+
 use glam::Vec3;
 use rayon::prelude::*;
 
 use crate::geom::directions::DirectionSet;
 use crate::scene::LightGroups;
+use crate::transport::rim::rim_cover;
 use crate::transport::shown::Shown;
 use crate::transport::silhouette::Silhouette;
+use crate::voxels::FreeRim;
 use crate::voxels::model::VoxelScene;
 use crate::voxels::smooth_surface::smooth_link;
 
@@ -41,6 +45,8 @@ pub(crate) struct Prepared {
     pub edge_surfaces: Vec<Vec<crate::voxels::model::EdgeSurface>>,
     /// Per edge index: the convex edge's outline, for lines that pass it.
     pub silhouettes: Vec<Option<Silhouette>>,
+    /// Partly covered voxels on a free rim: where it runs, for lines that pass it.
+    pub rims: HashMap<u32, FreeRim>,
     /// Per side: the area it receives on (a black back receives on the front's area), with
     /// the areas of the voxels that show it (edge voxels) added to it as a sender.
     pub area: Vec<f32>,
@@ -119,6 +125,9 @@ impl Prepared {
             edge,
             edge_surfaces,
             silhouettes,
+            rims: (0..n)
+                .filter_map(|i| scene.free_rim(i).map(|rim| (i as u32, *rim)))
+                .collect(),
             area: Vec::new(),
             sky: scene.sky().copied(),
             sun: Vec::new(),
@@ -295,18 +304,39 @@ impl Prepared {
                 .map(|(_, proxy)| Shown::one(2 * proxy, self.coverage[q]));
         }
         let side = if facing(self.normal[q], self.side_height[2 * q]) >= 0.0 {
-            0
+            Some(0)
         } else if self.two_sided[q] {
-            1
+            Some(1)
         } else {
-            return None;
+            None
         };
+        // Only partly covered voxels can be on a rim: the common case pays one compare.
+        if self.coverage[q] < 1.0 {
+            if let Some(rim) = self.rims.get(&(q as u32)) {
+                return Some(self.seen_on_rim(q, rim, light, side));
+            }
+        }
+        let side = side?;
         let owner = if self.proxy[q] == NONE {
             q
         } else {
             self.proxy[q] as usize
         };
         Some(Shown::one(2 * owner + side, self.coverage[q]))
+    }
+
+    /// What a free rim's voxel `q` shows: its side `side` (`None`: its black back) over
+    /// the part of the line that crosses its plane on the surface; the rest sees past it.
+    #[inline]
+    fn seen_on_rim(&self, q: usize, rim: &FreeRim, light: Vec3, side: Option<usize>) -> Shown {
+        let cover = rim_cover(rim, self.coverage[q], light);
+        match side {
+            Some(side) => Shown::passing(2 * q + side, cover),
+            None => Shown {
+                cover: 0.0,
+                ..Shown::passing(2 * q, cover)
+            },
+        }
     }
 
     /// The next Jacobi iterate from gathered light `acc`, the sky's light `sky` (empty for

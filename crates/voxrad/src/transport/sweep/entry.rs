@@ -1,6 +1,6 @@
 //! A line table's entry: what the sweep remembers of each line between slices.
 
-use super::record::CONVEX;
+use super::record::{CONVEX, PASSABLE};
 use crate::transport::prepared::NONE;
 
 /// One line-table entry: the last voxel of the run met last on the line, the last voxel
@@ -42,7 +42,7 @@ impl Entry {
         Entry {
             stamp,
             plane,
-            first: if flags & CONVEX != 0 { i } else { NONE },
+            first: if flags & PASSABLE != 0 { i } else { NONE },
             last: i,
             before,
             past,

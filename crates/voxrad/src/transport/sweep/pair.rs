@@ -5,7 +5,7 @@ use glam::Vec3;
 use super::entry::Entry;
 use super::memory::{PREFETCH, Shared, prefetch};
 use super::record::{
-    BACKING, CONVEX, EDGE, Geometry, Record, Sides, TWO_SIDED, seen_plain, surface_point,
+    BACKING, CONVEX, EDGE, Geometry, RIM, Record, Sides, TWO_SIDED, seen_plain, surface_point,
 };
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
@@ -193,7 +193,7 @@ impl PairSweep<'_> {
                     self.look::<MEASURE>(k, ahead, seen, through, true);
                 }
                 Some(q) => {
-                    let t = self.uncovered(k, ahead, q);
+                    let t = self.uncovered::<MEASURE>(k, ahead, q);
                     if t > 0.0 {
                         self.look::<MEASURE>(k, ahead, seen, t, false);
                     }
@@ -255,7 +255,7 @@ impl PairSweep<'_> {
         }
         let q = &self.records[seen as usize];
         let light = -view;
-        let shown = if q.flags & EDGE != 0 {
+        let shown = if q.flags & (EDGE | RIM) != 0 {
             let black_back = side == 1 && r.flags & TWO_SIDED == 0;
             self.prep
                 .seen_from(seen as usize, light, surface_point(r, side, q), black_back)
@@ -287,11 +287,20 @@ impl PairSweep<'_> {
         }
     }
 
-    /// The part of receiver `i`'s line along `view` that voxel `q` leaves uncovered.
+    /// The part of receiver `i`'s line along `view` that voxel `q` leaves uncovered: none
+    /// when `q` lies beyond a distance-limited occlusion's reach, whose look counted the
+    /// whole line open already.
     #[inline]
-    fn uncovered(&self, i: u32, view: Vec3, q: u32) -> f32 {
+    fn uncovered<const MEASURE: bool>(&self, i: u32, view: Vec3, q: u32) -> f32 {
         match self.sight(i, view, q) {
-            Some((_, _, Some((_, _, past, _)))) => past,
+            Some((side, _, Some((_, _, past, _)))) => {
+                let far = MEASURE
+                    && self
+                        .prep
+                        .ao_reach
+                        .is_some_and(|reach| self.distance(i, side, q, view) > reach);
+                if far { 0.0 } else { past }
+            }
             _ => 0.0,
         }
     }

@@ -17,6 +17,12 @@ pub(super) const EDGE: u16 = 4;
 ///
 /// [`Shown::passing`]: crate::transport::shown::Shown::passing
 pub(super) const CONVEX: u16 = 8;
+/// On a surface's free rim: lines may pass beyond the rim and see what lies past
+/// ([`Prepared::seen_from`]).
+pub(super) const RIM: u16 = 16;
+/// Voxels a line may pass in part: a run they start keeps its first voxel
+/// ([`Entry::first`](super::entry::Entry)).
+pub(super) const PASSABLE: u16 = CONVEX | RIM;
 
 /// Everything a gather reads about a voxel, in one cache line.
 #[derive(Clone, Copy, Default)]
@@ -51,6 +57,9 @@ pub(super) fn records(prep: &Prepared) -> Vec<Record> {
             }
             if prep.silhouette(i).is_some() {
                 flags |= CONVEX;
+            }
+            if prep.rims.contains_key(&(i as u32)) {
+                flags |= RIM;
             }
             Record {
                 // Grid sides are at most MAX_RESOLUTION plus margins: they fit 16 bits.
