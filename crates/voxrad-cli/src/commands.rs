@@ -78,7 +78,7 @@ fn solve_scene(
         None => &NoProgress,
     };
     #[cfg(feature = "mpi")]
-    let mut share = crate::cluster::place().map(crate::cluster::share::MpiShare::new);
+    let mut share = crate::cluster::share();
     let hooks = Hooks {
         progress,
         extra_bytes: extra,
@@ -89,6 +89,10 @@ fn solve_scene(
         ..Hooks::default()
     };
     let solved = voxrad::pipeline::solve(scene, &request, hooks);
+    #[cfg(feature = "mpi")]
+    if let Some(share) = &share {
+        crate::cluster::note(share.agreement());
+    }
     if let Some(bar) = &bar {
         bar.finish();
     }

@@ -63,7 +63,7 @@ fn main() -> ExitCode {
         Err(_) => {
             #[cfg(feature = "mpi")]
             if cluster::place().is_some_and(|p| p.ranks > 1) {
-                mpi::traits::Communicator::abort(&cluster::world(), 1);
+                cluster::abort(1);
             }
             ExitCode::from(1)
         }

@@ -1,25 +1,22 @@
 //! Cluster mode (`--features mpi`): one solve shared by the ranks of an MPI job.
 //!
 //! Every rank parses the same command, loads and voxelises the same scene and runs the
-//! same solve; [`share::MpiShare`] gives each its share of every pass and adds the
-//! ranks' sums. Only rank 0 shows progress, writes outputs, checkpoints and the summary,
+//! same solve; voxrad-mpi's [`MpiShare`] on MPI_COMM_WORLD gives each its share of every
+//! pass and adds the ranks' sums. Only rank 0 shows progress, writes outputs, checkpoints and the summary,
 //! and prints errors. A binary started without an MPI launcher never initialises MPI and
 //! runs as the plain one.
 //!
-//! Errors: up to the solve's agreement ([`share::MpiShare::agree`], which the pipeline
-//! calls after voxelising) every rank takes part in one exchange of status codes, whether
-//! it got there or failed on the way, so that the job stops on every rank with the error
-//! printed once. After it, an error on one rank (an unwritable checkpoint) cannot be
+//! Errors: up to the solve's agreement (`MpiShare::agree`, which the pipeline calls after
+//! voxelising) every rank takes part in one exchange of status codes, whether it got
+//! there or failed on the way ([`MpiShare::withdraw`]), so that the job stops on every
+//! rank with the error printed once. After it, an error on one rank (an unwritable checkpoint) cannot be
 //! told to ranks waiting in a reduction: that rank prints it and aborts the job.
-
-pub(crate) mod share;
 
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use mpi::environment::Universe;
-use mpi::topology::SimpleCommunicator;
-use mpi::traits::*;
+use voxrad_mpi::{Agreement, Comm, MpiShare};
 
 /// This process's place in the job, once MPI is initialised.
 #[derive(Clone, Copy, Debug)]
@@ -51,10 +48,10 @@ pub(crate) fn start() -> Option<Universe> {
     }
     // The solve calls MPI from a rayon pool's thread, one call at a time.
     let (universe, _) = mpi::initialize_with_threading(mpi::Threading::Serialized)?;
-    let world = universe.world();
+    let world = Comm::world();
     let place = Place {
-        rank: usize::try_from(world.rank()).expect("a rank is not negative"),
-        ranks: usize::try_from(world.size()).expect("a size is positive"),
+        rank: world.rank(),
+        ranks: world.size(),
     };
     PLACE.set(place).expect("started once");
     Some(universe)
@@ -85,34 +82,40 @@ pub(crate) fn stats() -> Option<voxrad::output::stats::ClusterStats> {
     STATS.get().cloned()
 }
 
-/// The world communicator. MPI_COMM_WORLD is a constant handle: making it where it is
-/// needed keeps the non-`Send` communicator out of the thread pool's closures.
-pub(crate) fn world() -> SimpleCommunicator {
-    SimpleCommunicator::world()
+/// This rank's share of a solve on MPI_COMM_WORLD; `None` outside a job.
+pub(crate) fn share() -> Option<MpiShare> {
+    place().map(|_| MpiShare::new(Comm::world()))
 }
 
-/// Status codes of the agreement: 0 ready, else the exit code of this rank's error.
-pub(crate) const READY: u64 = 0;
+/// Take note of where the solve's agreement left this rank, for [`on_error`]: past it a
+/// failing rank can only abort; a job it stopped ends on every rank alike, silently but
+/// on the rank that reports.
+pub(crate) fn note(agreement: Agreement) {
+    match agreement {
+        Agreement::Pending => {}
+        Agreement::Agreed => AGREED.store(true, Ordering::SeqCst),
+        Agreement::Stopped { reporter, code } => {
+            AGREED.store(true, Ordering::SeqCst);
+            stop_together();
+            if place().is_some_and(|p| p.rank != reporter) {
+                quiet(code);
+            }
+        }
+    }
+}
 
-/// The agreement: every rank puts down `code` and, when ready, its fingerprint's words;
-/// every rank gets every rank's, in rank order.
-pub(crate) fn exchange(own: [u64; share::RECORD]) -> Vec<[u64; share::RECORD]> {
-    AGREED.store(true, Ordering::SeqCst);
-    let world = world();
-    let mut all = vec![0u64; share::RECORD * world.size() as usize];
-    world.all_gather_into(&own[..], &mut all[..]);
-    all.chunks_exact(share::RECORD)
-        .map(|c| c.try_into().expect("records of RECORD words"))
-        .collect()
+/// End every rank of the job at once with `code`.
+pub(crate) fn abort(code: i32) -> ! {
+    Comm::world().abort(code)
 }
 
 /// Another rank reports the job's error; this one exits with `code`, silently.
-pub(crate) fn quiet(code: u8) {
+fn quiet(code: u8) {
     let _ = QUIET_CODE.set(code);
 }
 
 /// No rank waits for another any more: each may end as a plain run does.
-pub(crate) fn stop_together() {
+fn stop_together() {
     TOGETHER.store(true, Ordering::SeqCst);
 }
 
@@ -128,22 +131,16 @@ pub(crate) fn on_error(err: &anyhow::Error, code: u8) -> Option<u8> {
     if !AGREED.load(Ordering::SeqCst) {
         // Failed before the agreement (bad flags, a missing file): the others learn of
         // it here, and the first failing rank, by rank, prints.
-        let mut record = [0u64; share::RECORD];
-        record[0] = u64::from(code);
-        let all = exchange(record);
-        let first = all
-            .iter()
-            .position(|r| r[0] != READY)
-            .expect("this rank failed");
-        if first != place.rank {
-            return Some(u8::try_from(all[first][0]).unwrap_or(1));
-        }
-        return None;
+        AGREED.store(true, Ordering::SeqCst);
+        return match MpiShare::new(Comm::world()).withdraw(code) {
+            Agreement::Stopped { reporter, code } if reporter != place.rank => Some(code),
+            _ => None,
+        };
     }
     if place.ranks > 1 && !TOGETHER.load(Ordering::SeqCst) {
         report(err);
         // The others wait in a collective that will not come: stop the whole job now.
-        world().abort(i32::from(code));
+        abort(i32::from(code));
     }
     None
 }
