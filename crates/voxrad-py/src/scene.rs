@@ -520,7 +520,7 @@ impl Scene {
         conserve = None, remainder = false, scheme = "direct", shadow_rays = 64,
         threads = None, progress = None, checkpoint = None, resume = None, cancel = None,
         max_memory = None, max_voxels = None, light_groups = false, ambient_occlusion = false,
-        ao_distance = None
+        ao_distance = None, comm = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn solve(
@@ -543,6 +543,7 @@ impl Scene {
         light_groups: bool,
         ambient_occlusion: bool,
         ao_distance: Option<f64>,
+        comm: Option<Bound<'_, PyAny>>,
     ) -> PyResult<crate::solution::Solution> {
         let args = crate::solve::SolveArgs {
             resolution,
@@ -563,6 +564,7 @@ impl Scene {
             light_groups,
             ambient_occlusion,
             ao_distance,
+            comm,
         };
         // Copied and let go: the scene stays usable (and mutable) during the solve.
         let scene = slf.borrow().clone();

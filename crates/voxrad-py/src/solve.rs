@@ -5,6 +5,9 @@
 //! Stopping (Ctrl-C, a `CancelToken`, an exception from the progress callback) sets the
 //! library's cancel flag; the solve then returns within a fraction of one pass, and what
 //! it wrote (checkpoints, each written whole and renamed into place) is complete.
+//!
+//! With `comm=` (feature `mpi`, see `cluster`) the solve is shared by the ranks of an
+//! mpi4py communicator; only rank 0 writes the checkpoint.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -19,6 +22,7 @@ use voxrad::base::limits::{MAX_BOUNCES, MAX_DIRECTIONS, MAX_RESOLUTION, MAX_SHAD
 use voxrad::pipeline::{Hooks, Request, Solved};
 use voxrad::{Progress, Scheme};
 
+use crate::cluster::Share;
 use crate::convert::count;
 use crate::scene::{Scene, warn};
 use crate::solution::Solution;
@@ -71,6 +75,7 @@ pub(crate) struct SolveArgs<'py, 'a> {
     pub light_groups: bool,
     pub ambient_occlusion: bool,
     pub ao_distance: Option<f64>,
+    pub comm: Option<Bound<'py, PyAny>>,
 }
 
 /// The solve's progress, as the library reports it from its worker threads.
@@ -185,10 +190,22 @@ fn request(args: &SolveArgs<'_, '_>) -> PyResult<Request> {
     })
 }
 
-/// Solve `scene` as `args` ask, with the GIL released (see the module documentation).
-pub(crate) fn solve(py: Python<'_>, scene: Scene, args: SolveArgs<'_, '_>) -> PyResult<Solution> {
-    let start = Instant::now();
-    let request = request(&args)?;
+/// What the solve's thread is given, once every argument is checked.
+struct Ready {
+    request: Request,
+    threads: Option<usize>,
+    scene: voxrad::Scene,
+    flag: Arc<AtomicBool>,
+    callback: Option<Py<PyAny>>,
+}
+
+/// Check `args` and make the scene to solve; `rank`: this rank's in a shared solve.
+fn ready(scene: Scene, args: SolveArgs<'_, '_>, rank: Option<usize>) -> PyResult<Ready> {
+    let mut request = request(&args)?;
+    if rank.is_some_and(|r| r != 0) {
+        // Every rank holds the same state: one writer, as the CLI's cluster mode.
+        request.checkpoint = None;
+    }
     let threads = match args.threads {
         None => None,
         Some(n) => Some(usize::try_from(n).ok().filter(|&n| n > 0).ok_or_else(|| {
@@ -209,8 +226,38 @@ pub(crate) fn solve(py: Python<'_>, scene: Scene, args: SolveArgs<'_, '_>) -> Py
             "progress: expected a callable taking (bounce, fraction)",
         ));
     }
-    // Held across the detached wait, and bound again when the GIL is taken.
-    let callback: Option<Py<PyAny>> = args.progress.map(Bound::unbind);
+    Ok(Ready {
+        request,
+        threads,
+        scene,
+        flag,
+        // Held across the detached wait, and bound again when the GIL is taken.
+        callback: args.progress.map(Bound::unbind),
+    })
+}
+
+/// Solve `scene` as `args` ask, with the GIL released (see the module documentation).
+pub(crate) fn solve(py: Python<'_>, scene: Scene, args: SolveArgs<'_, '_>) -> PyResult<Solution> {
+    let start = Instant::now();
+    // First, so that every rank takes part in what follows: a rank whose arguments fail
+    // tells the others (`Share::failed`) instead of leaving them waiting.
+    let mut share = crate::cluster::join(py, args.comm.as_ref())?;
+    let ready = match ready(scene, args, share.as_ref().map(Share::rank)) {
+        Ok(ready) => ready,
+        Err(e) => {
+            if let Some(share) = &mut share {
+                share.failed(py, &e, false);
+            }
+            return Err(e);
+        }
+    };
+    let Ready {
+        request,
+        threads,
+        scene,
+        flag,
+        callback,
+    } = ready;
     let counter = Counter::default();
     let on_bounce = |b: u32| counter.bounces.store(b, Ordering::Relaxed);
 
@@ -218,6 +265,7 @@ pub(crate) fn solve(py: Python<'_>, scene: Scene, args: SolveArgs<'_, '_>) -> Py
         let (sender, receiver) = mpsc::channel();
         std::thread::scope(|s| {
             let (request, counter, flag, on_bounce) = (&request, &counter, &*flag, &on_bounce);
+            let share = share.as_mut();
             s.spawn(move || {
                 let solved = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     voxrad::pipeline::with_threads(threads, || {
@@ -225,6 +273,7 @@ pub(crate) fn solve(py: Python<'_>, scene: Scene, args: SolveArgs<'_, '_>) -> Py
                             progress: counter,
                             cancel: Some(flag),
                             on_bounce: Some(on_bounce),
+                            share: share.map(Share::work),
                             ..Hooks::default()
                         };
                         voxrad::pipeline::solve(scene, request, hooks)
@@ -267,16 +316,23 @@ pub(crate) fn solve(py: Python<'_>, scene: Scene, args: SolveArgs<'_, '_>) -> Py
             }
         })
     });
-    let solved: Solved = match (result, stop) {
-        (_, Some(Stop::Python(e))) => return Err(e),
-        (Ok(Ok(solved)), None) => solved,
-        (Ok(Err(voxrad::Error::Cancelled)), None) => {
-            return Err(Cancelled::new_err(
-                "the solve was cancelled by its CancelToken",
-            ));
+    // Every collective of a shared solve is behind once it has returned its solution.
+    let finished = matches!(result, Ok(Ok(_)));
+    let solved: PyResult<Solved> = match (result, stop) {
+        (_, Some(Stop::Python(e))) => Err(e),
+        (Ok(Ok(solved)), None) => Ok(solved),
+        (Ok(Err(voxrad::Error::Cancelled)), None) => Err(Cancelled::new_err(
+            "the solve was cancelled by its CancelToken",
+        )),
+        (Ok(Err(e)), None) => Err(to_py(e)),
+        (Err(panic), None) => Err(panic_error(&*panic)),
+    };
+    let solved = match (solved, &mut share) {
+        (Err(e), Some(share)) => {
+            share.failed(py, &e, finished);
+            return Err(e);
         }
-        (Ok(Err(e)), None) => return Err(to_py(e)),
-        (Err(panic), None) => return Err(panic_error(&*panic)),
+        (solved, _) => solved?,
     };
     if let Some(cb) = &callback {
         cb.call1(py, (solved.solution().bounces(), 1.0))?;

@@ -210,6 +210,7 @@ class Scene:
         light_groups: bool = False,
         ambient_occlusion: bool = False,
         ao_distance: float | None = None,
+        comm: object | None = None,
     ) -> Solution: ...
 
 @final
