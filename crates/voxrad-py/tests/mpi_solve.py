@@ -2,7 +2,9 @@
 
 Every rank solves the same small Cornell box sharing mpi4py's COMM_WORLD, but for the
 modes in which rank 1 goes wrong, and writes what it got into OUT_DIR: its arrays
-(`rank{r}.npz`) or its exception (`rank{r}.txt`).
+(`rank{r}.npz`) or its exception (`rank{r}.txt`). The modes `uninitialised`,
+`funneled` and `null` are a job of one rank whose MPI or communicator cannot share a
+solve.
 """
 
 import pathlib
@@ -10,12 +12,19 @@ import sys
 
 import numpy as np
 
+import mpi4py  # type: ignore[import-not-found,unused-ignore]
 import voxrad
-from mpi4py import MPI  # type: ignore[import-not-found,unused-ignore]
 
 mode, out = sys.argv[1], pathlib.Path(sys.argv[2])
-comm = MPI.COMM_WORLD
-rank: int = comm.Get_rank()
+# Refusals, on one rank: MPI left uninitialised, or a thread level too low.
+if mode == "uninitialised":
+    mpi4py.rc.initialize = False
+elif mode == "funneled":
+    mpi4py.rc.thread_level = "funneled"
+from mpi4py import MPI  # type: ignore[import-not-found,unused-ignore]  # noqa: E402
+
+comm = MPI.COMM_WORLD if mode != "null" else MPI.COMM_NULL
+rank: int = 0 if mode in ["uninitialised", "null"] else comm.Get_rank()
 scene = voxrad.load("cornell", resolution=32, directions=200, bounces=3)
 args: dict[str, object] = {"threads": 1}
 if rank == 1:

@@ -105,7 +105,7 @@ def test_a_non_communicator_is_a_type_error() -> None:
     if not built_with_mpi():
         pytest.skip("built without the mpi feature")
     scene = voxrad.load("plates", resolution=4, directions=10, bounces=0)
-    with pytest.raises(TypeError, match="mpi4py communicator"):
+    with pytest.raises(TypeError, match="expected an mpi4py"):
         scene.solve(comm="COMM_WORLD")
 
 
@@ -149,6 +149,22 @@ def test_a_failing_rank_makes_every_rank_raise(
     for r in [0, 2]:
         assert texts[r].startswith(others), texts[r]
     assert not list(tmp_path.glob("*.npz"))
+
+
+@pytest.mark.parametrize(
+    ("mode", "raised"),
+    [
+        ("uninitialised", "RuntimeError: comm: MPI is not initialised"),
+        ("funneled", "RuntimeError: comm: MPI was initialised with the thread level Funneled"),
+        ("null", "TypeError: comm: expected an mpi4py intra-communicator"),
+    ],
+)
+def test_an_mpi_that_cannot_share_is_refused(mode: str, raised: str, tmp_path: pathlib.Path) -> None:
+    need_jobs()
+    done = mpirun(1, mode, tmp_path)
+    assert done.returncode == 0, done.stdout + done.stderr
+    text = (tmp_path / "rank0.txt").read_text()
+    assert text.startswith(raised), text
 
 
 def test_a_rank_failing_mid_solve_ends_the_job(tmp_path: pathlib.Path) -> None:
