@@ -120,6 +120,15 @@ pub(crate) fn render(args: &RenderArgs) -> anyhow::Result<()> {
         .output
         .clone()
         .unwrap_or_else(|| default_output(&common.scene, "png"));
+    // `-o x.exr` wrote PNG bytes under an EXR name, which readers then reject.
+    if let Some(ext) = output.extension().and_then(|e| e.to_str()) {
+        if !ext.eq_ignore_ascii_case("png") {
+            return Err(input(format!(
+                "-o {}: render writes a PNG; name it .png, and use --exr FILE for OpenEXR",
+                output.display()
+            )));
+        }
+    }
     let outputs = [
         Some(&output),
         args.exr.as_ref(),

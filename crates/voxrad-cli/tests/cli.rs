@@ -205,6 +205,14 @@ fn render_writes_png_and_exr() {
     assert_eq!(exr[..4], [0x76, 0x2f, 0x31, 0x01]);
 }
 
+/// Regression: `render -o x.exr` wrote PNG bytes under the EXR name.
+#[test]
+fn render_refuses_an_output_that_is_not_png() {
+    let mut args = vec!["render", "furnace", "-o", "x.exr", "--width", "8"];
+    args.extend(FAST);
+    assert_bad_input(&[], &args, "-o x.exr: render writes a PNG");
+}
+
 #[test]
 fn render_defaults_to_cornell_png() {
     let dir = TempDir::new().unwrap();
