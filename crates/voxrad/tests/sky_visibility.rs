@@ -149,7 +149,7 @@ fn wall_polygon(d: f64, h: f64, (z0, z1): (f64, f64)) -> [DVec3; 4] {
 }
 
 /// Points on the ground under and beside a floating plate: the plate's rim is free, and
-/// its conservative voxels made it look half a voxel larger all round (4 to 7 % too little
+/// its conservative voxels made it look half a voxel larger all round (1 to 5.6 % too little
 /// sky at resolution 64 under and beside it, before lines passed beyond free rims).
 #[test]
 fn ground_under_a_floating_plate_sees_the_sky_minus_the_plate() {

@@ -39,7 +39,7 @@ pub struct EdgeSurface {
 ///
 /// A partly covered voxel showed its radiosity over its covered fraction of every line
 /// and counted the rest dark, so a plate in the sky looked half a voxel larger all round
-/// and more at grazing angles: a point under a floating plate got 4 to 7 % too little sky
+/// and more at grazing angles: a point under a floating plate got 1 to 5.6 % too little sky
 /// at resolution 64. With the rim, a line covers what crosses the plane on the surface's
 /// side of it, and the rest sees past the voxel.
 #[derive(Clone, Copy, Debug, PartialEq)]
