@@ -101,34 +101,24 @@ pub fn is_representative(v: [i32; 3]) -> bool {
 
 /// Axis of the largest |component|, lowest index on ties.
 pub fn dominant_axis(v: [i32; 3]) -> usize {
-    let a = v.map(|c| c.unsigned_abs());
-    if a[0] >= a[1] && a[0] >= a[2] {
-        0
-    } else if a[1] >= a[2] {
-        1
-    } else {
-        2
-    }
+    largest(v.map(|c| c.unsigned_abs()))
 }
 
 /// [`dominant_axis`] of a real direction in double precision (ties broken the same way).
 pub fn dominant_axis_f64(v: glam::DVec3) -> usize {
-    let a = v.abs();
-    if a.x >= a.y && a.x >= a.z {
-        0
-    } else if a.y >= a.z {
-        1
-    } else {
-        2
-    }
+    largest(v.abs().to_array())
 }
 
 /// [`dominant_axis`] of a real direction (ties broken the same way).
 pub fn dominant_axis_f32(v: glam::Vec3) -> usize {
-    let a = v.abs();
-    if a.x >= a.y && a.x >= a.z {
+    largest(v.abs().to_array())
+}
+
+/// Index of the largest of `a`, the lowest on ties.
+fn largest<T: PartialOrd>(a: [T; 3]) -> usize {
+    if a[0] >= a[1] && a[0] >= a[2] {
         0
-    } else if a.y >= a.z {
+    } else if a[1] >= a[2] {
         1
     } else {
         2

@@ -125,9 +125,7 @@ impl Prepared {
             edge,
             edge_surfaces,
             silhouettes,
-            rims: (0..n)
-                .filter_map(|i| scene.free_rim(i).map(|rim| (i as u32, *rim)))
-                .collect(),
+            rims: scene.free_rims().clone(),
             area: Vec::new(),
             sky: scene.sky().copied(),
             sun: Vec::new(),

@@ -476,6 +476,11 @@ impl VoxelScene {
         self.rims.get(&(i as u32))
     }
 
+    /// Every free rim voxel's rim, by voxel index.
+    pub(crate) fn free_rims(&self) -> &HashMap<u32, FreeRim> {
+        &self.rims
+    }
+
     /// Index of the voxel at integer grid position `p`, if any.
     pub fn find(&self, p: [i64; 3]) -> Option<usize> {
         if !self.grid.contains(p) {
