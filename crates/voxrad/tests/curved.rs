@@ -260,3 +260,92 @@ fn open_bowl_sees_nothing_below_its_rim() {
     );
     assert!(mean < 1e-4, "mean irradiance inside the bowl {mean}");
 }
+
+/// A closed inward-facing icosphere of material `m`, its cap above `y0` (if any) mirrored
+/// down into it: a dent, which seen from inside is a bump whose front is convex, where
+/// lines pass the proud voxels of the shell.
+fn inward_shell(s: &mut Scene, m: u32, dent: Option<f64>) {
+    let mut sphere = Scene::new("sphere");
+    add_icosphere(&mut sphere, (CENTRE, 0.25), 4, m, true);
+    for t in &sphere.triangles {
+        let v = t.vertices.map(|p| match dent {
+            Some(y0) if p.y > y0 => DVec3::new(p.x, 2.0 * y0 - p.y, p.z),
+            _ => p,
+        });
+        s.add_triangle(v, m, false);
+    }
+}
+
+/// A black two-sided plate inside the shell, below its centre: every line from it meets
+/// the shell's inside first, so whatever it gathers came through the shell.
+fn probe_plate(s: &mut Scene) -> u32 {
+    let m = s.add_material("probe", [0.0; 3], [0.0; 3]);
+    s.add_quad(
+        common::square(CENTRE - DVec3::Y * 0.05, DVec3::Y, 0.1),
+        m,
+        true,
+    );
+    m
+}
+
+/// The largest irradiance of any side of material `m`.
+fn max_irradiance(vs: &VoxelScene, sol: &Solution, m: u32) -> f32 {
+    irradiances(vs, sol, m).into_iter().fold(0.0, f32::max)
+}
+
+#[test]
+fn closed_inward_shell_lets_no_sky_through() {
+    for dent in [None, Some(CENTRE.y + 0.15)] {
+        for res in [32, 48, 64] {
+            let mut s = Scene::new("dome");
+            let inside = s.add_material("inside", [0.0; 3], [0.0; 3]);
+            inward_shell(&mut s, inside, dent);
+            let plate = probe_plate(&mut s);
+            s.sky = Some(voxrad::scene::Sky {
+                zenith: [1.0; 3],
+                horizon: [1.0; 3],
+                up: DVec3::Y,
+            });
+            let (vs, sol) = common::run_with(&s, res, SolveOptions::new(2000, 2));
+            assert!(!irradiances(&vs, &sol, plate).is_empty());
+            let max = max_irradiance(&vs, &sol, plate);
+            assert_eq!(
+                max, 0.0,
+                "dent {dent:?}, resolution {res}: sky inside {max}"
+            );
+        }
+    }
+}
+
+#[test]
+fn closed_inward_shell_lets_no_lamp_light_through() {
+    for dent in [None, Some(CENTRE.y + 0.15)] {
+        for res in [32, 64] {
+            let mut s = Scene::new("dome and lamp");
+            let inside = s.add_material("inside", [0.0; 3], [0.0; 3]);
+            let plate = probe_plate(&mut s);
+            let white = s.add_material("white", [0.8; 3], [0.0; 3]);
+            let lamp = s.add_material("lamp", [0.0; 3], [20.0; 3]);
+            inward_shell(&mut s, inside, dent);
+            add_closed_cube(&mut s, |_| white);
+            s.add_quad(
+                common::square(DVec3::new(0.5, 0.95, 0.5), -DVec3::Y, 0.2),
+                lamp,
+                false,
+            );
+            let (vs, sol) = common::run_with(&s, res, SolveOptions::new(1000, 4));
+            let max = max_irradiance(&vs, &sol, plate);
+            assert_eq!(
+                max, 0.0,
+                "dent {dent:?}, resolution {res}: lamp light inside {max}"
+            );
+            let room = irradiances(&vs, &sol, white);
+            let lit = room.iter().filter(|&&h| h > 0.0).count();
+            assert!(
+                lit > room.len() / 2,
+                "the room is lit: {lit} of {}",
+                room.len()
+            );
+        }
+    }
+}

@@ -176,6 +176,45 @@ fn curved_meshes_agree_with_reference() {
     agrees_with_reference(&vs, 200);
 }
 
+/// Curved meshes outdoors: a ball on a ground and one floating just above it, under a
+/// sky, a sun and a lantern, so that lines pass the balls' proud voxels to the sky, the sun and the
+/// ground past them, or are covered by their runs where they would go on into a ball.
+#[test]
+fn curved_meshes_outdoors_agree_with_reference() {
+    let mut s = Scene::new("balls outdoors");
+    let ground = s.add_material("ground", [0.5; 3], [0.0; 3]);
+    let white = s.add_material("white", [0.7; 3], [0.0; 3]);
+    s.add_quad(
+        common::square(DVec3::new(0.5, 0.05, 0.5), DVec3::Y, 0.9),
+        ground,
+        false,
+    );
+    common::add_icosphere(&mut s, (DVec3::new(0.3, 0.27, 0.45), 0.22), 3, white, false);
+    common::add_icosphere(&mut s, (DVec3::new(0.72, 0.3, 0.55), 0.2), 3, white, false);
+    // A lantern, for the direct scheme's shadow rays.
+    let lamp = s.add_material("lamp", [0.5; 3], [20.0; 3]);
+    s.add_quad(
+        common::square(DVec3::new(0.5, 0.8, 0.2), -DVec3::Y, 0.1),
+        lamp,
+        false,
+    );
+    s.sky = Some(Sky {
+        zenith: [0.3, 0.4, 0.6],
+        horizon: [0.8; 3],
+        up: DVec3::Y,
+    });
+    s.sun = Some(voxrad::scene::Sun {
+        direction: DVec3::new(0.4, 0.6, -0.3).normalize(),
+        irradiance: [2.0; 3],
+    });
+    let vs = voxelize(&s, 30).unwrap();
+    let curved = (0..vs.voxels().len())
+        .filter(|&i| vs.curved_mesh_surface(i).is_some())
+        .count();
+    assert!(curved > 1000, "{curved} voxels on curved meshes");
+    agrees_with_reference(&vs, 200);
+}
+
 /// Boxes, upright and turned, in a lit room with a sun through an open side: their convex
 /// edges split lines between faces and let the rest pass, and runs join them to their
 /// faces. The sweep's deferred looks past an edge against the reference's walk.

@@ -82,6 +82,12 @@ impl LineFrame {
         p
     }
 
+    /// The cell after voxel `p` on its line, `step` (+1 or -1) slices on.
+    #[inline]
+    pub fn next(&self, p: [i64; 3], step: i64) -> [i64; 3] {
+        self.point(self.key(p), p[self.d] + step)
+    }
+
     /// Range of keys (inclusive lower, exclusive upper, per key component) of the lines that
     /// meet the box `[0, dims)`.
     pub fn key_range(&self, dims: [u32; 3]) -> ((i64, i64), (i64, i64)) {

@@ -1,11 +1,11 @@
 //! Checkpoints: the solver's state saved between bounces, so that a long solve can be
 //! stopped and resumed, bit for bit, where it was.
 //!
-//! A checkpoint is a small binary file, all numbers little-endian (version 5):
+//! A checkpoint is a small binary file, all numbers little-endian (version 6):
 //!
 //! ```text
 //! magic        8 bytes  "VOXRADCK"
-//! version      u32      5
+//! version      u32      6
 //! fingerprint  u64      hash of the voxel scene, the direction sphere, `conserve`, the
 //!                       scheme, the light groups
 //! voxels       u64      voxel count of the scene (sides = 2 x voxels)
@@ -39,8 +39,10 @@ use crate::{Error, Result};
 const MAGIC: &[u8; 8] = b"VOXRADCK";
 /// 2: the fingerprint covers the directions scheme. 3: lines pass through curved smooth
 /// surfaces, and the fingerprint covers each voxel's one. 4: lines see past the part of a
-/// convex edge voxel they do not meet. Older checkpoints are refused.
-const VERSION: u32 = 5;
+/// convex edge voxel they do not meet. 5: the last gather's sky is kept. 6: lines pass
+/// free rims and a curved mesh's proud voxels, and the fingerprint covers the rims.
+/// Older checkpoints are refused.
+const VERSION: u32 = 6;
 /// Bytes before the arrays: magic, version, fingerprint, voxels, directions, four flags
 /// (conserve, balanced, sky measured, direct light kept), bounces, light groups.
 const HEADER_BYTES: u64 = 8 + 4 + 8 + 8 + 4 + 4 + 4 + 4;
@@ -157,6 +159,12 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
                 s.leaves_along.to_array().iter().for_each(|&c| h.f32(c));
                 h.u32(s.plane);
             }
+        }
+        if let Some(rim) = scene.free_rim(i) {
+            [rim.axis, rim.into, rim.offset]
+                .iter()
+                .flat_map(|v| v.to_array())
+                .for_each(|c| h.f32(c));
         }
     }
     Fingerprint {

@@ -28,6 +28,7 @@
 
 pub(crate) mod balance;
 pub mod checkpoint;
+pub(crate) mod curved;
 pub(crate) mod direct_light;
 pub mod groups;
 pub mod hooks;

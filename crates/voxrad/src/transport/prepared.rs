@@ -9,6 +9,7 @@ use rayon::prelude::*;
 
 use crate::geom::directions::DirectionSet;
 use crate::scene::LightGroups;
+use crate::transport::curved::{RunEnd, crossing_cover, run_covers};
 use crate::transport::rim::rim_cover;
 use crate::transport::shown::Shown;
 use crate::transport::silhouette::Silhouette;
@@ -40,6 +41,9 @@ pub(crate) struct Prepared {
     pub side_height: Vec<f32>,
     /// Per voxel: 1 / S(n), the cosine-weighted hemisphere sum of the direction factors.
     pub inv_hemisphere: Vec<f32>,
+    /// Per voxel: whether lines may pass part of it, on a curved mesh (see
+    /// [`crate::transport::curved`]).
+    pub curved: Vec<bool>,
     /// Per voxel: index into `edge_surfaces`, or `NONE` for a voxel on one plane.
     pub edge: Vec<u32>,
     pub edge_surfaces: Vec<Vec<crate::voxels::model::EdgeSurface>>,
@@ -122,6 +126,7 @@ impl Prepared {
             side_height: (0..2 * n)
                 .map(|k| scene.side_height(k / 2, k % 2))
                 .collect(),
+            curved: crate::transport::curved::passing_voxels(scene),
             edge,
             edge_surfaces,
             silhouettes,
@@ -257,18 +262,24 @@ impl Prepared {
     /// stands in front of as far as the line falls on that face's side of the edge.
     #[inline]
     pub fn seen(&self, q: usize, light: Vec3, p: usize, p_side: usize) -> Option<Shown> {
+        let d = self.receiver_offset(q, p, p_side);
+        self.seen_from(q, light, d, p_side == 1 && !self.two_sided[p])
+    }
+
+    /// Where receiver side `(p, p_side)`'s surface point lies from voxel `q`'s centre.
+    #[inline]
+    pub fn receiver_offset(&self, q: usize, p: usize, p_side: usize) -> Vec3 {
         let (a, b) = (self.pos[p], self.pos[q]);
         let n_p = if p_side == 0 {
             self.normal[p]
         } else {
             -self.normal[p]
         };
-        let d = Vec3::new(
+        Vec3::new(
             a[0] as f32 - b[0] as f32,
             a[1] as f32 - b[1] as f32,
             a[2] as f32 - b[2] as f32,
-        ) - n_p * self.side_height[2 * p + p_side];
-        self.seen_from(q, light, d, p_side == 1 && !self.two_sided[p])
+        ) - n_p * self.side_height[2 * p + p_side]
     }
 
     /// [`seen`](Self::seen) for a receiver whose surface point lies `d` (voxels) from
@@ -314,6 +325,16 @@ impl Prepared {
                 return Some(self.seen_on_rim(q, rim, light, side));
             }
         }
+        if self.curved[q] {
+            let cover = crossing_cover(self.normal[q], self.side_height[2 * q], light);
+            return Some(match side {
+                Some(side) => Shown::passing(2 * q + side, cover),
+                None => Shown {
+                    cover: 0.0,
+                    ..Shown::passing(2 * q, cover)
+                },
+            });
+        }
         let side = side?;
         let owner = if self.proxy[q] == NONE {
             q
@@ -321,6 +342,58 @@ impl Prepared {
             self.proxy[q] as usize
         };
         Some(Shown::one(2 * owner + side, self.coverage[q]))
+    }
+
+    /// Whether a receiver whose surface point lies `d` from voxel `q`'s centre stands in
+    /// front of `q`'s plane, as [`seen_from`](Self::seen_from) decides it (`light`: the
+    /// way light goes from `q` to the receiver).
+    #[inline]
+    pub fn viewer_front(&self, q: usize, light: Vec3, d: Vec3) -> bool {
+        let c = self.normal[q].dot(d) + self.side_height[2 * q];
+        (if c == 0.0 {
+            self.normal[q].dot(light)
+        } else {
+            c
+        }) >= 0.0
+    }
+
+    /// Whether the part of a line that passes curved voxel `q`, met first by a viewer in
+    /// front of its plane (`front`) or behind it, is covered by the run `q` starts
+    /// instead: unless the line leaves the run's last voxel `far` into cell `exit`, empty
+    /// (`exit_empty`) and on the viewer's side of `far`'s plane (see
+    /// [`crate::transport::curved`]).
+    #[inline]
+    pub fn curved_closed(
+        &self,
+        q: usize,
+        far: usize,
+        exit: [i64; 3],
+        exit_empty: bool,
+        front: bool,
+    ) -> bool {
+        let run_end = RunEnd {
+            smooth: self.smooth[far],
+            pos: self.pos[far].map(i64::from),
+            normal: self.normal[far],
+            height: self.side_height[2 * far],
+        };
+        self.curved[q] && run_covers(self.smooth[q], run_end, exit, exit_empty, front)
+    }
+
+    /// What curved voxel `q` shows when its run covers the part `shown` passed: its side
+    /// over the whole line, or, to a viewer behind a one-sided surface, only dark.
+    #[inline]
+    pub fn close_shown(&self, shown: Shown, q: usize, front: bool) -> Shown {
+        let cover = if front || self.two_sided[q] {
+            shown.cover + shown.past
+        } else {
+            shown.cover
+        };
+        Shown {
+            cover,
+            past: 0.0,
+            ..shown
+        }
     }
 
     /// What a free rim's voxel `q` shows: its side `side` (`None`: its black back) over

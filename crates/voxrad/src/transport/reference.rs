@@ -17,6 +17,7 @@ use crate::transport::iterate::iterate;
 use crate::transport::options::{SolveOptions, check_options};
 use crate::transport::prepared::Prepared;
 use crate::transport::progress::Ticker;
+use crate::transport::shown::Shown;
 use crate::transport::solution::Solution;
 use crate::transport::sums::{Mode, PassSums};
 use crate::transport::sun::{lit_sides, sun_line};
@@ -37,8 +38,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                 Some((side, cos)) if side == k % 2 => match seen_along(scene, &prep, k / 2, line.v)
                 {
                     (None, _) => cos,
-                    (Some(q), None) => prep
-                        .seen(q, -towards, k / 2, side)
+                    (Some(q), None) => seen_first(scene, &prep, q, line.v, -towards, k / 2, side)
                         .map_or(0.0, |shown| cos * shown.past),
                     _ => 0.0,
                 },
@@ -75,7 +75,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                                 sums.add_sky(2 * i + side, 2 * n, l, w);
                             }
                         };
-                        let seen = shown(near);
+                        let seen = near.map(|q| seen_first(scene, &prep, q, d.v, -view, i, side));
                         if seen.is_none() {
                             sky(&mut sums, w);
                         }
@@ -122,9 +122,50 @@ fn seen_along(
     (near, near.and_then(|q| next_run(scene, prep, q, sigma)))
 }
 
+/// What voxel `q`, met first from receiver side `(i, side)` along `sigma`, shows: on a
+/// curved mesh, the part of the line it passes is covered by its run unless the line
+/// leaves that run on the receiver's side of it (see [`crate::transport::curved`]).
+fn seen_first(
+    scene: &VoxelScene,
+    prep: &Prepared,
+    q: usize,
+    sigma: [i32; 3],
+    light: glam::Vec3,
+    i: usize,
+    side: usize,
+) -> Option<Shown> {
+    let shown = prep.seen(q, light, i, side)?;
+    if shown.past == 0.0 || !prep.curved[q] {
+        return Some(shown);
+    }
+    let frame = LineFrame::new(sigma);
+    let (far, _) = run_from(scene, prep, q, sigma);
+    let exit = frame.next(prep.pos[far].map(i64::from), sigma[frame.d].signum() as i64);
+    let front = prep.viewer_front(q, light, prep.receiver_offset(q, i, side));
+    Some(
+        if prep.curved_closed(q, far, exit, scene.find(exit).is_none(), front) {
+            prep.close_shown(shown, q, front)
+        } else {
+            shown
+        },
+    )
+}
+
 /// The first voxel from voxel `i` along `sigma` that does not continue the run of the
 /// voxel met before it (`i` first).
 fn next_run(scene: &VoxelScene, prep: &Prepared, i: usize, sigma: [i32; 3]) -> Option<usize> {
+    run_from(scene, prep, i, sigma).1
+}
+
+/// The run that voxel `i` starts along `sigma` (each voxel met [`linked`](Prepared::linked)
+/// to the one met before it, across empty cells): its last voxel, and the first voxel met
+/// past it.
+fn run_from(
+    scene: &VoxelScene,
+    prep: &Prepared,
+    i: usize,
+    sigma: [i32; 3],
+) -> (usize, Option<usize>) {
     let frame = LineFrame::new(sigma);
     let p = prep.pos[i].map(|c| c as i64);
     let key = frame.key(p);
@@ -135,11 +176,11 @@ fn next_run(scene: &VoxelScene, prep: &Prepared, i: usize, sigma: [i32; 3]) -> O
     while (0..len).contains(&t) {
         if let Some(q) = scene.find(frame.point(key, t)) {
             if !prep.linked(previous, q, frame.d) {
-                return Some(q);
+                return (previous, Some(q));
             }
             previous = q;
         }
         t += step;
     }
-    None
+    (previous, None)
 }

@@ -13,6 +13,8 @@ use crate::scene::{LightGroups, Material, Sky, Sun};
 pub(crate) const NO_PROXY: u32 = u32::MAX;
 /// No curved smooth surface (see [`VoxelScene::smooth_surface`]).
 pub(crate) const NO_SURFACE: u32 = u32::MAX;
+/// The smooth surface of solid `k` is `SOLID_SURFACES + k`, past any mesh's.
+pub(crate) const SOLID_SURFACES: u32 = 1 << 31;
 
 /// One of the surfaces meeting in an edge voxel.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -449,6 +451,12 @@ impl VoxelScene {
     pub fn smooth_surface(&self, i: usize) -> Option<u32> {
         let s = self.smooth[i];
         (s != NO_SURFACE).then_some(s)
+    }
+
+    /// The curved smooth surface of a mesh that voxel `i` lies on, if any (a solid's
+    /// surface is not one).
+    pub fn curved_mesh_surface(&self, i: usize) -> Option<u32> {
+        self.smooth_surface(i).filter(|&s| s < SOLID_SURFACES)
     }
 
     /// For a voxel where non-parallel surfaces meet, each surface's (normal, signed distance

@@ -3,11 +3,8 @@
 use crate::base::error::{Error, Result};
 use crate::scene::Scene;
 use crate::voxels::grid::scene_grid;
-use crate::voxels::model::VoxelScene;
+use crate::voxels::model::{SOLID_SURFACES, VoxelScene};
 use crate::voxels::triangles::voxelize_triangles;
-
-/// The smooth surface of solid `k` is `SOLID_SURFACES + k`, past any mesh's.
-const SOLID_SURFACES: u32 = 1 << 31;
 
 /// Voxelise `scene` with `resolution` voxels along the longest side of its bounds (on
 /// the grid of [`scene_grid`]).

@@ -7,7 +7,8 @@ use crate::transport::prepared::NONE;
 /// before that run (what the run sees back), the last voxel before the run that one ends
 /// (what is seen past it, where it leaves part of the line uncovered), and the run's first
 /// voxel where lines may pass part of it (`NONE` otherwise: the common case needs no read
-/// of its record). Whether the last voxel is on a convex edge saves another.
+/// of its record), and the same of the run before. Whether the last voxel is on a convex
+/// edge saves another read.
 #[derive(Clone, Copy)]
 pub(super) struct Entry {
     pub(super) stamp: u32,
@@ -16,6 +17,8 @@ pub(super) struct Entry {
     pub(super) last: u32,
     pub(super) before: u32,
     pub(super) past: u32,
+    /// The first voxel of the run that `before` ends, where lines may pass part of it.
+    pub(super) before_first: u32,
     pub(super) last_convex: bool,
 }
 
@@ -27,6 +30,7 @@ impl Entry {
         last: NONE,
         before: NONE,
         past: NONE,
+        before_first: NONE,
         last_convex: false,
     };
 
@@ -34,10 +38,10 @@ impl Entry {
     /// run on it, after the run of this entry (none when `self` is from another sweep).
     #[inline]
     pub(super) fn after(&self, stamp: u32, plane: u32, i: u32, flags: u16) -> Entry {
-        let (before, past) = if self.stamp == stamp {
-            (self.last, self.before)
+        let (before, past, before_first) = if self.stamp == stamp {
+            (self.last, self.before, self.first)
         } else {
-            (NONE, NONE)
+            (NONE, NONE, NONE)
         };
         Entry {
             stamp,
@@ -46,11 +50,13 @@ impl Entry {
             last: i,
             before,
             past,
+            before_first,
             last_convex: flags & CONVEX != 0,
         }
     }
 
-    /// Meet voxel `i` of plane `plane` on this line in sweep `stamp`: returns the voxel it
+    /// Meet voxel `i` of plane `plane` and record flags `flags` on this line in sweep
+    /// `stamp`: returns the voxel it
     /// sees back along the line (the last one before its run) and the one seen past that,
     /// either `NONE`. `linked(last)` tells whether `i` continues the run of the line's last
     /// voxel though of another plane.
@@ -60,6 +66,7 @@ impl Entry {
         stamp: u32,
         plane: u32,
         i: u32,
+        flags: u16,
         linked: impl FnOnce(u32) -> bool,
     ) -> (u32, u32) {
         if self.stamp == stamp && (self.plane == plane || linked(self.last)) {
@@ -67,7 +74,7 @@ impl Entry {
             self.last = i;
             return (self.before, self.past);
         }
-        *self = self.after(stamp, plane, i, 0);
+        *self = self.after(stamp, plane, i, flags);
         (self.before, self.past)
     }
 }

@@ -5,10 +5,12 @@ use glam::Vec3;
 use super::entry::Entry;
 use super::memory::{PREFETCH, Shared, prefetch};
 use super::record::{
-    BACKING, CONVEX, EDGE, Geometry, RIM, Record, Sides, TWO_SIDED, seen_plain, surface_point,
+    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, Sides, TWO_SIDED, facing, seen_curved,
+    seen_plain, surface_point,
 };
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
+use crate::transport::curved::{RunEnd, run_covers};
 use crate::transport::prepared::{NONE, Prepared};
 use crate::transport::shown::Shown;
 
@@ -93,6 +95,10 @@ impl PairSweep<'_> {
     /// at the next run. One walk serves both members of the pair, as in the seed:
     /// consecutive voxels of a line exchange light.
     pub(super) fn block<const MEASURE: bool>(&self, lines: (i64, i64), stamp: u32) {
+        // Lines whose run, started by a curved voxel (the table index and that voxel),
+        // may be their last: that run's cover of what the run before passes gathers at
+        // the line's end in every pass (see `Prepared::curved_closed`).
+        let mut curved_runs: Vec<(usize, u32)> = Vec::new();
         let slices = self.order.slices();
         let stride = self.dims_e as usize + 1;
         let back = -self.unit;
@@ -138,20 +144,43 @@ impl PairSweep<'_> {
                     entry.last = i;
                     entry.last_convex = r.flags & CONVEX != 0;
                     entry.plane = r.plane;
-                    self.look_through::<MEASURE>(i, back, entry.before, entry.past);
+                    self.look_through::<MEASURE>(
+                        i,
+                        back,
+                        entry.before,
+                        entry.past,
+                        entry.before_first,
+                    );
                 } else {
                     // The run met last looks ahead at `i`; what it leaves uncovered of
                     // the line is seen past it when the next run comes.
                     self.run_looks::<MEASURE>(entry.last, i, 1.0, None);
                     // The run before it saw this run's first voxel: where that voxel
                     // leaves the line uncovered, it sees `i`.
-                    self.run_looks::<MEASURE>(entry.before, i, 0.0, Some(entry.first));
-                    self.look_through::<MEASURE>(i, back, entry.last, entry.before);
+                    self.run_looks::<MEASURE>(
+                        entry.before,
+                        i,
+                        0.0,
+                        Some((entry.first, entry.last)),
+                    );
+                    self.look_through::<MEASURE>(i, back, entry.last, entry.before, entry.first);
                     *entry = entry.after(stamp, r.plane, i, r.flags);
+                    if !MEASURE && r.flags & CURVED != 0 && entry.before != NONE {
+                        curved_runs.push((ke * self.width + kf, i));
+                    }
                 }
             }
         }
         if !MEASURE {
+            for (k, first) in curved_runs {
+                // SAFETY: this block's rows of the table.
+                let entry = unsafe { self.table.at(k) };
+                if entry.first == first {
+                    // Still the line's last run: what it covers of the line the run
+                    // before passes is seen; the rest escapes, which only measuring counts.
+                    self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some((first, entry.last)));
+                }
+            }
             return;
         }
         // The last run of each line looks ahead at nothing, and so does what the run
@@ -164,7 +193,7 @@ impl PairSweep<'_> {
                     continue;
                 }
                 self.run_looks::<MEASURE>(entry.last, NONE, 1.0, None);
-                self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some(entry.first));
+                self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some((entry.first, entry.last)));
             }
         }
     }
@@ -180,9 +209,9 @@ impl PairSweep<'_> {
         last: u32,
         seen: u32,
         through: f32,
-        through_voxel: Option<u32>,
+        through_voxel: Option<(u32, u32)>,
     ) {
-        if through_voxel == Some(NONE) {
+        if through_voxel.is_some_and(|(q, _)| q == NONE) {
             return; // the first voxel covers every line through it
         }
         let ahead = self.unit;
@@ -192,10 +221,14 @@ impl PairSweep<'_> {
                 None => {
                     self.look::<MEASURE>(k, ahead, seen, through, true);
                 }
-                Some(q) => {
+                Some((q, far)) => {
                     let t = self.uncovered::<MEASURE>(k, ahead, q);
                     if t > 0.0 {
-                        self.look::<MEASURE>(k, ahead, seen, t, false);
+                        if self.closed(k, ahead, q, far, seen) {
+                            self.close::<MEASURE>(k, ahead, q, t);
+                        } else {
+                            self.look::<MEASURE>(k, ahead, seen, t, false);
+                        }
                     }
                 }
             }
@@ -207,10 +240,87 @@ impl PairSweep<'_> {
     /// Voxel `i` looks along `view` at `seen` and, through the part of the line `seen`
     /// leaves uncovered, at `past`.
     #[inline(always)]
-    fn look_through<const MEASURE: bool>(&self, i: u32, view: Vec3, seen: u32, past: u32) {
+    fn look_through<const MEASURE: bool>(
+        &self,
+        i: u32,
+        view: Vec3,
+        seen: u32,
+        past: u32,
+        far: u32,
+    ) {
         let t = self.look::<MEASURE>(i, view, seen, 1.0, true);
         if t > 0.0 {
-            self.look::<MEASURE>(i, view, past, t, false);
+            if self.closed(i, view, seen, far, past) {
+                self.close::<MEASURE>(i, view, seen, t);
+            } else {
+                self.look::<MEASURE>(i, view, past, t, false);
+            }
+        }
+    }
+
+    /// Whether the part of receiver `i`'s line along `view` that passes curved voxel `q`
+    /// is covered by `q`'s run instead (see [`Prepared::curved_closed`]): the run's far
+    /// end is `far` (`NONE` when the table did not keep it: covered), and `beyond` the
+    /// next voxel met on the line (`NONE`: none).
+    #[inline]
+    fn closed(&self, i: u32, view: Vec3, q: u32, far: u32, beyond: u32) -> bool {
+        if q == NONE || self.records[q as usize].flags & CURVED == 0 {
+            return false;
+        }
+        if far == NONE {
+            return true;
+        }
+        let (r, rq, rf) = (
+            &self.records[i as usize],
+            &self.records[q as usize],
+            &self.records[far as usize],
+        );
+        let d = self.frame.d;
+        let step = (rf.pos[d] as i64 - r.pos[d] as i64).signum();
+        let exit = self.frame.next(rf.pos.map(i64::from), step);
+        let exit_empty = beyond == NONE || self.records[beyond as usize].pos.map(i64::from) != exit;
+        let side = usize::from(r.normal.dot(view) < 0.0);
+        let front = facing(rq, surface_point(r, side, rq), -view) >= 0.0;
+        let run_end = RunEnd {
+            smooth: rf.smooth,
+            pos: rf.pos.map(i64::from),
+            normal: rf.normal,
+            height: rf.height[0],
+        };
+        run_covers(rq.smooth, run_end, exit, exit_empty, front)
+    }
+
+    /// Receiver `i` gathers `through` of its line along `view` from curved voxel `q`,
+    /// whose run covers that part (dark when it sees `q`'s black back).
+    #[inline]
+    fn close<const MEASURE: bool>(&self, i: u32, view: Vec3, q: u32, through: f32) {
+        let r = &self.records[i as usize];
+        let c = r.normal.dot(view);
+        if r.flags & BACKING != 0 || c == 0.0 {
+            return;
+        }
+        let side = usize::from(c < 0.0);
+        let w = c.abs() * self.weight * through;
+        let (q_side, v, _, _, front) = seen_curved(r, side, &self.records[q as usize], -view);
+        // SAFETY: voxel `i` lies on a line of this block.
+        let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
+        if front || self.records[q as usize].flags & TWO_SIDED != 0 {
+            match &self.groups {
+                None => {
+                    let a = &mut sums.light[side];
+                    a[0] += v[0] * w;
+                    a[1] += v[1] * w;
+                    a[2] += v[2] * w;
+                }
+                Some(groups) => groups.add(
+                    2 * i as usize + side,
+                    Source::Side(2 * q as usize + q_side),
+                    w,
+                ),
+            }
+        } else if MEASURE {
+            // SAFETY: as `sums`; only while measuring.
+            unsafe { (*geometry.add(i as usize)).dark[side] += w };
         }
     }
 
@@ -255,7 +365,10 @@ impl PairSweep<'_> {
         }
         let q = &self.records[seen as usize];
         let light = -view;
-        let shown = if q.flags & (EDGE | RIM) != 0 {
+        let shown = if q.flags & CURVED != 0 {
+            let (q_side, v, cover, past, _) = seen_curved(r, side, q, light);
+            Some((v, cover, past, Source::Side(2 * seen as usize + q_side)))
+        } else if q.flags & (EDGE | RIM) != 0 {
             let black_back = side == 1 && r.flags & TWO_SIDED == 0;
             self.prep
                 .seen_from(seen as usize, light, surface_point(r, side, q), black_back)

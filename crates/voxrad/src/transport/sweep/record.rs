@@ -5,6 +5,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::memory::huge_vec;
+use crate::transport::curved::crossing_cover;
 use crate::transport::prepared::{NONE, Prepared};
 
 pub(super) const TWO_SIDED: u16 = 1;
@@ -22,7 +23,10 @@ pub(super) const CONVEX: u16 = 8;
 pub(super) const RIM: u16 = 16;
 /// Voxels a line may pass in part: a run they start keeps its first voxel
 /// ([`Entry::first`](super::entry::Entry)).
-pub(super) const PASSABLE: u16 = CONVEX | RIM;
+pub(super) const PASSABLE: u16 = CONVEX | RIM | CURVED;
+/// On a curved mesh, a proud voxel that lines may pass in part: see
+/// [`crate::transport::curved`].
+pub(super) const CURVED: u16 = 32;
 
 /// Everything a gather reads about a voxel, in one cache line.
 #[derive(Clone, Copy, Default)]
@@ -60,6 +64,9 @@ pub(super) fn records(prep: &Prepared) -> Vec<Record> {
             }
             if prep.rims.contains_key(&(i as u32)) {
                 flags |= RIM;
+            }
+            if prep.curved[i] {
+                flags |= CURVED;
             }
             Record {
                 // Grid sides are at most MAX_RESOLUTION plus margins: they fit 16 bits.
@@ -131,9 +138,7 @@ pub(super) fn seen_plain(
     if p_side == 1 && !two_sided && q.flags & BACKING != 0 {
         return None;
     }
-    let c = q.normal.dot(surface_point(p, p_side, q)) + q.height[0];
-    let facing = if c == 0.0 { q.normal.dot(light) } else { c };
-    let side = if facing >= 0.0 {
+    let side = if facing(q, surface_point(p, p_side, q), light) >= 0.0 {
         0
     } else if q.flags & TWO_SIDED != 0 {
         1
@@ -141,4 +146,34 @@ pub(super) fn seen_plain(
         return None;
     };
     Some((side, q.sent[side], q.coverage))
+}
+
+/// How far a receiver whose surface point lies at `d` from voxel `q`'s centre stands in
+/// front of `q`'s plane (negative: behind it), the way `light` goes when it stands on it.
+#[inline]
+pub(super) fn facing(q: &Record, d: Vec3, light: Vec3) -> f32 {
+    let c = q.normal.dot(d) + q.height[0];
+    if c == 0.0 { q.normal.dot(light) } else { c }
+}
+
+/// [`Prepared::seen`] for a proud voxel `q` of a curved mesh, from its record: the side of
+/// `q` and the radiosity it shows receiver side `(p, p_side)`, the part of the line it
+/// covers and the part passing it, and whether the receiver stands in front of its plane.
+/// A black back shows nothing (covers none) but still lets the part pass.
+#[inline]
+pub(super) fn seen_curved(
+    p: &Record,
+    p_side: usize,
+    q: &Record,
+    light: Vec3,
+) -> (usize, [f32; 3], f32, f32, bool) {
+    let cover = crossing_cover(q.normal, q.height[0], light);
+    let front = facing(q, surface_point(p, p_side, q), light) >= 0.0;
+    if front {
+        (0, q.sent[0], cover, 1.0 - cover, true)
+    } else if q.flags & TWO_SIDED != 0 {
+        (1, q.sent[1], cover, 1.0 - cover, false)
+    } else {
+        (0, [0.0; 3], 0.0, 1.0 - cover, false)
+    }
 }

@@ -4,6 +4,7 @@
 use glam::Vec3;
 
 use super::entry::Entry;
+use super::record::CURVED;
 use crate::geom::directions::Direction;
 use crate::geom::lines::LineFrame;
 use crate::geom::order::Orders;
@@ -79,15 +80,34 @@ impl Sweeper {
                 let ke = (p[frame.e] as i64 - oe - e0) as usize;
                 let kf = (p[frame.f] as i64 - of - f0) as usize;
                 let linked = |last: u32| prep.linked(last as usize, i, frame.d);
-                let (seen, past) =
-                    self.table[ke * width + kf].step(stamp, prep.plane[i], i as u32, linked);
+                // Only a curved voxel's run needs its first voxel kept (see `pair`).
+                let flags = if prep.curved[i] { CURVED } else { 0 };
+                let entry = &mut self.table[ke * width + kf];
+                let (seen, past) = entry.step(stamp, prep.plane[i], i as u32, flags, linked);
+                let far = entry.before_first;
                 let Some((side, cos)) = prep.receiving(i, view) else {
                     continue;
                 };
                 let shown = |q: u32| (q != NONE).then(|| prep.seen(q as usize, light, i, side));
-                let w_past = self
-                    .sums
-                    .add_near(2 * i + side, shown(seen), cos * weight, mode);
+                let mut near = shown(seen);
+                if let Some(Some(s)) = near {
+                    if s.past > 0.0 && prep.curved[seen as usize] {
+                        // The seen run lies back along the view; `past` is met past it.
+                        let q = seen as usize;
+                        let front = prep.viewer_front(q, light, prep.receiver_offset(q, i, side));
+                        let closed = far == NONE || {
+                            let step = if ascending { -1 } else { 1 };
+                            let exit = frame.next(prep.pos[far as usize].map(i64::from), step);
+                            let exit_empty =
+                                past == NONE || prep.pos[past as usize].map(i64::from) != exit;
+                            prep.curved_closed(q, far as usize, exit, exit_empty, front)
+                        };
+                        if closed {
+                            near = Some(Some(prep.close_shown(s, q, front)));
+                        }
+                    }
+                }
+                let w_past = self.sums.add_near(2 * i + side, near, cos * weight, mode);
                 if w_past > 0.0 {
                     self.sums.add(2 * i + side, shown(past), w_past, mode);
                 }
