@@ -111,6 +111,15 @@ fn sum_cdf(x: f32, a: f32, b: f32) -> f32 {
         .clamp(0.0, 1.0)
 }
 
+/// Where the real line from a receiver's surface point at `at` (from a voxel's centre)
+/// along `d` crosses the voxel's slice, from the voxel's centre: the centre of the real
+/// lines the receiver's discrete line stands for there.
+#[inline]
+pub(crate) fn in_slice(at: Vec3, d: Vec3) -> Vec3 {
+    let dominant = dominant_axis_f32(d);
+    at - d * (at[dominant] / d[dominant])
+}
+
 /// The part of the real lines along `d` through a voxel's slice square that cross its
 /// plane (`normal . u = -height` about its centre) within its own slice.
 ///

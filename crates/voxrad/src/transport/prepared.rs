@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::geom::directions::DirectionSet;
 use crate::scene::LightGroups;
-use crate::transport::curved::{RunEnd, crossing_cover, run_covers};
+use crate::transport::curved::{RunEnd, crossing_cover, in_slice, run_covers};
 use crate::transport::rim::rim_cover;
 use crate::transport::shown::Shown;
 use crate::transport::silhouette::Silhouette;
@@ -322,11 +322,15 @@ impl Prepared {
         // Only partly covered voxels can be on a rim: the common case pays one compare.
         if self.coverage[q] < 1.0 {
             if let Some(rim) = self.rims.get(&(q as u32)) {
-                return Some(self.seen_on_rim(q, rim, light, side));
+                return Some(self.seen_on_rim(q, rim, light, d, side));
             }
         }
         if self.curved[q] {
-            let cover = crossing_cover(self.normal[q], self.side_height[2 * q], light);
+            // The real lines the receiver's line stands for are centred on its own, from
+            // its surface point: their plane's height is taken from there.
+            let centre = in_slice(d, light);
+            let height = self.side_height[2 * q] + self.normal[q].dot(centre);
+            let cover = crossing_cover(self.normal[q], height, light);
             return Some(match side {
                 Some(side) => Shown::passing(2 * q + side, cover),
                 None => Shown {
@@ -399,8 +403,20 @@ impl Prepared {
     /// What a free rim's voxel `q` shows: its side `side` (`None`: its black back) over
     /// the part of the line that crosses its plane on the surface; the rest sees past it.
     #[inline]
-    fn seen_on_rim(&self, q: usize, rim: &FreeRim, light: Vec3, side: Option<usize>) -> Shown {
-        let cover = rim_cover(rim, self.coverage[q], light);
+    fn seen_on_rim(
+        &self,
+        q: usize,
+        rim: &FreeRim,
+        light: Vec3,
+        d: Vec3,
+        side: Option<usize>,
+    ) -> Shown {
+        // As for a curved voxel, about the real line from the receiver's surface point.
+        let from_receiver = FreeRim {
+            offset: rim.offset + in_slice(d, light),
+            ..*rim
+        };
+        let cover = rim_cover(&from_receiver, self.coverage[q], light);
         match side {
             Some(side) => Shown::passing(2 * q + side, cover),
             None => Shown {

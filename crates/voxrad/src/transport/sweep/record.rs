@@ -5,7 +5,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::memory::huge_vec;
-use crate::transport::curved::crossing_cover;
+use crate::transport::curved::{crossing_cover, in_slice};
 use crate::transport::prepared::{NONE, Prepared};
 
 pub(super) const TWO_SIDED: u16 = 1;
@@ -167,8 +167,11 @@ pub(super) fn seen_curved(
     q: &Record,
     light: Vec3,
 ) -> (usize, [f32; 3], f32, f32, bool) {
-    let cover = crossing_cover(q.normal, q.height[0], light);
-    let front = facing(q, surface_point(p, p_side, q), light) >= 0.0;
+    let at = surface_point(p, p_side, q);
+    // As `Prepared::seen_from`: the plane's height from the receiver's own real line.
+    let height = q.height[0] + q.normal.dot(in_slice(at, light));
+    let cover = crossing_cover(q.normal, height, light);
+    let front = facing(q, at, light) >= 0.0;
     if front {
         (0, q.sent[0], cover, 1.0 - cover, true)
     } else if q.flags & TWO_SIDED != 0 {
