@@ -198,7 +198,7 @@ fn ground_beside_a_wall_sees_the_sky_minus_the_wall() {
         .iter()
         .map(|&p| PI * L * (1.0 - polygon_view_factor(p, DVec3::Y, &wall_polygon(foot, h, z))))
         .collect();
-    check("wall", scene, &points, &want, &[32, 64, 128], 0.02);
+    check("wall", scene, &points, &want, &[32, 64, 128], 0.012);
 }
 
 /// Points on the floor of a box open at the top see the sky through the opening only.
@@ -250,11 +250,10 @@ fn the_floor_of_a_half_open_box_sees_the_sky_through_its_opening() {
 /// plane has view factor (R / D)^2 cos(phi), D the distance to its centre and phi the
 /// angle off the normal: here R^3 / D^3.
 ///
-/// This is the open limit (docs/method.md, Known limits): a closed curved mesh's
-/// conservative voxels stand up to a voxel proud of it and block every line through
-/// them, so under the sphere's overhang the sky comes out 33, 18 and 9 % low at
-/// resolutions 32, 64 and 128 (the error halving with each doubling). The bound below
-/// is that measurement, not the goal.
+/// A closed curved mesh's conservative voxels stand up to a voxel proud of it: while
+/// every line through them was blocked, the sky under the sphere's overhang came out 33,
+/// 18 and 9 % low at resolutions 32, 64 and 128. Lines now pass them where they cross no
+/// surface (`transport::curved`): 9.7, 0.7 and 0.9 % worst.
 #[test]
 fn ground_near_a_sphere_sees_the_sky_minus_the_sphere() {
     let (centre, r) = (DVec3::new(0.5, 0.2, 0.5), 0.2);
@@ -276,5 +275,5 @@ fn ground_near_a_sphere_sees_the_sky_minus_the_sphere() {
             PI * L * (1.0 - (r / dist).powi(3))
         })
         .collect();
-    check("sphere", scene, &points, &want, &[32, 64, 128], 0.10);
+    check("sphere", scene, &points, &want, &[32, 64, 128], 0.015);
 }

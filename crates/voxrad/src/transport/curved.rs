@@ -100,17 +100,6 @@ pub(crate) fn run_covers(
     if front { s <= 0.0 } else { s >= 0.0 }
 }
 
-/// CDF of `A + B` at `x`, `A` uniform on `[-a, a]` and `B` on `[-b, b]`.
-#[inline]
-fn sum_cdf(x: f32, a: f32, b: f32) -> f32 {
-    let ramp = |t: f32| {
-        let t = t.max(0.0);
-        0.5 * t * t
-    };
-    ((ramp(x + a + b) - ramp(x + a - b) - ramp(x - a + b) + ramp(x - a - b)) / (4.0 * a * b))
-        .clamp(0.0, 1.0)
-}
-
 /// Where the real line from a receiver's surface point at `at` (from a voxel's centre)
 /// along `d` crosses the voxel's slice, from the voxel's centre: the centre of the real
 /// lines the receiver's discrete line stands for there.
@@ -118,6 +107,16 @@ fn sum_cdf(x: f32, a: f32, b: f32) -> f32 {
 pub(crate) fn in_slice(at: Vec3, d: Vec3) -> Vec3 {
     let dominant = dominant_axis_f32(d);
     at - d * (at[dominant] / d[dominant])
+}
+
+/// `4 a b` times the CDF of `A + B` at `x`, `A` uniform on `[-a, a]` and `B` on `[-b, b]`.
+#[inline]
+fn scaled_sum_cdf(x: f32, a: f32, b: f32) -> f32 {
+    let ramp = |t: f32| {
+        let t = t.max(0.0);
+        0.5 * t * t
+    };
+    ramp(x + a + b) - ramp(x + a - b) - ramp(x - a + b) + ramp(x - a - b)
 }
 
 /// The part of the real lines along `d` through a voxel's slice square that cross its
@@ -134,7 +133,9 @@ pub(crate) fn crossing_cover(normal: Vec3, height: f32, d: Vec3) -> f32 {
     // Floored so that a plane square to the line (a + b = 0) keeps a smooth CDF.
     let a = (0.5 * normal[e].abs()).max(1e-4);
     let b = (0.5 * normal[f].abs()).max(1e-4);
-    sum_cdf(-height + reach, a, b) - sum_cdf(-height - reach, a, b)
+    let hi = scaled_sum_cdf(-height + reach, a, b).min(4.0 * a * b);
+    let lo = scaled_sum_cdf(-height - reach, a, b).min(4.0 * a * b);
+    ((hi - lo) / (4.0 * a * b)).clamp(0.0, 1.0)
 }
 
 #[cfg(test)]

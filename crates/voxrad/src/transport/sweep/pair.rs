@@ -5,8 +5,8 @@ use glam::Vec3;
 use super::entry::Entry;
 use super::memory::{PREFETCH, Shared, prefetch};
 use super::record::{
-    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, Sides, TWO_SIDED, facing, seen_curved,
-    seen_plain, surface_point,
+    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, Sides, TWO_SIDED, curved_side,
+    seen_curved, seen_plain, surface_point,
 };
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
@@ -280,7 +280,7 @@ impl PairSweep<'_> {
         let exit = self.frame.next(rf.pos.map(i64::from), step);
         let exit_empty = beyond == NONE || self.records[beyond as usize].pos.map(i64::from) != exit;
         let side = usize::from(r.normal.dot(view) < 0.0);
-        let front = facing(rq, surface_point(r, side, rq), -view) >= 0.0;
+        let (_, _, front) = curved_side(rq, surface_point(r, side, rq), -view);
         let run_end = RunEnd {
             smooth: rf.smooth,
             pos: rf.pos.map(i64::from),
@@ -301,7 +301,8 @@ impl PairSweep<'_> {
         }
         let side = usize::from(c < 0.0);
         let w = c.abs() * self.weight * through;
-        let (q_side, v, _, _, front) = seen_curved(r, side, &self.records[q as usize], -view);
+        let rq = &self.records[q as usize];
+        let (q_side, v, front) = curved_side(rq, surface_point(r, side, rq), -view);
         // SAFETY: voxel `i` lies on a line of this block.
         let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
         if front || self.records[q as usize].flags & TWO_SIDED != 0 {

@@ -171,12 +171,25 @@ pub(super) fn seen_curved(
     // As `Prepared::seen_from`: the plane's height from the receiver's own real line.
     let height = q.height[0] + q.normal.dot(in_slice(at, light));
     let cover = crossing_cover(q.normal, height, light);
-    let front = facing(q, at, light) >= 0.0;
-    if front {
-        (0, q.sent[0], cover, 1.0 - cover, true)
-    } else if q.flags & TWO_SIDED != 0 {
-        (1, q.sent[1], cover, 1.0 - cover, false)
+    let (side, v, front) = curved_side(q, at, light);
+    let shown = if front || q.flags & TWO_SIDED != 0 {
+        cover
     } else {
-        (0, [0.0; 3], 0.0, 1.0 - cover, false)
+        0.0
+    };
+    (side, v, shown, 1.0 - cover, front)
+}
+
+/// The side of curved voxel `q` that a receiver whose surface point lies at `at` from its
+/// centre sees, the radiosity it shows (none for a black back), and whether the receiver
+/// stands in front of its plane.
+#[inline]
+pub(super) fn curved_side(q: &Record, at: Vec3, light: Vec3) -> (usize, [f32; 3], bool) {
+    if facing(q, at, light) >= 0.0 {
+        (0, q.sent[0], true)
+    } else if q.flags & TWO_SIDED != 0 {
+        (1, q.sent[1], false)
+    } else {
+        (0, [0.0; 3], false)
     }
 }
