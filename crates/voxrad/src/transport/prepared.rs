@@ -384,6 +384,18 @@ impl Prepared {
         self.curved[q] && run_covers(self.smooth[q], run_end, exit, exit_empty, front)
     }
 
+    /// [`seen`](Self::seen) of a voxel met past a run and looked past no further: a curved
+    /// voxel covers all of the line there (what it passes would meet the surface again).
+    #[inline]
+    pub fn seen_last(&self, q: usize, light: Vec3, p: usize, p_side: usize) -> Option<Shown> {
+        let shown = self.seen(q, light, p, p_side)?;
+        if !self.curved[q] {
+            return Some(shown);
+        }
+        let front = self.viewer_front(q, light, self.receiver_offset(q, p, p_side));
+        Some(self.close_shown(shown, q, front))
+    }
+
     /// What curved voxel `q` shows when its run covers the part `shown` passed: its side
     /// over the whole line, or, to a viewer behind a one-sided surface, only dark.
     #[inline]

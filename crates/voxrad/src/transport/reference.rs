@@ -68,7 +68,6 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                         };
                         let w = cos * (d.factor / std::f64::consts::PI) as f32;
                         let (near, past) = seen_along(scene, &prep, i, d.v);
-                        let shown = |q: Option<usize>| q.map(|q| prep.seen(q, -view, i, side));
                         let sky = |sums: &mut PassSums, w: f32| {
                             if let Some(sky) = &prep.sky {
                                 let l = sky.radiance(d.unit).map(|c| c * std::f32::consts::PI);
@@ -82,7 +81,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                         let w_past = sums.add_near(2 * i + side, seen, w, mode);
                         if w_past > 0.0 {
                             // What the line sees past a voxel it meets only in part.
-                            let beyond = shown(past);
+                            let beyond = past.map(|q| prep.seen_last(q, -view, i, side));
                             if beyond.is_none() {
                                 sky(&mut sums, w_past);
                             }

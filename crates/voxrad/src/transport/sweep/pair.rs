@@ -227,7 +227,7 @@ impl PairSweep<'_> {
                         if self.closed(k, ahead, q, far, seen) {
                             self.close::<MEASURE>(k, ahead, q, t);
                         } else {
-                            self.look::<MEASURE>(k, ahead, seen, t, false);
+                            self.look_last::<MEASURE>(k, ahead, seen, t);
                         }
                     }
                 }
@@ -253,7 +253,7 @@ impl PairSweep<'_> {
             if self.closed(i, view, seen, far, past) {
                 self.close::<MEASURE>(i, view, seen, t);
             } else {
-                self.look::<MEASURE>(i, view, past, t, false);
+                self.look_last::<MEASURE>(i, view, past, t);
             }
         }
     }
@@ -288,6 +288,18 @@ impl PairSweep<'_> {
             height: rf.height[0],
         };
         run_covers(rq.smooth, run_end, exit, exit_empty, front)
+    }
+
+    /// Receiver `i` gathers `through` of its line along `view` from `seen`, met past a run
+    /// and looked past no further: a curved voxel there covers all of that part (what it
+    /// passes would meet the surface again), anything else as a look.
+    #[inline(always)]
+    fn look_last<const MEASURE: bool>(&self, i: u32, view: Vec3, seen: u32, through: f32) {
+        if seen != NONE && self.records[seen as usize].flags & CURVED != 0 {
+            self.close::<MEASURE>(i, view, seen, through);
+        } else {
+            self.look::<MEASURE>(i, view, seen, through, false);
+        }
     }
 
     /// Receiver `i` gathers `through` of its line along `view` from curved voxel `q`,

@@ -109,7 +109,9 @@ impl Sweeper {
                 }
                 let w_past = self.sums.add_near(2 * i + side, near, cos * weight, mode);
                 if w_past > 0.0 {
-                    self.sums.add(2 * i + side, shown(past), w_past, mode);
+                    let beyond =
+                        (past != NONE).then(|| prep.seen_last(past as usize, light, i, side));
+                    self.sums.add(2 * i + side, beyond, w_past, mode);
                 }
             }
         }
