@@ -16,6 +16,13 @@
 //!   it. Otherwise (the line goes on into the body, or meets another voxel at once) the
 //!   run covers the whole line, as before. So a closed surface never lets light through.
 //!
+//! * **Own run.** A receiver's voxel may stand behind its own surface (an inward-facing
+//!   shell's voxels stand outside it), so its line, passing its own run, may leave the
+//!   surface's back: into an empty cell behind the plane of the run's last voxel, as the
+//!   receiver sees it ([`turns_back`]). The real line from its surface point meets the
+//!   surface there instead, and the receiver sees that voxel's side facing it. Before,
+//!   a closed inward shell under a sky let up to 8.6e-3 of it onto its own inner sides.
+//!
 //! Only voxels of a mesh's curved surface whose normal turns by more than a degree from
 //! a neighbour's take the rule ([`passing_voxels`]): a nearly flat mesh stays with the
 //! plane rules, which are exact for it, and voxel solids are left out, since their voxels
@@ -107,6 +114,23 @@ pub(crate) fn run_covers(
 pub(crate) fn in_slice(at: Vec3, d: Vec3) -> Vec3 {
     let dominant = dominant_axis_f32(d);
     at - d * (at[dominant] / d[dominant])
+}
+
+/// Whether a receiver on side `side` of a curved run, which ends at `end`, turns its line
+/// behind the surface: the line leaves `end` into cell `exit`, empty (`exit_empty`) and
+/// behind `end`'s plane as that side sees it.
+#[inline]
+pub(crate) fn turns_back(end: RunEnd, exit: [i64; 3], exit_empty: bool, side: usize) -> bool {
+    if !exit_empty {
+        return false;
+    }
+    let d = Vec3::new(
+        (exit[0] - end.pos[0]) as f32,
+        (exit[1] - end.pos[1]) as f32,
+        (exit[2] - end.pos[2]) as f32,
+    );
+    let s = end.normal.dot(d) + end.height;
+    if side == 0 { s < 0.0 } else { s > 0.0 }
 }
 
 /// `4 a b` times the CDF of `A + B` at `x`, `A` uniform on `[-a, a]` and `B` on `[-b, b]`.

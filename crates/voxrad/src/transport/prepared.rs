@@ -9,7 +9,7 @@ use rayon::prelude::*;
 
 use crate::geom::directions::DirectionSet;
 use crate::scene::LightGroups;
-use crate::transport::curved::{RunEnd, crossing_cover, in_slice, run_covers};
+use crate::transport::curved::{RunEnd, crossing_cover, in_slice, run_covers, turns_back};
 use crate::transport::rim::rim_cover;
 use crate::transport::shown::Shown;
 use crate::transport::silhouette::Silhouette;
@@ -394,6 +394,37 @@ impl Prepared {
         }
         let front = self.viewer_front(q, light, self.receiver_offset(q, p, p_side));
         Some(self.close_shown(shown, q, front))
+    }
+
+    /// Whether curved receiver side `(i, side)`'s line turns behind its surface where it
+    /// leaves its own run, whose far end is `end`, into cell `exit`, empty or not (see
+    /// [`crate::transport::curved`], Own run).
+    #[inline]
+    pub fn own_turns_back(
+        &self,
+        i: usize,
+        side: usize,
+        end: usize,
+        exit: [i64; 3],
+        exit_empty: bool,
+    ) -> bool {
+        let run_end = RunEnd {
+            smooth: self.smooth[end],
+            pos: self.pos[end].map(i64::from),
+            normal: self.normal[end],
+            height: self.side_height[2 * end],
+        };
+        self.curved[i]
+            && self.curved[end]
+            && self.smooth[end] == self.smooth[i]
+            && turns_back(run_end, exit, exit_empty, side)
+    }
+
+    /// What a receiver on side `side` sees of `end`, its own run's far end, where its line
+    /// turns behind the surface: that side of `end` (a black back: nothing).
+    #[inline]
+    pub fn own_shown(&self, end: usize, side: usize) -> Option<Shown> {
+        (side == 0 || self.two_sided[end]).then(|| Shown::one(2 * end + side, 1.0))
     }
 
     /// What curved voxel `q` shows when its run covers the part `shown` passed: its side

@@ -35,6 +35,11 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
         let towards = line.unit.as_vec3();
         let open: Vec<f32> = (0..2 * scene.voxels().len())
             .map(|k| match prep.receiving(k / 2, towards) {
+                Some((side, _))
+                    if side == k % 2 && own_end(scene, &prep, k / 2, side, line.v).is_some() =>
+                {
+                    0.0
+                }
                 Some((side, cos)) if side == k % 2 => match seen_along(scene, &prep, k / 2, line.v)
                 {
                     (None, _) => cos,
@@ -67,6 +72,10 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
                             continue;
                         };
                         let w = cos * (d.factor / std::f64::consts::PI) as f32;
+                        if let Some(end) = own_end(scene, &prep, i, side, d.v) {
+                            sums.add_near(2 * i + side, Some(prep.own_shown(end, side)), w, mode);
+                            continue;
+                        }
                         let (near, past) = seen_along(scene, &prep, i, d.v);
                         let sky = |sums: &mut PassSums, w: f32| {
                             if let Some(sky) = &prep.sky {
@@ -148,6 +157,25 @@ fn seen_first(
             shown
         },
     )
+}
+
+/// Where curved receiver side `(i, side)`'s line along `sigma` turns behind its surface
+/// on leaving its own run: that run's far end (see [`crate::transport::curved`]).
+fn own_end(
+    scene: &VoxelScene,
+    prep: &Prepared,
+    i: usize,
+    side: usize,
+    sigma: [i32; 3],
+) -> Option<usize> {
+    if !prep.curved[i] {
+        return None;
+    }
+    let frame = LineFrame::new(sigma);
+    let (end, _) = run_from(scene, prep, i, sigma);
+    let exit = frame.next(prep.pos[end].map(i64::from), sigma[frame.d].signum() as i64);
+    prep.own_turns_back(i, side, end, exit, scene.find(exit).is_none())
+        .then_some(end)
 }
 
 /// The first voxel from voxel `i` along `sigma` that does not continue the run of the

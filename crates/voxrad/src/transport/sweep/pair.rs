@@ -10,7 +10,7 @@ use super::record::{
 };
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
-use crate::transport::curved::{RunEnd, run_covers};
+use crate::transport::curved::{RunEnd, run_covers, turns_back};
 use crate::transport::prepared::{NONE, Prepared};
 use crate::transport::shown::Shown;
 
@@ -129,7 +129,11 @@ impl PairSweep<'_> {
                 *link = NONE;
                 if entry.stamp != stamp {
                     *entry = entry.after(stamp, r.plane, i, r.flags);
-                    self.look::<MEASURE>(i, back, NONE, 1.0, false);
+                    if self.turns_back(i, back, i, NONE) {
+                        self.own_look::<MEASURE>(i, back, i);
+                    } else {
+                        self.look::<MEASURE>(i, back, NONE, 1.0, false);
+                    }
                 } else if entry.plane == r.plane
                     || (r.smooth != NONE && self.smooth_linked(entry.last, r))
                     || ((r.flags & CONVEX != 0 || entry.last_convex)
@@ -144,13 +148,17 @@ impl PairSweep<'_> {
                     entry.last = i;
                     entry.last_convex = r.flags & CONVEX != 0;
                     entry.plane = r.plane;
-                    self.look_through::<MEASURE>(
-                        i,
-                        back,
-                        entry.before,
-                        entry.past,
-                        entry.before_first,
-                    );
+                    if self.turns_back(i, back, entry.first, entry.before) {
+                        self.own_look::<MEASURE>(i, back, entry.first);
+                    } else {
+                        self.look_through::<MEASURE>(
+                            i,
+                            back,
+                            entry.before,
+                            entry.past,
+                            entry.before_first,
+                        );
+                    }
                 } else {
                     // The run met last looks ahead at `i`; what it leaves uncovered of
                     // the line is seen past it when the next run comes.
@@ -163,22 +171,37 @@ impl PairSweep<'_> {
                         0.0,
                         Some((entry.first, entry.last)),
                     );
-                    self.look_through::<MEASURE>(i, back, entry.last, entry.before, entry.first);
-                    *entry = entry.after(stamp, r.plane, i, r.flags);
-                    if !MEASURE && r.flags & CURVED != 0 && entry.before != NONE {
-                        curved_runs.push((ke * self.width + kf, i));
+                    if self.turns_back(i, back, i, entry.last) {
+                        self.own_look::<MEASURE>(i, back, i);
+                    } else {
+                        self.look_through::<MEASURE>(
+                            i,
+                            back,
+                            entry.last,
+                            entry.before,
+                            entry.first,
+                        );
                     }
+                    *entry = entry.after(stamp, r.plane, i, r.flags);
+                }
+                if !MEASURE && r.flags & CURVED != 0 {
+                    curved_runs.push((ke * self.width + kf, i));
                 }
             }
         }
         if !MEASURE {
-            for (k, first) in curved_runs {
+            for (k, i) in curved_runs {
                 // SAFETY: this block's rows of the table.
                 let entry = unsafe { self.table.at(k) };
-                if entry.first == first {
+                if entry.first == i {
                     // Still the line's last run: what it covers of the line the run
                     // before passes is seen; the rest escapes, which only measuring counts.
-                    self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some((first, entry.last)));
+                    self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some((i, entry.last)));
+                }
+                if entry.last == i {
+                    // The line's last voxel: its run's voxels whose line turns behind
+                    // their surface there see it (nothing else ahead counts unmeasured).
+                    self.run_looks::<MEASURE>(i, NONE, 1.0, None);
                 }
             }
             return;
@@ -218,9 +241,14 @@ impl PairSweep<'_> {
         let mut k = last;
         while k != NONE {
             match through_voxel {
+                None if self.turns_back(k, ahead, last, seen) => {
+                    self.own_look::<MEASURE>(k, ahead, last);
+                }
                 None => {
                     self.look::<MEASURE>(k, ahead, seen, through, true);
                 }
+                // Its look ahead saw its own surface: nothing passed.
+                Some((q, _)) if self.turns_back(k, ahead, last, q) => {}
                 Some((q, far)) => {
                     let t = self.uncovered::<MEASURE>(k, ahead, q);
                     if t > 0.0 {
@@ -288,6 +316,68 @@ impl PairSweep<'_> {
             height: rf.height[0],
         };
         run_covers(rq.smooth, run_end, exit, exit_empty, front)
+    }
+
+    /// Whether curved receiver `i`'s line along `view` turns behind its surface where it
+    /// leaves its own run, whose far end that way is `end` (`NONE`: not kept), the next
+    /// voxel met being `next` (see [`crate::transport::curved`], Own run).
+    #[inline]
+    fn turns_back(&self, i: u32, view: Vec3, end: u32, next: u32) -> bool {
+        let r = &self.records[i as usize];
+        if r.flags & CURVED == 0 || end == NONE {
+            return false;
+        }
+        let re = &self.records[end as usize];
+        if re.flags & CURVED == 0 || re.smooth != r.smooth {
+            return false;
+        }
+        // Representatives run up their dominant axis: ahead is up the slices.
+        let step = if view.dot(self.unit) > 0.0 { 1 } else { -1 };
+        let exit = self.frame.next(re.pos.map(i64::from), step);
+        let exit_empty = next == NONE || self.records[next as usize].pos.map(i64::from) != exit;
+        let side = usize::from(r.normal.dot(view) < 0.0);
+        let run_end = RunEnd {
+            smooth: re.smooth,
+            pos: re.pos.map(i64::from),
+            normal: re.normal,
+            height: re.height[0],
+        };
+        turns_back(run_end, exit, exit_empty, side)
+    }
+
+    /// Receiver `i` gathers its line along `view` from the side facing it of `end`, its
+    /// own run's far end, where the line turns behind the surface (a black back: dark).
+    #[inline]
+    fn own_look<const MEASURE: bool>(&self, i: u32, view: Vec3, end: u32) {
+        let r = &self.records[i as usize];
+        let c = r.normal.dot(view);
+        if r.flags & BACKING != 0 || c == 0.0 {
+            return;
+        }
+        let side = usize::from(c < 0.0);
+        let w = c.abs() * self.weight;
+        let re = &self.records[end as usize];
+        // SAFETY: voxel `i` lies on a line of this block.
+        let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
+        if side == 0 || re.flags & TWO_SIDED != 0 {
+            let v = re.sent[side];
+            match &self.groups {
+                None => {
+                    let a = &mut sums.light[side];
+                    a[0] += v[0] * w;
+                    a[1] += v[1] * w;
+                    a[2] += v[2] * w;
+                }
+                Some(groups) => groups.add(
+                    2 * i as usize + side,
+                    Source::Side(2 * end as usize + side),
+                    w,
+                ),
+            }
+        } else if MEASURE {
+            // SAFETY: as `sums`; only while measuring.
+            unsafe { (*geometry.add(i as usize)).dark[side] += w };
+        }
     }
 
     /// Receiver `i` gathers `through` of its line along `view` from `seen`, met past a run

@@ -84,10 +84,21 @@ impl Sweeper {
                 let flags = if prep.curved[i] { CURVED } else { 0 };
                 let entry = &mut self.table[ke * width + kf];
                 let (seen, past) = entry.step(stamp, prep.plane[i], i as u32, flags, linked);
-                let far = entry.before_first;
+                let (far, own_end) = (entry.before_first, entry.first);
                 let Some((side, cos)) = prep.receiving(i, view) else {
                     continue;
                 };
+                if own_end != NONE && prep.curved[i] {
+                    // Its own run's far end back along the view, and the line leaving it.
+                    let step = if ascending { -1 } else { 1 };
+                    let exit = frame.next(prep.pos[own_end as usize].map(i64::from), step);
+                    let exit_empty = seen == NONE || prep.pos[seen as usize].map(i64::from) != exit;
+                    if prep.own_turns_back(i, side, own_end as usize, exit, exit_empty) {
+                        let own = Some(prep.own_shown(own_end as usize, side));
+                        self.sums.add_near(2 * i + side, own, cos * weight, mode);
+                        continue;
+                    }
+                }
                 let shown = |q: u32| (q != NONE).then(|| prep.seen(q as usize, light, i, side));
                 let mut near = shown(seen);
                 if let Some(Some(s)) = near {
