@@ -15,13 +15,17 @@
 //!   cell touches no triangle of the surface, so the real lines there have not crossed
 //!   it. Otherwise (the line goes on into the body, or meets another voxel at once) the
 //!   run covers the whole line, as before. So a closed surface never lets light through.
-//!
+//! * **Past a run.** A curved voxel met past a run, where the sweep looks no further,
+//!   covers all of the line there: what it would pass meets the surface again.
 //! * **Own run.** A receiver's voxel may stand behind its own surface (an inward-facing
 //!   shell's voxels stand outside it), so its line, passing its own run, may leave the
 //!   surface's back: into an empty cell behind the plane of the run's last voxel, as the
 //!   receiver sees it ([`turns_back`]). The real line from its surface point meets the
 //!   surface there instead, and the receiver sees that voxel's side facing it. Before,
 //!   a closed inward shell under a sky let up to 8.6e-3 of it onto its own inner sides.
+//! * **The receiver's line.** Covers are measured about the real line from the
+//!   receiver's surface point where it crosses the voxel's slice ([`in_slice`]), the
+//!   centre of the real lines the receiver's discrete line stands for.
 //!
 //! Only voxels of a mesh's curved surface whose normal turns by more than a degree from
 //! a neighbour's take the rule ([`passing_voxels`]): a nearly flat mesh stays with the
