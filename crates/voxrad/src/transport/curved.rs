@@ -87,6 +87,19 @@ pub(crate) struct RunEnd {
     pub height: f32,
 }
 
+impl RunEnd {
+    /// How far cell `cell`'s centre stands in front of this voxel's plane.
+    #[inline]
+    fn height_of(&self, cell: [i64; 3]) -> f32 {
+        let d = Vec3::new(
+            (cell[0] - self.pos[0]) as f32,
+            (cell[1] - self.pos[1]) as f32,
+            (cell[2] - self.pos[2]) as f32,
+        );
+        self.normal.dot(d) + self.height
+    }
+}
+
 /// Whether the run of a curved voxel on smooth surface `smooth`, which ends at `far`,
 /// covers the part of a line its first voxel passes: unless the line leaves `far` into
 /// cell `exit`, empty (`exit_empty`) and on the viewer's side of `far`'s plane (`front`:
@@ -102,12 +115,7 @@ pub(crate) fn run_covers(
     if !exit_empty || far.smooth != smooth {
         return true;
     }
-    let d = Vec3::new(
-        (exit[0] - far.pos[0]) as f32,
-        (exit[1] - far.pos[1]) as f32,
-        (exit[2] - far.pos[2]) as f32,
-    );
-    let s = far.normal.dot(d) + far.height;
+    let s = far.height_of(exit);
     if front { s <= 0.0 } else { s >= 0.0 }
 }
 
@@ -128,12 +136,7 @@ pub(crate) fn turns_back(end: RunEnd, exit: [i64; 3], exit_empty: bool, side: us
     if !exit_empty {
         return false;
     }
-    let d = Vec3::new(
-        (exit[0] - end.pos[0]) as f32,
-        (exit[1] - end.pos[1]) as f32,
-        (exit[2] - end.pos[2]) as f32,
-    );
-    let s = end.normal.dot(d) + end.height;
+    let s = end.height_of(exit);
     if side == 0 { s < 0.0 } else { s > 0.0 }
 }
 

@@ -375,13 +375,18 @@ impl Prepared {
         exit_empty: bool,
         front: bool,
     ) -> bool {
-        let run_end = RunEnd {
-            smooth: self.smooth[far],
-            pos: self.pos[far].map(i64::from),
-            normal: self.normal[far],
-            height: self.side_height[2 * far],
-        };
-        self.curved[q] && run_covers(self.smooth[q], run_end, exit, exit_empty, front)
+        self.curved[q] && run_covers(self.smooth[q], self.run_end(far), exit, exit_empty, front)
+    }
+
+    /// Voxel `v` as the last voxel of a curved run.
+    #[inline]
+    fn run_end(&self, v: usize) -> RunEnd {
+        RunEnd {
+            smooth: self.smooth[v],
+            pos: self.pos[v].map(i64::from),
+            normal: self.normal[v],
+            height: self.side_height[2 * v],
+        }
     }
 
     /// [`seen`](Self::seen) of a voxel met past a run and looked past no further: a curved
@@ -408,16 +413,10 @@ impl Prepared {
         exit: [i64; 3],
         exit_empty: bool,
     ) -> bool {
-        let run_end = RunEnd {
-            smooth: self.smooth[end],
-            pos: self.pos[end].map(i64::from),
-            normal: self.normal[end],
-            height: self.side_height[2 * end],
-        };
         self.curved[i]
             && self.curved[end]
             && self.smooth[end] == self.smooth[i]
-            && turns_back(run_end, exit, exit_empty, side)
+            && turns_back(self.run_end(end), exit, exit_empty, side)
     }
 
     /// What a receiver on side `side` sees of `end`, its own run's far end, where its line

@@ -10,7 +10,7 @@ use super::record::{
 };
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
-use crate::transport::curved::{RunEnd, run_covers, turns_back};
+use crate::transport::curved::{run_covers, turns_back};
 use crate::transport::prepared::{NONE, Prepared};
 use crate::transport::shown::Shown;
 
@@ -309,12 +309,7 @@ impl PairSweep<'_> {
         let exit_empty = beyond == NONE || self.records[beyond as usize].pos.map(i64::from) != exit;
         let side = usize::from(r.normal.dot(view) < 0.0);
         let (_, _, front) = curved_side(rq, surface_point(r, side, rq), -view);
-        let run_end = RunEnd {
-            smooth: rf.smooth,
-            pos: rf.pos.map(i64::from),
-            normal: rf.normal,
-            height: rf.height[0],
-        };
+        let run_end = rf.run_end();
         run_covers(rq.smooth, run_end, exit, exit_empty, front)
     }
 
@@ -336,12 +331,7 @@ impl PairSweep<'_> {
         let exit = self.frame.next(re.pos.map(i64::from), step);
         let exit_empty = next == NONE || self.records[next as usize].pos.map(i64::from) != exit;
         let side = usize::from(r.normal.dot(view) < 0.0);
-        let run_end = RunEnd {
-            smooth: re.smooth,
-            pos: re.pos.map(i64::from),
-            normal: re.normal,
-            height: re.height[0],
-        };
+        let run_end = re.run_end();
         turns_back(run_end, exit, exit_empty, side)
     }
 
@@ -357,26 +347,39 @@ impl PairSweep<'_> {
         let side = usize::from(c < 0.0);
         let w = c.abs() * self.weight;
         let re = &self.records[end as usize];
+        let shows = side == 0 || re.flags & TWO_SIDED != 0;
+        let seen = shows.then(|| (re.sent[side], 2 * end as usize + side));
+        self.gather_whole::<MEASURE>(i, side, seen, w);
+    }
+
+    /// Receiver side `(i, side)` gathers `w` of radiosity `v` from side `k` of the voxel it
+    /// sees, over the whole of that part of its line (`None`: a black back, dark).
+    #[inline]
+    fn gather_whole<const MEASURE: bool>(
+        &self,
+        i: u32,
+        side: usize,
+        seen: Option<([f32; 3], usize)>,
+        w: f32,
+    ) {
         // SAFETY: voxel `i` lies on a line of this block.
         let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
-        if side == 0 || re.flags & TWO_SIDED != 0 {
-            let v = re.sent[side];
-            match &self.groups {
+        match seen {
+            Some((v, k)) => match &self.groups {
                 None => {
                     let a = &mut sums.light[side];
                     a[0] += v[0] * w;
                     a[1] += v[1] * w;
                     a[2] += v[2] * w;
                 }
-                Some(groups) => groups.add(
-                    2 * i as usize + side,
-                    Source::Side(2 * end as usize + side),
-                    w,
-                ),
+                Some(groups) => groups.add(2 * i as usize + side, Source::Side(k), w),
+            },
+            None => {
+                if MEASURE {
+                    // SAFETY: as `sums`; only while measuring.
+                    unsafe { (*geometry.add(i as usize)).dark[side] += w };
+                }
             }
-        } else if MEASURE {
-            // SAFETY: as `sums`; only while measuring.
-            unsafe { (*geometry.add(i as usize)).dark[side] += w };
         }
     }
 
@@ -405,26 +408,9 @@ impl PairSweep<'_> {
         let w = c.abs() * self.weight * through;
         let rq = &self.records[q as usize];
         let (q_side, v, front) = curved_side(rq, surface_point(r, side, rq), -view);
-        // SAFETY: voxel `i` lies on a line of this block.
-        let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
-        if front || self.records[q as usize].flags & TWO_SIDED != 0 {
-            match &self.groups {
-                None => {
-                    let a = &mut sums.light[side];
-                    a[0] += v[0] * w;
-                    a[1] += v[1] * w;
-                    a[2] += v[2] * w;
-                }
-                Some(groups) => groups.add(
-                    2 * i as usize + side,
-                    Source::Side(2 * q as usize + q_side),
-                    w,
-                ),
-            }
-        } else if MEASURE {
-            // SAFETY: as `sums`; only while measuring.
-            unsafe { (*geometry.add(i as usize)).dark[side] += w };
-        }
+        let shows = front || rq.flags & TWO_SIDED != 0;
+        let seen = shows.then(|| (v, 2 * q as usize + q_side));
+        self.gather_whole::<MEASURE>(i, side, seen, w);
     }
 
     /// Whether record `r`, met next on a line, continues the run of the line's last voxel

@@ -5,7 +5,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 
 use super::memory::huge_vec;
-use crate::transport::curved::{crossing_cover, in_slice};
+use crate::transport::curved::{RunEnd, crossing_cover, in_slice};
 use crate::transport::prepared::{NONE, Prepared};
 
 pub(super) const TWO_SIDED: u16 = 1;
@@ -82,6 +82,19 @@ pub(super) fn records(prep: &Prepared) -> Vec<Record> {
         }
     });
     records
+}
+
+impl Record {
+    /// This voxel as the last voxel of a curved run.
+    #[inline]
+    pub(super) fn run_end(&self) -> RunEnd {
+        RunEnd {
+            smooth: self.smooth,
+            pos: self.pos.map(i64::from),
+            normal: self.normal,
+            height: self.height[0],
+        }
+    }
 }
 
 /// A voxel's gathered light, both sides, and its link on its line: what one look writes,
