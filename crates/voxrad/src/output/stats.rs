@@ -25,6 +25,10 @@ pub struct Stats {
     pub voxels: usize,
     /// Sphere directions used by the solver.
     pub directions: usize,
+    /// Sphere directions of the light reflected twice or more (`--later-directions`); absent
+    /// when every bounce used `directions`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub later_directions: Option<usize>,
     /// Shadow rays per side towards small emitters (`--directions-scheme direct`); 0 when
     /// the directions carried all the light.
     pub shadow_rays: u32,

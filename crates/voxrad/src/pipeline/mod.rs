@@ -42,7 +42,9 @@ use crate::base::error::{Error, Result};
 use crate::scene::Scene;
 use crate::transport::checkpoint::{self, Fingerprint};
 use crate::transport::hooks::{SolveHooks, WorkShare};
-use crate::transport::memory::{BYTES_PER_TRIANGLE, estimated_solve_bytes, light_group_bytes};
+use crate::transport::memory::{
+    BYTES_PER_TRIANGLE, estimated_solve_bytes, later_directions_bytes, light_group_bytes,
+};
 use crate::transport::options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
 use crate::transport::progress::{NoProgress, Progress};
 use crate::transport::solution::Solution;
@@ -68,6 +70,9 @@ pub struct Request {
     pub bounces: Option<u32>,
     /// Conserve energy exactly (on when the scene's settings ask for it, too).
     pub conserve: bool,
+    /// At least this many directions for the light reflected twice or more [default: the
+    /// scene's, else all bounces use `directions`].
+    pub later_directions: Option<u32>,
     /// Stop once a bounce changes the total flux by less than this fraction of it.
     pub tolerance: Option<f64>,
     /// Add an estimate of the bounces not computed.
@@ -104,6 +109,7 @@ impl Default for Request {
             directions: None,
             bounces: None,
             conserve: false,
+            later_directions: None,
             tolerance: None,
             remainder: false,
             scheme: Scheme::Direct,
@@ -142,6 +148,7 @@ impl Request {
             (None, None) => settings.bounces,
         };
         settings.conserve |= self.conserve;
+        settings.later_directions = self.later_directions.or(settings.later_directions);
         settings.check().map_err(|e| Error::input(format!("--{e}")))
     }
 
@@ -343,6 +350,10 @@ fn prepare(scene: &Scene, request: &Request, extra_bytes: u64, sharing: bool) ->
     let needed = |voxels: u64, dims| {
         estimated_solve_bytes(voxels, dims, settings.directions, threads)
             .saturating_add(light_group_bytes(voxels, groups))
+            .saturating_add(match settings.later_directions {
+                Some(_) => later_directions_bytes(voxels, groups),
+                None => 0,
+            })
             .saturating_add(extra_bytes)
             .saturating_add((scene.triangles.len() as u64).saturating_mul(BYTES_PER_TRIANGLE))
     };

@@ -145,6 +145,7 @@ impl Solved {
         Stats {
             voxels: self.voxels.len(),
             directions: self.solution.directions(),
+            later_directions: self.solution.later_directions(),
             shadow_rays: self.solution.shadow_rays(),
             bounces: self.solution.bounces(),
             resolution: self.scene.settings.resolution,

@@ -24,6 +24,9 @@ pub struct Settings {
     pub bounces: u32,
     /// Conserve energy exactly (`[solver] conserve`, `--conserve`).
     pub conserve: bool,
+    /// A coarser sphere for the light reflected twice or more (`[solver]
+    /// later_directions`, `--later-directions`; see `SolveOptions::later_directions`).
+    pub later_directions: Option<u32>,
 }
 
 impl Default for Settings {
@@ -33,6 +36,7 @@ impl Default for Settings {
             directions: 4000,
             bounces: 8,
             conserve: false,
+            later_directions: None,
         }
     }
 }
@@ -95,6 +99,12 @@ impl Settings {
             ("resolution", self.resolution, 1, MAX_RESOLUTION),
             ("directions", self.directions, 1, MAX_DIRECTIONS),
             ("bounces", self.bounces, 0, MAX_BOUNCES),
+            (
+                "later-directions",
+                self.later_directions.unwrap_or(1),
+                1,
+                MAX_DIRECTIONS,
+            ),
         ];
         for (name, value, lo, hi) in checks {
             if !(lo..=hi).contains(&value) {

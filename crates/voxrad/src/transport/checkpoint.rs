@@ -18,8 +18,12 @@
 //! irradiance   sides x groups x 3 x f32
 //! escape       sides x f32
 //! row, col     sides x f32 each, only when balanced
+//! sky          sides x 3 x f32, only once a gather has measured the sky
 //! direct       sides x groups x 3 x f32, only with several groups: the direct light
-//! flux         (bounces + 1) x 3 x f64
+//! step         sides x groups x 3 x f32, only with later directions from bounce 2 on:
+//!              the last bounce's change of the irradiance
+//! flux         (bounces + 1) x 3 x f64, then with several groups (bounces + 1) x
+//!              groups x 3 x f64
 //! checksum     u64      FNV-1a of every byte before it
 //! ```
 //!
@@ -67,8 +71,8 @@ pub struct Fingerprint {
 ///
 /// It hashes every voxel's position, normal, plane, smooth surface, materials (their values, not only
 /// their indices), areas, and what the voxeliser derived for it (proxy, coverage, plane
-/// heights, edge surfaces), the grid, the direction sphere, `conserve` and the directions
-/// scheme (with the direct scheme, its shadow-ray count and the scene's triangles, which
+/// heights, edge surfaces), the grid, the direction sphere (and the later bounces' one),
+/// `conserve` and the directions scheme (with the direct scheme, its shadow-ray count and the scene's triangles, which
 /// its rays test): two runs with the same fingerprint compute the same bounces.
 pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     let radius = radius_for(options.directions);
@@ -98,6 +102,11 @@ pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     }
     if let Some(reach) = options.ao_reach {
         h.f64(reach);
+    }
+    if let Some(later) = options.later_set() {
+        // Hashed only when used, so that checkpoints of runs without it stay valid.
+        h.bytes(b"later");
+        h.u32(later.radius);
     }
     if options.scheme == crate::transport::options::Scheme::Direct {
         // Exact shadow rays see the triangles themselves, finer than the voxels.
@@ -251,6 +260,7 @@ pub fn encode(
     }
     write_f32s(&mut w, state.sky.as_flattened())?;
     write_f32s(&mut w, state.direct.as_flattened())?;
+    write_f32s(&mut w, state.step.as_flattened())?;
     for f in state.bounce_flux.iter().chain(&state.group_flux).flatten() {
         w.write_all(&f.to_le_bytes())?;
     }
@@ -349,8 +359,12 @@ pub fn decode(
         return Err("corrupted checkpoint (direct light without light groups)".into());
     }
     let direct = 3 * g * direct_kept as u64;
+    // A solve with a later set keeps the last bounce's change from the second bounce on
+    // (its fingerprint, checked above, says it has one).
+    let stepped = options.later_set().is_some() && bounces >= 2;
+    let step = 3 * g * stepped as u64;
     let floats_per_side =
-        3 * g + 3 * g + 1 + 2 * balanced as u64 + 3 * sky_measured as u64 + direct;
+        3 * g + 3 * g + 1 + 2 * balanced as u64 + 3 * sky_measured as u64 + direct + step;
     // The total flux a bounce, and with groups each group's too.
     let fluxes = (bounces as u64 + 1) * if g > 1 { 1 + g } else { 1 };
     let want = HEADER_BYTES + sides * floats_per_side * 4 + fluxes * 24 + 8;
@@ -377,6 +391,10 @@ pub fn decode(
     let direct = match direct_kept {
         1 => read_triples(&mut r, sides * g as usize).map_err(truncated)?,
         _ => Vec::new(),
+    };
+    let step = match stepped {
+        true => read_triples(&mut r, sides * g as usize).map_err(truncated)?,
+        false => Vec::new(),
     };
     let mut read_fluxes = |n: u64| -> std::io::Result<Vec<[f64; 3]>> {
         let mut fluxes = Vec::with_capacity(n as usize);
@@ -410,6 +428,7 @@ pub fn decode(
         direct,
         sky,
         group_flux,
+        step,
     };
     state
         .check(sides, g as usize, options)
@@ -548,6 +567,7 @@ mod tests {
             direct: Vec::new(),
             sky: (0..sides).map(|k| [0.25 * k as f32, 1.0, 2.0]).collect(),
             group_flux: Vec::new(),
+            step: Vec::new(),
         }
     }
 

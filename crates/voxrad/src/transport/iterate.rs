@@ -10,15 +10,43 @@ use crate::transport::options::SolveOptions;
 use crate::transport::prepared::{Prepared, flux, group_flux};
 use crate::transport::solution::{Remainder, Solution};
 use crate::transport::state::{Balance, SolverState};
-use crate::transport::sums::Mode;
+use crate::transport::sums::{Mode, PassSums};
 
-/// Balance, then run `bounces` Jacobi iterations with `pass`, from `hooks.resume` if given
-/// (already checked against the scene's size), calling `hooks.on_state` after each step.
+/// Which direction set a pass sweeps: the full one, or the coarser one of the light
+/// reflected twice or more ([`SolveOptions::later_directions`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Sphere {
+    Full,
+    Later,
+}
+
+/// A pass over every direction of one set, as the solvers provide them.
+pub(crate) type Passes<'a> = dyn FnMut(Sphere, Mode) -> Result<PassSums> + 'a;
+
+/// The coarser set of the later bounces: how many directions it has, and `1 / S(n)` per
+/// voxel over it (the receivers' scales, as [`Prepared::inv_hemisphere`] is for the full
+/// set).
+///
+/// Jacobi's B(k) = E + rho G(B(k-1)) gathers all of B again each bounce, the emitted and
+/// once reflected light too, whose shadows are sharp: a coarse G there would lose them.
+/// So the later bounces take the increments instead, H(k) = H(k-1) + G'(B(k-1) - B(k-2))
+/// with G' the coarse gather, from the third bounce on: the same series, with only light
+/// reflected at least twice on the coarse sphere.
+pub(crate) struct LaterSet {
+    pub directions: usize,
+    pub inv_hemisphere: Vec<f32>,
+}
+
+/// Balance, then run `bounces` Jacobi iterations with `passes`, from `hooks.resume` if
+/// given (already checked against the scene's size), calling `hooks.on_state` after each
+/// step. With `later`, the bounces after the second sweep its coarser set (see
+/// [`LaterSet`]); the sky and escape weights, measured with the full set, stay.
 pub(crate) fn iterate(
     prep: &Prepared,
     options: &SolveOptions,
     directions: usize,
-    pass: &mut Pass,
+    passes: &mut Passes,
+    later: Option<LaterSet>,
     hooks: SolveHooks,
 ) -> Result<Solution> {
     let mut on_state = hooks.on_state;
@@ -28,7 +56,12 @@ pub(crate) fn iterate(
     };
     let mut state = match hooks.resume {
         Some(state) => state,
-        None => first_state(prep, options, pass, &mut report)?,
+        None => first_state(
+            prep,
+            options,
+            &mut |mode| passes(Sphere::Full, mode),
+            &mut report,
+        )?,
     };
     // Without balancing the scales cost no pass: recomputed, never saved.
     let plain = match state.balance {
@@ -37,33 +70,77 @@ pub(crate) fn iterate(
             col: Vec::new(),
         },
         None => {
-            let scales = balance(prep, pass, false)?;
+            let scales = balance(prep, &mut |mode| passes(Sphere::Full, mode), false)?;
             Balance {
                 row: scales.row,
                 col: scales.col,
             }
         }
     };
+    // The later set's receivers' scales, per side (the later set is never balanced).
+    let later_row: Vec<f32> = later.as_ref().map_or(Vec::new(), |l| {
+        (0..prep.area.len())
+            .map(|k| l.inv_hemisphere[k / 2])
+            .collect()
+    });
     // The irradiance before the last bounce, kept only to extrapolate the remainder.
     let mut previous: Vec<[f32; 3]> = Vec::new();
     while state.bounces < options.bounces {
         let scales = state.balance.as_ref().unwrap_or(&plain);
-        let sums = pass(Mode::Gather(&sent(prep, &state)))?;
-        previous = if options.remainder {
+        // With a later set, the first two gathers (of the emitted and of the once
+        // reflected light) sweep the full one; each bounce after them carries only the
+        // change the last one made, light reflected twice or more (see `LaterSet`).
+        let coarse = later.is_some() && state.bounces >= 2;
+        let sums = if coarse {
+            if state.step.is_empty() {
+                return Err(crate::Error::input(format!(
+                    "solver state: after bounce {} of a solve with later directions, \
+                     the last bounce's change is missing",
+                    state.bounces
+                )));
+            }
+            passes(Sphere::Later, Mode::Gather(&prep.reflected(&state.step)))?
+        } else {
+            passes(Sphere::Full, Mode::Gather(&sent(prep, &state)))?
+        };
+        // The irradiance before this bounce, kept to extrapolate the remainder and for
+        // the change a later set carries.
+        let last = if options.remainder || later.is_some() {
             std::mem::take(&mut state.irradiance)
         } else {
+            state.irradiance = Vec::new();
             Vec::new()
         };
-        state.irradiance = Vec::new();
-        state.irradiance = prep.update(sums.acc, &sums.sky, &scales.row, &mut state.radiosity);
-        state.sky = sums.sky;
+        if coarse {
+            let (mut h, kept) = if options.remainder {
+                (last.clone(), last)
+            } else {
+                (last, Vec::new())
+            };
+            state.step = prep.step(sums.acc, &later_row, &mut h, &mut state.radiosity);
+            state.irradiance = h;
+            previous = kept;
+        } else {
+            state.irradiance = prep.update(sums.acc, &sums.sky, &scales.row, &mut state.radiosity);
+            state.sky = sums.sky;
+            // Every gather measures the escape too; it is the same each bounce.
+            state.escape_weight = sums.escape;
+            if later.is_some() && state.bounces == 1 {
+                // The second bounce's change, which the first on the later set carries.
+                state.step = state
+                    .irradiance
+                    .iter()
+                    .zip(&last)
+                    .map(|(h, l)| [h[0] - l[0], h[1] - l[1], h[2] - l[2]])
+                    .collect();
+            }
+            previous = if options.remainder { last } else { Vec::new() };
+        }
         state.bounce_flux.push(flux(&prep.area, &state.radiosity));
         if prep.groups > 1 {
             let f = group_flux(&prep.area, &state.radiosity, prep.groups);
             state.group_flux.extend(f);
         }
-        // Every gather measures the escape too; it is the same each bounce.
-        state.escape_weight = sums.escape;
         state.bounces += 1;
         report(&state)?;
         if options
@@ -105,6 +182,7 @@ pub(crate) fn iterate(
         escape,
         bounce_flux: state.bounce_flux,
         directions,
+        later_directions: later.as_ref().map_or(0, |l| l.directions),
         bounces: state.bounces,
         remainder,
         // Not `prep.direct`: a resumed solve with no bounce left does not compute it.

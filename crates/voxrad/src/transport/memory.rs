@@ -55,6 +55,15 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threa
         .saturating_add(occupancy)
 }
 
+/// The memory that a coarser sphere for the later bounces (`--later-directions`) adds to
+/// [`estimated_solve_bytes`] for `voxels` voxels of `groups` light groups: per voxel and
+/// group, the last bounce's change of H, the irradiance before the bounce, held while
+/// the change is added, and what the change makes the sides send (24 bytes each). The
+/// later sphere's sweep replaces the full one's, and its line table is no larger.
+pub fn later_directions_bytes(voxels: u64, groups: usize) -> u64 {
+    voxels.saturating_mul(3 * 24 * groups.max(1) as u64)
+}
+
 /// The memory that keeping `groups` light groups apart adds to
 /// [`estimated_solve_bytes`] for `voxels` voxels (none with one group). Per voxel and
 /// group: the direct light, B and H, a gather's sums and the values it sends, the sweep's

@@ -2,6 +2,7 @@
 
 use crate::base::error::{Error, Result};
 use crate::base::limits::{MAX_BOUNCES, MAX_DIRECTIONS, MAX_SHADOW_RAYS};
+use crate::geom::directions::DirectionSet;
 use crate::scene::Settings;
 
 /// Shadow rays per receiving side when none are asked for (`--shadow-rays`).
@@ -35,6 +36,16 @@ pub struct SolveOptions {
     /// (scene units) count as open, in the first gather only (the one that measures what
     /// each side sees). `None`: every surface occludes.
     pub ao_reach: Option<f64>,
+    /// The light reflected twice or more goes along a coarser sphere of at least this
+    /// many directions (`--later-directions`): it is smooth, so a few hundred directions
+    /// carry it about as well as thousands, at a fraction of the visits. The first two
+    /// bounces (the emitted and the once reflected light) sweep the full sphere, which
+    /// also measures the sky and the escape; each bounce after them carries only the
+    /// change the last one made (B(k) - B(k-1), light reflected at least twice) along
+    /// the coarse one, added to the irradiance. `None`: every bounce uses `directions`.
+    /// Fewer than `directions`, and not with `conserve`, whose balancing scales belong to
+    /// one set.
+    pub later_directions: Option<u32>,
 }
 
 /// How light is carried between surfaces.
@@ -64,7 +75,16 @@ impl SolveOptions {
             shadow_rays: DEFAULT_SHADOW_RAYS,
             light_groups: false,
             ao_reach: None,
+            later_directions: None,
         }
+    }
+
+    /// The coarser direction set of the light reflected twice or more, when
+    /// [`later_directions`](Self::later_directions) asks for a smaller sphere than
+    /// `directions` gives (`None` when it gives the same one).
+    pub(crate) fn later_set(&self) -> Option<DirectionSet> {
+        let later = DirectionSet::with_at_least(self.later_directions?);
+        (later.len() < DirectionSet::with_at_least(self.directions).len()).then_some(later)
     }
 }
 
@@ -83,6 +103,7 @@ impl From<&Settings> for SolveOptions {
             shadow_rays: DEFAULT_SHADOW_RAYS,
             light_groups: false,
             ao_reach: None,
+            later_directions: settings.later_directions,
         }
     }
 }
@@ -111,6 +132,20 @@ pub(crate) fn check_options(options: &SolveOptions) -> Result<()> {
             "directions: must be in 1..={MAX_DIRECTIONS}, got {}",
             options.directions
         )));
+    }
+    if let Some(later) = options.later_directions {
+        if later == 0 || later >= options.directions {
+            return Err(Error::input(format!(
+                "later directions: must be fewer than the directions ({}), got {later}",
+                options.directions
+            )));
+        }
+        if options.conserve {
+            return Err(Error::input(
+                "later directions: do not combine with conserve, whose balancing scales \
+                 belong to one direction set",
+            ));
+        }
     }
     if options.bounces > MAX_BOUNCES {
         return Err(Error::input(format!(

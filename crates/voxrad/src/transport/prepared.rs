@@ -520,11 +520,60 @@ impl Prepared {
         }
         h
     }
+
+    /// A bounce that carries only the last one's change: `dh` = the gathered light `acc`
+    /// times the receivers' scales `row` (made in place), added to H in `h`, with B
+    /// written into `b` from it. The sky, the sun and the direct light are in `h` already.
+    /// Returns `dh`.
+    pub fn step(
+        &self,
+        acc: Vec<[f32; 3]>,
+        row: &[f32],
+        h: &mut [[f32; 3]],
+        b: &mut [[f32; 3]],
+    ) -> Vec<[f32; 3]> {
+        let g = self.groups;
+        let mut dh = acc;
+        for (kg, a) in dh.iter_mut().enumerate() {
+            let r = row[kg / g];
+            *a = a.map(|x| x * r);
+        }
+        for i in 0..self.proxy.len() {
+            if self.proxy[i] != NONE {
+                let p = self.proxy[i] as usize;
+                for s in 0..2 * g {
+                    dh[2 * i * g + s] = dh[2 * p * g + s];
+                }
+            }
+        }
+        for (kg, ((b, h), d)) in b.iter_mut().zip(h.iter_mut()).zip(&dh).enumerate() {
+            let r = self.surfaces[self.surface[kg / g] as usize].1;
+            let e = self.emission_of(kg / g, kg % g);
+            for c in 0..3 {
+                h[c] += d[c];
+            }
+            *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
+        }
+        dh
+    }
+
+    /// What a change `dh` of the irradiance makes the sides send: their reflectance times
+    /// it (the emission and the direct light do not change between bounces).
+    pub fn reflected(&self, dh: &[[f32; 3]]) -> Vec<[f32; 3]> {
+        let g = self.groups;
+        dh.iter()
+            .enumerate()
+            .map(|(kg, d)| {
+                let r = self.surfaces[self.surface[kg / g] as usize].1;
+                [r[0] * d[0], r[1] * d[1], r[2] * d[2]]
+            })
+            .collect()
+    }
 }
 
 /// `1 / S(n)` per voxel normal, each distinct normal computed once (a plane's voxels share
 /// one; a mesh has one per triangle).
-fn inverse_hemisphere_sums(normals: &[Vec3], dirs: &DirectionSet) -> Vec<f32> {
+pub(crate) fn inverse_hemisphere_sums(normals: &[Vec3], dirs: &DirectionSet) -> Vec<f32> {
     let key = |n: &Vec3| n.to_array().map(f32::to_bits);
     let mut distinct: Vec<[u32; 3]> = normals.iter().map(key).collect();
     distinct.sort_unstable();

@@ -13,9 +13,9 @@ use crate::geom::directions::DirectionSet;
 use crate::geom::lines::LineFrame;
 use crate::transport::direct_light::{direct_light, uses_direct};
 use crate::transport::hooks::SolveHooks;
-use crate::transport::iterate::iterate;
+use crate::transport::iterate::{LaterSet, Sphere, iterate};
 use crate::transport::options::{SolveOptions, check_options};
-use crate::transport::prepared::Prepared;
+use crate::transport::prepared::{Prepared, inverse_hemisphere_sums};
 use crate::transport::progress::Ticker;
 use crate::transport::shown::Shown;
 use crate::transport::solution::Solution;
@@ -55,18 +55,24 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
     if uses_direct(&prep, options) {
         prep.direct = direct_light(&prep, scene, options, &Ticker::silent(), 0..scene.len())?;
     }
-    let all: Vec<_> = dirs.all().collect();
+    let full: Vec<_> = dirs.all().collect();
+    let later_dirs = options.later_set();
+    let later: Vec<_> = later_dirs.iter().flat_map(|l| l.all()).collect();
     let n = scene.voxels().len();
 
     // What each voxel sees in each direction does not change between passes, but the
     // oracle recomputes it anyway: it must stay the plainest possible statement.
-    let mut pass = |mode: Mode| {
+    let mut pass = |sphere: Sphere, mode: Mode| {
+        let all = match sphere {
+            Sphere::Full => &full,
+            Sphere::Later => &later,
+        };
         let sums = (0..n)
             .into_par_iter()
             .fold(
                 || PassSums::new(2 * n),
                 |mut sums, i| {
-                    for d in &all {
+                    for d in all {
                         let view = d.unit.as_vec3();
                         let Some((side, cos)) = prep.receiving(i, view) else {
                             continue;
@@ -109,7 +115,18 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
             );
         Ok(sums)
     };
-    let solution = iterate(&prep, options, dirs.len(), &mut pass, SolveHooks::default())?;
+    let later = later_dirs.as_ref().map(|l| LaterSet {
+        directions: l.len(),
+        inv_hemisphere: inverse_hemisphere_sums(&prep.normal, l),
+    });
+    let solution = iterate(
+        &prep,
+        options,
+        dirs.len(),
+        &mut pass,
+        later,
+        SolveHooks::default(),
+    )?;
     Ok(Solution {
         direct: std::mem::take(&mut prep.direct),
         ..solution

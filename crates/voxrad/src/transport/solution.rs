@@ -22,6 +22,9 @@ pub struct Solution {
     pub(crate) bounce_flux: Vec<[f64; 3]>,
     /// Number of sphere directions used (sigma and -sigma both counted).
     pub(crate) directions: usize,
+    /// Directions of the coarser set the bounces after the second used; 0 when every
+    /// bounce used the full set.
+    pub(crate) later_directions: usize,
     /// Bounces computed (fewer than asked when the tolerance stopped the iteration).
     pub(crate) bounces: u32,
     /// With [`SolveOptions::remainder`]: per channel, the ratio `q` of the last two
@@ -95,6 +98,13 @@ impl Solution {
     /// Sphere directions used, sigma and -sigma both counted.
     pub fn directions(&self) -> usize {
         self.directions
+    }
+
+    /// Directions of the coarser sphere the bounces after the second used
+    /// ([`SolveOptions::later_directions`](crate::transport::options::SolveOptions::later_directions)),
+    /// sigma and -sigma both counted; `None` when every bounce used the full one.
+    pub fn later_directions(&self) -> Option<usize> {
+        (self.later_directions > 0).then_some(self.later_directions)
     }
 
     /// Bounces computed: fewer than asked when the tolerance stopped the iteration.

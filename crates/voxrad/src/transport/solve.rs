@@ -6,9 +6,9 @@ use crate::geom::directions::DirectionSet;
 use crate::transport::balance::BALANCE_PASSES;
 use crate::transport::direct_light::{direct_light, uses_direct};
 use crate::transport::hooks::SolveHooks;
-use crate::transport::iterate::iterate;
+use crate::transport::iterate::{LaterSet, Sphere, iterate};
 use crate::transport::options::{SolveOptions, check_options};
-use crate::transport::prepared::Prepared;
+use crate::transport::prepared::{Prepared, inverse_hemisphere_sums};
 use crate::transport::progress::{Progress, Ticker};
 use crate::transport::solution::Solution;
 use crate::transport::sums::Mode;
@@ -71,6 +71,7 @@ pub fn solve_with(
         state.check(2 * scene.voxels().len(), group_count, options)?;
     }
     let dirs = DirectionSet::with_at_least(options.directions);
+    let later_dirs = options.later_set();
     let mut prep = Prepared::new(scene, &dirs);
     prep.ao_reach = options
         .ao_reach
@@ -83,7 +84,20 @@ pub fn solve_with(
         Some(share) => (share.pairs(dirs.pairs.len()), share.voxels(n)),
         None => (0..dirs.pairs.len(), 0..n),
     };
+    let later_pairs = later_dirs.as_ref().map(|later| match &share {
+        Some(share) => share.pairs(later.pairs.len()),
+        None => 0..later.pairs.len(),
+    });
     let done_bounces = resume.as_ref().map_or(0, |s| s.bounces);
+    // Bounces left on the full set (with a later set, the first two) and on the later one.
+    let left = options.bounces - done_bounces;
+    let (full_bounces, later_bounces) = match later_pairs {
+        Some(_) => {
+            let full = options.bounces.min(2).saturating_sub(done_bounces);
+            (full, left - full)
+        }
+        None => (left, 0),
+    };
     let balance_passes = if options.conserve && options.bounces > 0 && resume.is_none() {
         BALANCE_PASSES
     } else {
@@ -98,8 +112,8 @@ pub fn solve_with(
         .flatten()
         .filter(|d| !d.is_empty());
     let units = crate::transport::direct_light::work_units(options.shadow_rays);
-    let total_work = ((options.bounces - done_bounces) as u64 + balance_passes)
-        * pairs.len() as u64
+    let total_work = (full_bounces as u64 + balance_passes) * pairs.len() as u64
+        + later_bounces as u64 * later_pairs.as_ref().map_or(0, |p| p.len() as u64)
         + if direct && stored.is_none() && n > 0 {
             units * voxels.end as u64 / n as u64 - units * voxels.start as u64 / n as u64
         } else {
@@ -125,9 +139,29 @@ pub fn solve_with(
         };
     }
     let solution = {
-        let mut sweep = LineSweep::new(&prep, scene.grid().dims, &dirs)?;
-        let mut pass = |mode: Mode| {
-            let own = sweep.pass(&prep, pairs.clone(), mode, &ticker)?;
+        // Each set's sweep is made when a pass first needs it, and the full set's is
+        // dropped once the later set takes over: the two never coexist.
+        let dims = scene.grid().dims;
+        let mut full: Option<LineSweep> = None;
+        let mut coarse: Option<LineSweep> = None;
+        let mut passes = |sphere: Sphere, mode: Mode| {
+            let own = match (sphere, &later_dirs, &later_pairs) {
+                (Sphere::Later, Some(later), Some(later_pairs)) => {
+                    full = None;
+                    if coarse.is_none() {
+                        coarse = Some(LineSweep::new(&prep, dims, later)?);
+                    }
+                    let sweep = coarse.as_mut().expect("made above");
+                    sweep.pass(&prep, later_pairs.clone(), mode, &ticker)?
+                }
+                _ => {
+                    if full.is_none() {
+                        full = Some(LineSweep::new(&prep, dims, &dirs)?);
+                    }
+                    let sweep = full.as_mut().expect("made above");
+                    sweep.pass(&prep, pairs.clone(), mode, &ticker)?
+                }
+            };
             match share.as_mut() {
                 Some(share) => share.combine(own),
                 None => Ok(own),
@@ -139,7 +173,11 @@ pub fn solve_with(
             cancel,
             share: None,
         };
-        iterate(&prep, options, dirs.len(), &mut pass, hooks)?
+        let later = later_dirs.as_ref().map(|l| LaterSet {
+            directions: l.len(),
+            inv_hemisphere: inverse_hemisphere_sums(&prep.normal, l),
+        });
+        iterate(&prep, options, dirs.len(), &mut passes, later, hooks)?
     };
     let solution = Solution {
         direct: std::mem::take(&mut prep.direct),

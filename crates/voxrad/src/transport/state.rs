@@ -35,6 +35,10 @@ pub struct SolverState {
     /// With light groups: `bounces + 1` entries of one flux a group, consecutive, whose
     /// sums are `bounce_flux`; empty otherwise.
     pub group_flux: Vec<[f64; 3]>,
+    /// With a later direction set, from the second bounce on: per side (and group, as
+    /// `irradiance`), the last bounce's change of the irradiance, which the next bounce
+    /// carries; empty otherwise.
+    pub step: Vec<[f32; 3]>,
 }
 
 /// The scales of a balanced (`conserve`) transport, per side.
@@ -68,6 +72,7 @@ impl SolverState {
             } else {
                 Vec::new()
             },
+            step: Vec::new(),
         }
     }
 
@@ -127,6 +132,12 @@ impl SolverState {
             return Err(Error::input(format!(
                 "solver state: {} sky values for {sides} voxel sides",
                 self.sky.len()
+            )));
+        }
+        if !self.step.is_empty() && self.step.len() != sides * groups {
+            return Err(Error::input(format!(
+                "solver state: {} irradiance changes for {sides} voxel sides of {groups} light groups",
+                self.step.len()
             )));
         }
         if groups > 1 && !self.direct.is_empty() && self.direct.len() != sides * groups {

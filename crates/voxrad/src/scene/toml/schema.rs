@@ -60,6 +60,7 @@ pub(super) struct RawSolver {
     pub(super) directions: Option<Spanned<i64>>,
     pub(super) bounces: Option<Spanned<i64>>,
     pub(super) conserve: Option<bool>,
+    pub(super) later_directions: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]

@@ -81,6 +81,10 @@ impl Src<'_> {
             if let Some(v) = &solver.directions {
                 s.directions = self.int(v, "solver.directions", 1, MAX_DIRECTIONS)?;
             }
+            if let Some(v) = &solver.later_directions {
+                s.later_directions =
+                    Some(self.int(v, "solver.later_directions", 1, MAX_DIRECTIONS)?);
+            }
             if let Some(conserve) = solver.conserve {
                 s.conserve = conserve;
             }

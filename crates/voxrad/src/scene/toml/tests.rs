@@ -98,6 +98,7 @@ fn all_fields_parse() {
             directions: 100,
             bounces: 0,
             conserve: false,
+            later_directions: None,
         }
     );
     assert_eq!(s.materials[1].emission, [1.0, 2.0, 3.0]);
@@ -196,6 +197,8 @@ fn rejects_bad_settings() {
         ("solver", "directions = -1", "solver.directions"),
         ("solver", "bounces = -1", "solver.bounces"),
         ("solver", "bounces = 1.5", "bounces"),
+        ("solver", "later_directions = 0", "solver.later_directions"),
+        ("solver", "later_directions = 2000000", "solver.later_directions"),
     ] {
         bad(&with(&format!("[{table}]\n{line}\n")), line, field);
     }
@@ -470,6 +473,7 @@ fn cornell_faces_point_inwards() {
             directions: 4000,
             bounces: 8,
             conserve: false,
+            later_directions: None,
         }
     );
     // floor 2, ceiling 4 x 2, light 2, back 2, right 2, left 2, blocks 2 x 5 x 2.
@@ -986,4 +990,11 @@ fn settings_check() {
         ..Settings::default()
     };
     assert!(s.check().unwrap_err().to_string().contains("directions"));
+}
+
+#[test]
+fn later_directions_are_read_from_the_solver_table() {
+    let s = parse(&with("[solver]\ndirections = 100\nlater_directions = 30\n")).unwrap();
+    assert_eq!(s.settings.later_directions, Some(30));
+    assert_eq!(parse(&with("")).unwrap().settings.later_directions, None);
 }
