@@ -53,6 +53,12 @@ pub(crate) struct Common {
     /// At least this many sphere directions [default: the scene's].
     #[arg(long, value_name = "D")]
     pub(crate) directions: Option<u32>,
+    /// At least this many sphere directions for the light reflected twice or more, fewer
+    /// than --directions: it is smooth, so a coarser sphere carries it at a fraction of
+    /// the cost; the first two bounces keep --directions [default: the scene's `[solver]
+    /// later_directions`, else every bounce uses --directions]. Not with --conserve.
+    #[arg(long, value_name = "D2")]
+    pub(crate) later_directions: Option<u32>,
     /// Light bounces (Jacobi iterations) [default: the scene's].
     #[arg(long, value_name = "K")]
     pub(crate) bounces: Option<u32>,

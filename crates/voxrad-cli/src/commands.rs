@@ -24,6 +24,7 @@ pub(crate) fn request(common: &Common) -> Request {
     Request {
         resolution: common.resolution,
         directions: common.directions,
+        later_directions: common.later_directions,
         bounces: common.bounces,
         conserve: common.conserve,
         tolerance: common.tolerance,

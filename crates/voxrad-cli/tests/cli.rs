@@ -933,3 +933,69 @@ fn background_shows_the_sky_a_colour_or_transparency() {
     }
     assert!(!dir.path().join("bad.png").exists());
 }
+
+#[test]
+fn later_directions_show_in_the_stats_and_bad_ones_are_refused() {
+    let dir = TempDir::new().unwrap();
+    let args = [
+        "solve",
+        "furnace",
+        "--resolution",
+        "10",
+        "--directions",
+        "200",
+        "--later-directions",
+        "40",
+        "--bounces",
+        "3",
+        "-q",
+        "-o",
+        "f.ply",
+        "--stats",
+        "s.json",
+    ];
+    assert_ok(&voxrad(dir.path(), &args));
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
+    let (full, later) = (
+        stats["directions"].as_u64().unwrap(),
+        stats["later_directions"].as_u64().unwrap(),
+    );
+    assert!(later >= 40 && later < full, "{stats}");
+    // The furnace (rho 0.5, E 1) stays exact: B(3) = 2 - 2^-3 on every side.
+    let flux = stats["bounce_flux"].as_array().unwrap();
+    let ratio = flux[3][0].as_f64().unwrap() / flux[0][0].as_f64().unwrap();
+    assert!((ratio - 1.875).abs() < 0.01, "{stats}");
+    let toml = format!("[solver]\nlater_directions = 0\n{}", good_toml());
+    for (inputs, extra, expect) in [
+        (
+            vec![],
+            vec!["--later-directions", "300"],
+            "fewer than the directions (50)",
+        ),
+        (
+            vec![],
+            vec!["--later-directions", "0"],
+            "--later-directions",
+        ),
+        (
+            vec![],
+            vec!["--later-directions", "20", "--conserve"],
+            "conserve",
+        ),
+        (
+            vec![("s.toml", toml.as_str())],
+            vec![],
+            "solver.later_directions",
+        ),
+    ] {
+        let scene = if inputs.is_empty() {
+            "furnace"
+        } else {
+            "s.toml"
+        };
+        let mut args = solve_args(scene);
+        args.extend(extra);
+        assert_bad_input(&inputs, &args, expect);
+    }
+}

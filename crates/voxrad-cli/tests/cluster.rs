@@ -190,6 +190,26 @@ mod mpi_runs {
         );
     }
 
+    /// Each sphere's pairs shared among the ranks, the switch at bounce 3 in step.
+    #[test]
+    fn later_directions_on_1_2_and_3_ranks() {
+        let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/lamps.toml");
+        ranks_match_one_process(
+            scene,
+            &[
+                "--resolution",
+                "20",
+                "--directions",
+                "300",
+                "--later-directions",
+                "40",
+                "--bounces",
+                "4",
+                "--light-groups",
+            ],
+        );
+    }
+
     #[test]
     fn bad_input_stops_every_rank_with_one_error_line() {
         let dir = tempfile::tempdir().unwrap();

@@ -520,7 +520,7 @@ impl Scene {
         conserve = None, remainder = false, scheme = "direct", shadow_rays = 64,
         threads = None, progress = None, checkpoint = None, resume = None, cancel = None,
         max_memory = None, max_voxels = None, light_groups = false, ambient_occlusion = false,
-        ao_distance = None, comm = None
+        ao_distance = None, comm = None, later_directions = None
     ))]
     #[allow(clippy::too_many_arguments)]
     fn solve(
@@ -544,6 +544,7 @@ impl Scene {
         ambient_occlusion: bool,
         ao_distance: Option<f64>,
         comm: Option<Bound<'_, PyAny>>,
+        later_directions: Option<i64>,
     ) -> PyResult<crate::solution::Solution> {
         let args = crate::solve::SolveArgs {
             resolution,
@@ -565,6 +566,7 @@ impl Scene {
             ambient_occlusion,
             ao_distance,
             comm,
+            later_directions,
         };
         // Copied and let go: the scene stays usable (and mutable) during the solve.
         let scene = slf.borrow().clone();

@@ -264,6 +264,13 @@ impl Solution {
         self.solved.solution().directions()
     }
 
+    /// Sphere directions of the light reflected twice or more (`later_directions=`), or None
+    /// when every bounce used `directions`.
+    #[getter]
+    fn later_directions(&self) -> Option<usize> {
+        self.solved.solution().later_directions()
+    }
+
     /// Voxels along x, y and z: the shape of `dense`.
     #[getter]
     fn dims(&self) -> (u32, u32, u32) {

@@ -76,6 +76,7 @@ pub(crate) struct SolveArgs<'py, 'a> {
     pub ambient_occlusion: bool,
     pub ao_distance: Option<f64>,
     pub comm: Option<Bound<'py, PyAny>>,
+    pub later_directions: Option<i64>,
 }
 
 /// The solve's progress, as the library reports it from its worker threads.
@@ -174,6 +175,7 @@ fn request(args: &SolveArgs<'_, '_>) -> PyResult<Request> {
     Ok(Request {
         resolution: count(args.resolution, "resolution", 1, MAX_RESOLUTION)?,
         directions: count(args.directions, "directions", 1, MAX_DIRECTIONS)?,
+        later_directions: count(args.later_directions, "later-directions", 1, MAX_DIRECTIONS)?,
         bounces: count(args.bounces, "bounces", 0, MAX_BOUNCES)?,
         conserve: false,
         tolerance: args.tolerance,

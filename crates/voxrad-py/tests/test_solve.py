@@ -140,3 +140,20 @@ def test_fifty_solves_do_not_leak() -> None:
         one()
     grown = rss_bytes() - before
     assert grown < 16 * 2**20, f"RSS grew by {grown / 2**20:.1f} MiB over 50 solves"
+
+
+def test_later_directions_take_a_coarser_sphere_for_the_smooth_light() -> None:
+    scene = voxrad.load("cornell", resolution=16, directions=300)
+    full = scene.solve(bounces=4, threads=1)
+    coarse = scene.solve(bounces=4, threads=1, later_directions=40)
+    assert full.later_directions is None
+    assert coarse.later_directions is not None
+    assert 40 <= coarse.later_directions < coarse.directions == full.directions
+    # Only the light reflected twice or more moved, a little.
+    scale = float(full.radiosity.max())
+    moved = float(np.abs(coarse.radiosity - full.radiosity).max())
+    assert 0.0 < moved < 0.1 * scale
+    with pytest.raises(ValueError, match="fewer than the directions"):
+        scene.solve(bounces=2, later_directions=300)
+    with pytest.raises(ValueError, match="later-directions"):
+        scene.solve(bounces=2, later_directions=0)

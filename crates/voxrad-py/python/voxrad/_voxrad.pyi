@@ -211,6 +211,7 @@ class Scene:
         ambient_occlusion: bool = False,
         ao_distance: float | None = None,
         comm: object | None = None,
+        later_directions: int | None = None,
     ) -> Solution: ...
 
 @final
@@ -247,6 +248,8 @@ class Solution:
     def bounces(self) -> int: ...
     @property
     def directions(self) -> int: ...
+    @property
+    def later_directions(self) -> int | None: ...
     @property
     def dims(self) -> tuple[int, int, int]: ...
     @property
