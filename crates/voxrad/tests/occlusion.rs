@@ -152,3 +152,23 @@ fn a_reach_leaves_open_what_lies_beyond_it() {
         .to_string();
     assert!(e.contains("--ao-distance"), "{e}");
 }
+
+/// Regression: a scene's `[solver] later_directions` (here a request's) refused an
+/// occlusion pass whose directions it did not undercut, though one pass has no later
+/// bounce to use it.
+#[test]
+fn later_directions_do_not_concern_the_one_pass() {
+    let request = Request {
+        resolution: Some(12),
+        directions: Some(200),
+        later_directions: Some(300),
+        ambient_occlusion: true,
+        ..Request::default()
+    };
+    let scene = request.load("plates").unwrap();
+    let (_, _, solution) = solve(scene, &request, Hooks::default())
+        .unwrap()
+        .into_parts();
+    assert_eq!(solution.bounces(), 1);
+    assert_eq!(solution.later_directions(), None);
+}

@@ -45,6 +45,8 @@ pub(super) fn occlusion_options(options: SolveOptions, reach: Option<f64>) -> So
         scheme: Scheme::Plain,
         light_groups: false,
         ao_reach: reach,
+        // One pass: no later bounce to take a coarser sphere.
+        later_directions: None,
         ..options
     }
 }

@@ -198,7 +198,11 @@ fn rejects_bad_settings() {
         ("solver", "bounces = -1", "solver.bounces"),
         ("solver", "bounces = 1.5", "bounces"),
         ("solver", "later_directions = 0", "solver.later_directions"),
-        ("solver", "later_directions = 2000000", "solver.later_directions"),
+        (
+            "solver",
+            "later_directions = 2000000",
+            "solver.later_directions",
+        ),
     ] {
         bad(&with(&format!("[{table}]\n{line}\n")), line, field);
     }
