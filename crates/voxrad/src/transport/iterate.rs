@@ -91,7 +91,18 @@ pub(crate) fn iterate(
         // reflected light) sweep the full one; each bounce after them carries only the
         // change the last one made, light reflected twice or more (see `LaterSet`).
         let coarse = later.is_some() && state.bounces >= 2;
-        let sums = if coarse {
+        let empty = empty_gather(prep, options, &state);
+        let sums = if empty {
+            // It would gather B(0) - E = 0 and measure only the escape weights, which the
+            // next bounce's pass measures as well: no pass, sums of zeros.
+            PassSums {
+                acc: vec![[0.0; 3]; prep.area.len() * prep.groups],
+                col: Vec::new(),
+                escape: std::mem::take(&mut state.escape_weight),
+                dark: Vec::new(),
+                sky: Vec::new(),
+            }
+        } else if coarse {
             if state.step.is_empty() {
                 return Err(crate::Error::input(format!(
                     "solver state: after bounce {} of a solve with later directions, \
@@ -143,9 +154,11 @@ pub(crate) fn iterate(
         }
         state.bounces += 1;
         report(&state)?;
-        if options
-            .tolerance
-            .is_some_and(|t| settled(&state.bounce_flux, t))
+        // Not on a bounce that measured nothing: the next one's pass measures the escape.
+        if !empty
+            && options
+                .tolerance
+                .is_some_and(|t| settled(&state.bounce_flux, t))
         {
             break;
         }
@@ -217,6 +230,17 @@ fn first_state(
         report(&state)?;
     }
     Ok(state)
+}
+
+/// Whether this bounce's gather would carry nothing: the first bounce of the direct scheme
+/// (the lines carry B - E, and B(0) = E), unbalanced, with no sky to measure, and with
+/// another bounce to come, whose pass measures the escape weights.
+pub(crate) fn empty_gather(prep: &Prepared, options: &SolveOptions, state: &SolverState) -> bool {
+    state.bounces == 0
+        && options.bounces >= 2
+        && !prep.direct.is_empty()
+        && state.balance.is_none()
+        && prep.sky.is_none()
 }
 
 /// What the senders send this bounce: B, less E when the direct light is computed

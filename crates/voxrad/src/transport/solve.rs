@@ -112,7 +112,16 @@ pub fn solve_with(
         .flatten()
         .filter(|d| !d.is_empty());
     let units = crate::transport::direct_light::work_units(options.shadow_rays);
-    let total_work = (full_bounces as u64 + balance_passes) * pairs.len() as u64
+    // The direct scheme's first gather, of nothing, is skipped (see `iterate::empty_gather`).
+    let skipped = u32::from(
+        direct
+            && n > 0
+            && !options.conserve
+            && prep.sky.is_none()
+            && options.bounces >= 2
+            && done_bounces == 0,
+    );
+    let total_work = ((full_bounces - skipped) as u64 + balance_passes) * pairs.len() as u64
         + later_bounces as u64 * later_pairs.as_ref().map_or(0, |p| p.len() as u64)
         + if direct && stored.is_none() && n > 0 {
             units * voxels.end as u64 / n as u64 - units * voxels.start as u64 / n as u64
