@@ -310,6 +310,16 @@ fn the_first_gather_of_nothing_is_skipped() {
         first.escape().iter().any(|&e| e > 0.0),
         "the open front escapes"
     );
+    // That first state, saved before any pass measured the escape, resumed with no
+    // bounce left: the escape is measured all the same.
+    assert!(states[0].escape_weight.iter().all(|&e| e == 0.0));
+    let hooks = SolveHooks {
+        resume: Some(states[0].clone()),
+        ..SolveHooks::default()
+    };
+    let finished = solve_with(&vs, &direct(200, 1), &NoProgress, hooks).unwrap();
+    assert_eq!(finished.radiosity(), first.radiosity());
+    assert_eq!(finished.escape(), first.escape());
     // A tolerance never stops on the bounce that measured nothing.
     let tolerant = SolveOptions {
         tolerance: Some(0.99),

@@ -54,6 +54,7 @@ pub(crate) fn iterate(
         Some(f) => f(state),
         None => Ok(()),
     };
+    let resumed = hooks.resume.is_some();
     let mut state = match hooks.resume {
         Some(state) => state,
         None => first_state(
@@ -163,6 +164,12 @@ pub(crate) fn iterate(
             break;
         }
     }
+    if resumed && state.bounces == 1 && options.bounces == 1 && unmeasured(prep, &state) {
+        // A state saved after a skipped first gather, with no bounce left to measure the
+        // escape weights: one pass measures them (its gather is not used).
+        let sums = passes(Sphere::Full, Mode::Gather(&sent(prep, &state)))?;
+        state.escape_weight = sums.escape;
+    }
     let remainder = if options.remainder
         && state.bounces >= 2
         && previous.len() == prep.area.len() * prep.groups
@@ -241,6 +248,15 @@ pub(crate) fn empty_gather(prep: &Prepared, options: &SolveOptions, state: &Solv
         && !prep.direct.is_empty()
         && state.balance.is_none()
         && prep.sky.is_none()
+}
+
+/// Whether `state`'s escape weights may be unmeasured: all zero after the direct scheme's
+/// skipped first gather ([`empty_gather`]).
+fn unmeasured(prep: &Prepared, state: &SolverState) -> bool {
+    !prep.direct.is_empty()
+        && state.balance.is_none()
+        && prep.sky.is_none()
+        && state.escape_weight.iter().all(|&e| e == 0.0)
 }
 
 /// What the senders send this bounce: B, less E when the direct light is computed
