@@ -72,8 +72,8 @@ pub struct Fingerprint {
 /// It hashes every voxel's position, normal, plane, smooth surface, materials (their values, not only
 /// their indices), areas, and what the voxeliser derived for it (proxy, coverage, plane
 /// heights, edge surfaces), the grid, the direction sphere (and the later bounces' one),
-/// `conserve` and the directions scheme (with the direct scheme, its shadow-ray count and the scene's triangles, which
-/// its rays test): two runs with the same fingerprint compute the same bounces.
+/// `conserve` and the directions scheme (with the direct scheme, its shadow-ray count and
+/// the scene's triangles, which its rays test): two runs with the same fingerprint compute the same bounces.
 pub fn fingerprint(scene: &VoxelScene, options: &SolveOptions) -> Fingerprint {
     let radius = radius_for(options.directions);
     let directions = u32::try_from(sphere_count(radius)).unwrap_or(u32::MAX);

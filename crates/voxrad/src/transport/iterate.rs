@@ -243,11 +243,26 @@ fn first_state(
 /// (the lines carry B - E, and B(0) = E), unbalanced, with no sky to measure, and with
 /// another bounce to come, whose pass measures the escape weights.
 pub(crate) fn empty_gather(prep: &Prepared, options: &SolveOptions, state: &SolverState) -> bool {
-    state.bounces == 0
-        && options.bounces >= 2
-        && !prep.direct.is_empty()
-        && state.balance.is_none()
-        && prep.sky.is_none()
+    skips_first_gather(
+        !prep.direct.is_empty(),
+        state.balance.is_some(),
+        prep.sky.is_some(),
+        options.bounces,
+        state.bounces,
+    )
+}
+
+/// [`empty_gather`] from what a solve knows before it starts: whether the lines carry
+/// B - E (`direct`), the transport is `balanced`, there is a `sky`, how many `bounces`
+/// are asked and how many are `done`. The solve counts its work with it.
+pub(crate) fn skips_first_gather(
+    direct: bool,
+    balanced: bool,
+    sky: bool,
+    bounces: u32,
+    done: u32,
+) -> bool {
+    done == 0 && bounces >= 2 && direct && !balanced && !sky
 }
 
 /// Whether `state`'s escape weights may be unmeasured: all zero after the direct scheme's

@@ -39,8 +39,8 @@ pub struct SolveOptions {
     /// The light reflected twice or more goes along a coarser sphere of at least this
     /// many directions (`--later-directions`): it is smooth, so a few hundred directions
     /// carry it about as well as thousands, at a fraction of the visits. The first two
-    /// bounces (the emitted and the once reflected light) sweep the full sphere, which
-    /// also measures the sky and the escape; each bounce after them carries only the
+    /// bounces (the emitted and the once reflected light) keep the full sphere, whose
+    /// passes also measure the sky and the escape; each bounce after them carries only the
     /// change the last one made (B(k) - B(k-1), light reflected at least twice) along
     /// the coarse one, added to the irradiance. `None`: every bounce uses `directions`.
     /// Fewer than `directions`, and not with `conserve`, whose balancing scales belong to

@@ -480,11 +480,7 @@ impl Prepared {
         b: &mut [[f32; 3]],
     ) -> Vec<[f32; 3]> {
         let g = self.groups;
-        let mut h = acc;
-        for (kg, a) in h.iter_mut().enumerate() {
-            let r = row[kg / g];
-            *a = a.map(|x| x * r);
-        }
+        let mut h = self.scaled(acc, row);
         // The sky's and the sun's light go to their groups (all of it with one group).
         if !sky.is_empty() {
             for (k, (s, r)) in sky.iter().zip(row).enumerate() {
@@ -505,19 +501,8 @@ impl Prepared {
                 a[c] += s[c];
             }
         }
-        for i in 0..self.proxy.len() {
-            if self.proxy[i] != NONE {
-                let p = self.proxy[i] as usize;
-                for s in 0..2 * g {
-                    h[2 * i * g + s] = h[2 * p * g + s];
-                }
-            }
-        }
-        for (kg, (b, h)) in b.iter_mut().zip(&h).enumerate() {
-            let r = self.surfaces[self.surface[kg / g] as usize].1;
-            let e = self.emission_of(kg / g, kg % g);
-            *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
-        }
+        self.copy_to_backings(&mut h);
+        self.radiosity_from(&h, b);
         h
     }
 
@@ -532,29 +517,50 @@ impl Prepared {
         h: &mut [[f32; 3]],
         b: &mut [[f32; 3]],
     ) -> Vec<[f32; 3]> {
+        let mut dh = self.scaled(acc, row);
+        self.copy_to_backings(&mut dh);
+        for (h, d) in h.iter_mut().zip(&dh) {
+            for c in 0..3 {
+                h[c] += d[c];
+            }
+        }
+        self.radiosity_from(h, b);
+        dh
+    }
+
+    /// Gathered light `acc` times each receiver's scale in `row` (one a side), in place.
+    fn scaled(&self, acc: Vec<[f32; 3]>, row: &[f32]) -> Vec<[f32; 3]> {
         let g = self.groups;
-        let mut dh = acc;
-        for (kg, a) in dh.iter_mut().enumerate() {
+        let mut h = acc;
+        for (kg, a) in h.iter_mut().enumerate() {
             let r = row[kg / g];
             *a = a.map(|x| x * r);
         }
+        h
+    }
+
+    /// A backing voxel's sides take their surface voxel's values in `h` (per side and
+    /// group): it stands for that voxel and receives nothing itself.
+    fn copy_to_backings(&self, h: &mut [[f32; 3]]) {
+        let g = self.groups;
         for i in 0..self.proxy.len() {
             if self.proxy[i] != NONE {
                 let p = self.proxy[i] as usize;
                 for s in 0..2 * g {
-                    dh[2 * i * g + s] = dh[2 * p * g + s];
+                    h[2 * i * g + s] = h[2 * p * g + s];
                 }
             }
         }
-        for (kg, ((b, h), d)) in b.iter_mut().zip(h.iter_mut()).zip(&dh).enumerate() {
+    }
+
+    /// B = E + rho H per side and group, written into `b`.
+    fn radiosity_from(&self, h: &[[f32; 3]], b: &mut [[f32; 3]]) {
+        let g = self.groups;
+        for (kg, (b, h)) in b.iter_mut().zip(h).enumerate() {
             let r = self.surfaces[self.surface[kg / g] as usize].1;
             let e = self.emission_of(kg / g, kg % g);
-            for c in 0..3 {
-                h[c] += d[c];
-            }
             *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
         }
-        dh
     }
 
     /// What a change `dh` of the irradiance makes the sides send: their reflectance times

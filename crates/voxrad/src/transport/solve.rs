@@ -6,7 +6,7 @@ use crate::geom::directions::DirectionSet;
 use crate::transport::balance::BALANCE_PASSES;
 use crate::transport::direct_light::{direct_light, uses_direct};
 use crate::transport::hooks::SolveHooks;
-use crate::transport::iterate::{LaterSet, Sphere, iterate};
+use crate::transport::iterate::{LaterSet, Sphere, iterate, skips_first_gather};
 use crate::transport::options::{SolveOptions, check_options};
 use crate::transport::prepared::{Prepared, inverse_hemisphere_sums};
 use crate::transport::progress::{Progress, Ticker};
@@ -113,14 +113,13 @@ pub fn solve_with(
         .filter(|d| !d.is_empty());
     let units = crate::transport::direct_light::work_units(options.shadow_rays);
     // The direct scheme's first gather, of nothing, is skipped (see `iterate::empty_gather`).
-    let skipped = u32::from(
-        direct
-            && n > 0
-            && !options.conserve
-            && prep.sky.is_none()
-            && options.bounces >= 2
-            && done_bounces == 0,
-    );
+    let skipped = u32::from(skips_first_gather(
+        direct && n > 0,
+        options.conserve,
+        prep.sky.is_some(),
+        options.bounces,
+        done_bounces,
+    ));
     let total_work = ((full_bounces - skipped) as u64 + balance_passes) * pairs.len() as u64
         + later_bounces as u64 * later_pairs.as_ref().map_or(0, |p| p.len() as u64)
         + if direct && stored.is_none() && n > 0 {
