@@ -24,10 +24,22 @@ pub(crate) const BALANCE_PASSES: u64 = 7;
 /// receivers' hemispheres stay complete to about 1e-3 (a furnace stays within 0.07 %).
 pub(crate) struct Scales {
     pub row: Vec<f32>,
+    /// Empty without `conserve`.
     pub col: Vec<f32>,
     /// Per side, the weight of the directions through which nothing is seen, when a
     /// balancing pass measured it (the bounces measure it otherwise).
     pub escape_weight: Option<Vec<f32>>,
+    /// What the first balancing gather measured that the bounces' gathers would measure
+    /// again, but a sweep measures once (see [`PassSums`]); empty without `conserve`.
+    pub gathered: Gathered,
+}
+
+/// What a sweep's first gather measures, per side: the weight of the directions through
+/// which nothing is seen, and the sky's light (empty without a sky).
+#[derive(Default)]
+pub(crate) struct Gathered {
+    pub escape: Vec<f32>,
+    pub sky: Vec<[f32; 3]>,
 }
 
 /// The scales of the transport: receivers normalised, and with `conserve` senders
@@ -35,15 +47,19 @@ pub(crate) struct Scales {
 pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Result<Scales> {
     let sides = prep.area.len();
     let mut row: Vec<f32> = (0..sides).map(|k| prep.inv_hemisphere[k / 2]).collect();
-    let mut col = vec![1.0f32; sides];
     if !conserve {
+        // Senders unscaled: no array of ones.
         return Ok(Scales {
             row,
-            col,
+            col: Vec::new(),
             escape_weight: None,
+            gathered: Gathered::default(),
         });
     }
+    let mut col = vec![1.0f32; sides];
     let mut escape_weight = vec![0.0f32; sides];
+    // Measured by the first gather, and kept: later gathers of a sweep hand over none.
+    let (mut dark, mut gathered) = (Vec::new(), Gathered::default());
     // Alternate sender and receiver scales, ending on the senders: conservation is then
     // exact and receivers' completeness off by a second-order amount.
     let rounds = BALANCE_PASSES.div_ceil(2);
@@ -76,8 +92,15 @@ pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Resul
             })
             .collect();
         let sums = pass(Mode::Gather(&values))?;
+        if !sums.dark.is_empty() {
+            dark = sums.dark;
+            gathered = Gathered {
+                escape: sums.escape,
+                sky: sums.sky,
+            };
+        }
         for k in 0..sides {
-            let total = sums.acc[k * g][0] + sums.dark[k] + escape_weight[k];
+            let total = sums.acc[k * g][0] + dark[k] + escape_weight[k];
             row[k] = if total > 0.0 { 1.0 / total } else { 0.0 };
         }
     }
@@ -85,5 +108,6 @@ pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Resul
         row,
         col,
         escape_weight: Some(escape_weight),
+        gathered,
     })
 }

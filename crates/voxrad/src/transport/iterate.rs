@@ -2,7 +2,7 @@
 //! saved state, until the bounce count or the tolerance stops them.
 
 use crate::base::error::Result;
-use crate::transport::balance::{Pass, balance};
+use crate::transport::balance::{Gathered, Pass, balance};
 use crate::transport::direct_light::uses_direct;
 use crate::transport::groups::GroupSolution;
 use crate::transport::hooks::SolveHooks;
@@ -55,8 +55,10 @@ pub(crate) fn iterate(
         None => Ok(()),
     };
     let resumed = hooks.resume.is_some();
-    let mut state = match hooks.resume {
-        Some(state) => state,
+    // What the balancing's first gather measured, which the first bounce's gather then
+    // hands over no more (see `PassSums`).
+    let (mut state, mut balanced) = match hooks.resume {
+        Some(state) => (state, Gathered::default()),
         None => first_state(
             prep,
             options,
@@ -133,10 +135,22 @@ pub(crate) fn iterate(
             state.irradiance = h;
             previous = kept;
         } else {
-            state.irradiance = prep.update(sums.acc, &sums.sky, &scales.row, &mut state.radiosity);
-            state.sky = sums.sky;
-            // Every gather measures the escape too; it is the same each bounce.
-            state.escape_weight = sums.escape;
+            // A sweep's first gather measures the sky and the escape, which do not change
+            // between bounces; its later gathers hand over none (see `PassSums`).
+            let measured = match sums.escape.is_empty() {
+                true => std::mem::take(&mut balanced),
+                false => Gathered {
+                    escape: sums.escape,
+                    sky: sums.sky,
+                },
+            };
+            if !measured.sky.is_empty() {
+                state.sky = measured.sky;
+            }
+            if !measured.escape.is_empty() {
+                state.escape_weight = measured.escape;
+            }
+            state.irradiance = prep.update(sums.acc, &state.sky, &scales.row, &mut state.radiosity);
             if later.is_some() && state.bounces == 1 {
                 // The second bounce's change, which the first on the later set carries.
                 state.step = state
@@ -219,16 +233,19 @@ pub(crate) fn iterate(
 }
 
 /// The state before the first bounce: B(0) = E, with `conserve` balanced (seven passes,
-/// worth a checkpoint: `report` is called).
+/// worth a checkpoint: `report` is called), and what the balancing's first gather
+/// measured.
 fn first_state(
     prep: &Prepared,
     options: &SolveOptions,
     pass: &mut Pass,
     report: &mut dyn FnMut(&SolverState) -> Result<()>,
-) -> Result<SolverState> {
+) -> Result<(SolverState, Gathered)> {
     let mut state = SolverState::start(prep);
+    let mut gathered = Gathered::default();
     if options.conserve && options.bounces > 0 {
         let scales = balance(prep, pass, true)?;
+        gathered = scales.gathered;
         state.escape_weight = scales.escape_weight.unwrap_or(state.escape_weight);
         state.balance = Some(Balance {
             row: scales.row,
@@ -236,7 +253,7 @@ fn first_state(
         });
         report(&state)?;
     }
-    Ok(state)
+    Ok((state, gathered))
 }
 
 /// Whether this bounce's gather would carry nothing: the first bounce of the direct scheme

@@ -22,6 +22,11 @@ pub struct PassSums {
     /// Collected weights (Scatter).
     pub(crate) col: Vec<f32>,
     /// Weight of the directions through which nothing is seen.
+    ///
+    /// This, `dark` and `sky` do not change between passes over one direction set: the
+    /// line sweep measures them in its first pass only and leaves them empty in the
+    /// passes after it, whose callers keep the first's. Every worker of a shared solve
+    /// leaves the same ones empty.
     pub(crate) escape: Vec<f32>,
     /// Weight of the directions in which a black back face is seen.
     pub(crate) dark: Vec<f32>,

@@ -8,7 +8,8 @@ use crate::transport::prepared::NONE;
 /// (what is seen past it, where it leaves part of the line uncovered), and the run's first
 /// voxel where lines may pass part of it (`NONE` otherwise: the common case needs no read
 /// of its record), and the same of the run before. Whether the last voxel is on a convex
-/// edge saves another read.
+/// edge saves another read. The first voxels of the last run and of the run before end
+/// the walks back along those runs, so only a voxel that continues a run writes its link.
 #[derive(Clone, Copy)]
 pub(super) struct Entry {
     pub(super) stamp: u32,
@@ -19,6 +20,10 @@ pub(super) struct Entry {
     pub(super) past: u32,
     /// The first voxel of the run that `before` ends, where lines may pass part of it.
     pub(super) before_first: u32,
+    /// The first voxel of the run that `last` ends, and of the run that `before` ends,
+    /// whatever they are (`NONE` with no such run).
+    pub(super) start: u32,
+    pub(super) before_start: u32,
     pub(super) last_convex: bool,
 }
 
@@ -31,6 +36,8 @@ impl Entry {
         before: NONE,
         past: NONE,
         before_first: NONE,
+        start: NONE,
+        before_start: NONE,
         last_convex: false,
     };
 
@@ -38,10 +45,10 @@ impl Entry {
     /// run on it, after the run of this entry (none when `self` is from another sweep).
     #[inline]
     pub(super) fn after(&self, stamp: u32, plane: u32, i: u32, flags: u16) -> Entry {
-        let (before, past, before_first) = if self.stamp == stamp {
-            (self.last, self.before, self.first)
+        let (before, past, before_first, before_start) = if self.stamp == stamp {
+            (self.last, self.before, self.first, self.start)
         } else {
-            (NONE, NONE, NONE)
+            (NONE, NONE, NONE, NONE)
         };
         Entry {
             stamp,
@@ -51,6 +58,8 @@ impl Entry {
             before,
             past,
             before_first,
+            start: i,
+            before_start,
             last_convex: flags & CONVEX != 0,
         }
     }

@@ -27,11 +27,15 @@ mod scatter;
 use entry::Entry;
 use memory::{Shared, huge_vec};
 use pair::{Groups, PairSweep};
-use record::{Geometry, Record, Sides, records};
+use record::{Geometry, Record, records};
 use scatter::Sweeper;
 
 /// The fast solver's state across passes: slice orders, the compact voxel records, the
 /// shared line table, and the fallback workers of the scatter passes.
+///
+/// Its first gather measures what does not change between passes (the escape and dark
+/// weights, the sky's light) and hands them over in its sums; later gathers hand over
+/// only the gathered light, and their callers keep the first's (see [`PassSums`]).
 pub(crate) struct LineSweep<'d> {
     orders: Orders,
     /// Per axis: `rows[axis][t * (dims_e + 1) + x]` is the position in that axis's slice
@@ -41,13 +45,10 @@ pub(crate) struct LineSweep<'d> {
     dims: [u32; 3],
     pairs: &'d [Direction],
     records: Vec<Record>,
-    sides: Vec<Sides>,
-    /// Per voxel, once measured; the first gather measures it into `measuring`.
-    geometry: Option<Vec<Geometry>>,
-    measuring: Vec<Geometry>,
-    /// Per voxel and side, the sky's light through the escaping directions (weighted as a
-    /// gather weighs a voxel's radiosity), measured with the geometry; empty without a sky.
-    sky: Vec<[[f32; 3]; 2]>,
+    /// Per voxel, the previous voxel of its run on its line (see [`PairSweep`]).
+    links: Vec<u32>,
+    /// Whether the first gather has measured the escape and dark weights and the sky.
+    measured: bool,
     table: Vec<Entry>,
     stamp: u32,
     offsets: Vec<(i64, i64)>,
@@ -101,10 +102,8 @@ impl<'d> LineSweep<'d> {
             dims,
             pairs: &dirs.pairs,
             records: records(prep),
-            sides: huge_vec(prep.pos.len(), Sides::default()),
-            geometry: None,
-            measuring: Vec::new(),
-            sky: Vec::new(),
+            links: huge_vec(prep.pos.len(), NONE),
+            measured: false,
             table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
             stamp: 0,
             offsets: Vec::new(),
@@ -150,7 +149,7 @@ impl<'d> LineSweep<'d> {
             // Only `conserve` scatters: the workers' sums are allocated when it does.
             let workers = rayon::current_num_threads().max(1).min(chunks.len().max(1));
             self.workers = (0..workers)
-                .map(|_| Sweeper::new(self.sides.len() * 2))
+                .map(|_| Sweeper::new(self.links.len() * 2))
                 .collect();
         }
         let mut total = PassSums::new(2 * prep.pos.len());
@@ -208,16 +207,23 @@ impl<'d> LineSweep<'d> {
             self.group_light.clear();
             self.group_light.resize(2 * prep.pos.len() * g, [0.0; 3]);
         }
-        self.sides
-            .par_iter_mut()
-            .for_each(|s| *s = Sides::default());
-        let measure = self.geometry.is_none();
-        if measure {
-            self.measuring = vec![Geometry::default(); prep.pos.len()];
-            if prep.sky.is_some() {
-                self.sky = vec![[[0.0; 3]; 2]; prep.pos.len()];
-            }
-        }
+        // Each pass gathers into a new array, which its sums take with no copy.
+        let mut light = if g == 1 {
+            huge_vec(2 * prep.pos.len(), [0.0f32; 3])
+        } else {
+            Vec::new()
+        };
+        // What the first gather measures, per side, handed over in its sums.
+        let measure = !self.measured;
+        let sides = 2 * prep.pos.len();
+        let mut geometry = match measure {
+            true => vec![Geometry::default(); prep.pos.len()],
+            false => Vec::new(),
+        };
+        let mut sky = match prep.sky {
+            Some(_) if measure => vec![[0.0f32; 3]; sides],
+            _ => Vec::new(),
+        };
         for d in pairs {
             let frame = LineFrame::new(d.v);
             let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
@@ -241,10 +247,10 @@ impl<'d> LineSweep<'d> {
             let sweep = PairSweep {
                 sky_ahead: sky_seen(d.unit),
                 sky_back: sky_seen(-d.unit),
-                sky: Shared(if measure && prep.sky.is_some() {
-                    self.sky.as_mut_ptr()
-                } else {
+                sky: Shared(if sky.is_empty() {
                     std::ptr::null_mut()
+                } else {
+                    sky.as_mut_ptr()
                 }),
                 offsets: &self.offsets,
                 prep,
@@ -258,8 +264,9 @@ impl<'d> LineSweep<'d> {
                 unit: d.unit.as_vec3(),
                 weight: (d.factor / std::f64::consts::PI) as f32,
                 table: Shared(self.table.as_mut_ptr()),
-                sides: Shared(self.sides.as_mut_ptr()),
-                geometry: Shared(self.measuring.as_mut_ptr()),
+                light: Shared(light.as_mut_ptr()),
+                links: Shared(self.links.as_mut_ptr()),
+                geometry: Shared(geometry.as_mut_ptr()),
                 groups: (g > 1).then(|| Groups {
                     count: g,
                     sent: &self.group_sent,
@@ -278,33 +285,19 @@ impl<'d> LineSweep<'d> {
             });
             ticker.tick(1)?;
         }
-        if measure {
-            self.geometry = Some(std::mem::take(&mut self.measuring));
-        }
-        let geometry = self.geometry.as_deref().unwrap_or_default();
-        let sides = 2 * prep.pos.len();
-        let mut sums = PassSums {
-            acc: if g == 1 {
-                vec![[0.0; 3]; sides]
-            } else {
-                std::mem::take(&mut self.group_light)
-            },
-            col: Vec::new(), // only scatters collect
-            escape: vec![0.0; sides],
-            dark: vec![0.0; sides],
-            sky: self.sky.iter().flatten().copied().collect(),
+        let acc = if g == 1 {
+            light
+        } else {
+            std::mem::take(&mut self.group_light)
         };
-        for (i, (s, measured)) in self.sides.iter().zip(geometry).enumerate() {
-            for side in 0..2 {
-                let k = 2 * i + side;
-                if g == 1 {
-                    sums.acc[k] = s.light[side];
-                }
-                sums.dark[k] = measured.dark[side];
-                sums.escape[k] = measured.escape[side];
-            }
-        }
-        Ok(sums)
+        self.measured = true;
+        Ok(PassSums {
+            acc,
+            col: Vec::new(), // only scatters collect
+            escape: geometry.iter().flat_map(|g| g.escape).collect(),
+            dark: geometry.iter().flat_map(|g| g.dark).collect(),
+            sky,
+        })
     }
 
     fn next_stamp(&mut self) -> u32 {
@@ -359,6 +352,7 @@ fn slice_rows(
 /// Per line of the largest direction's partition, what a line table holds.
 pub(crate) const BYTES_PER_LINE: usize = std::mem::size_of::<Entry>();
 
-/// Per voxel, what a gather pass holds: a record, sums, and the geometry weights.
-pub(crate) const BYTES_PER_VOXEL: usize =
-    std::mem::size_of::<Record>() + std::mem::size_of::<Sides>() + std::mem::size_of::<Geometry>();
+/// Per voxel, what a gather pass holds: a record, a link and its two sides' light.
+pub(crate) const BYTES_PER_VOXEL: usize = std::mem::size_of::<Record>()
+    + std::mem::size_of::<u32>()
+    + 2 * std::mem::size_of::<[f32; 3]>();

@@ -5,8 +5,8 @@ use glam::Vec3;
 use super::entry::Entry;
 use super::memory::{PREFETCH, Shared, prefetch};
 use super::record::{
-    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, Sides, TWO_SIDED, curved_side,
-    seen_curved, seen_plain, surface_point,
+    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, TWO_SIDED, curved_side, seen_curved,
+    seen_plain, surface_point,
 };
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
@@ -33,14 +33,20 @@ pub(super) struct PairSweep<'a> {
     pub(super) unit: Vec3,
     pub(super) weight: f32,
     pub(super) table: Shared<Entry>,
-    pub(super) sides: Shared<Sides>,
-    /// Where the first gather measures the [`Geometry`].
+    /// Per voxel side (`2 * voxel + side`): the light it gathers this pass.
+    pub(super) light: Shared<[f32; 3]>,
+    /// Per voxel: the previous voxel of its run of one plane on its line, this direction;
+    /// written only where it continues a run (a run's walk back stops at its first).
+    pub(super) links: Shared<u32>,
+    /// Per voxel, where the first gather measures the [`Geometry`]; unallocated in later
+    /// gathers.
     pub(super) geometry: Shared<Geometry>,
     /// What a gather along `+sigma` (`-sigma`) sees of the sky when nothing is in the way.
     pub(super) sky_ahead: [f32; 3],
     pub(super) sky_back: [f32; 3],
-    /// Where the first gather measures the sky's light; null when it does not.
-    pub(super) sky: Shared<[[f32; 3]; 2]>,
+    /// Per voxel side, where the first gather measures the sky's light; null when it does
+    /// not.
+    pub(super) sky: Shared<[f32; 3]>,
     /// With several light groups, what each side shows and gathers, a colour a group.
     pub(super) groups: Option<Groups<'a>>,
 }
@@ -113,20 +119,14 @@ impl PairSweep<'_> {
                 // ask for them early.
                 if let Some(&next) = run.get(j + PREFETCH) {
                     prefetch(&self.records[next as usize]);
-                    prefetch(self.sides.0.wrapping_add(next as usize));
+                    prefetch(self.light.0.wrapping_add(2 * next as usize));
                 }
                 let r = &self.records[i as usize];
                 let ke = (r.pos[self.frame.e] as i64 - shift) as usize;
                 let kf = (r.pos[self.frame.f] as i64 - shift_f) as usize;
                 // SAFETY: line `(ke, kf)` belongs to this block (ke in `lines`), inside the
                 // table the pass sized for this frame; voxel `i` lies on it.
-                let (entry, link) = unsafe {
-                    (
-                        self.table.at(ke * self.width + kf),
-                        &mut self.sides.at(i as usize).link,
-                    )
-                };
-                *link = NONE;
+                let entry = unsafe { self.table.at(ke * self.width + kf) };
                 if entry.stamp != stamp {
                     *entry = entry.after(stamp, r.plane, i, r.flags);
                     if self.turns_back(i, back, i, NONE) {
@@ -144,7 +144,8 @@ impl PairSweep<'_> {
                     // A grazing line crossing its own plane again, its own curved
                     // surface's next voxel, or a convex edge and its faces' voxels:
                     // passed through.
-                    *link = entry.last;
+                    // SAFETY: voxel `i` lies on this block's line.
+                    unsafe { *self.links.at(i as usize) = entry.last };
                     entry.last = i;
                     entry.last_convex = r.flags & CONVEX != 0;
                     entry.plane = r.plane;
@@ -162,11 +163,11 @@ impl PairSweep<'_> {
                 } else {
                     // The run met last looks ahead at `i`; what it leaves uncovered of
                     // the line is seen past it when the next run comes.
-                    self.run_looks::<MEASURE>(entry.last, i, 1.0, None);
+                    self.run_looks::<MEASURE>((entry.start, entry.last), i, 1.0, None);
                     // The run before it saw this run's first voxel: where that voxel
                     // leaves the line uncovered, it sees `i`.
                     self.run_looks::<MEASURE>(
-                        entry.before,
+                        (entry.before_start, entry.before),
                         i,
                         0.0,
                         Some((entry.first, entry.last)),
@@ -196,12 +197,13 @@ impl PairSweep<'_> {
                 if entry.first == i {
                     // Still the line's last run: what it covers of the line the run
                     // before passes is seen; the rest escapes, which only measuring counts.
-                    self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some((i, entry.last)));
+                    let before = (entry.before_start, entry.before);
+                    self.run_looks::<MEASURE>(before, NONE, 0.0, Some((i, entry.last)));
                 }
                 if entry.last == i {
                     // The line's last voxel: its run's voxels whose line turns behind
                     // their surface there see it (nothing else ahead counts unmeasured).
-                    self.run_looks::<MEASURE>(i, NONE, 1.0, None);
+                    self.run_looks::<MEASURE>((entry.start, i), NONE, 1.0, None);
                 }
             }
             return;
@@ -215,13 +217,14 @@ impl PairSweep<'_> {
                 if entry.stamp != stamp {
                     continue;
                 }
-                self.run_looks::<MEASURE>(entry.last, NONE, 1.0, None);
-                self.run_looks::<MEASURE>(entry.before, NONE, 0.0, Some((entry.first, entry.last)));
+                self.run_looks::<MEASURE>((entry.start, entry.last), NONE, 1.0, None);
+                let before = (entry.before_start, entry.before);
+                self.run_looks::<MEASURE>(before, NONE, 0.0, Some((entry.first, entry.last)));
             }
         }
     }
 
-    /// Every voxel of the run that ends at `last` (none for `NONE`) looks ahead at `seen`:
+    /// Every voxel of the run from `start` to `last` (none for `NONE`) looks ahead at `seen`:
     /// with weight `through` when `through_voxel` is `None` (the look's uncovered part
     /// waits for the next run), else with the part of its line that voxel, the next run's
     /// first, left uncovered (and what `seen` leaves uncovered is dark); `Some(NONE)`
@@ -229,7 +232,7 @@ impl PairSweep<'_> {
     #[inline(always)]
     fn run_looks<const MEASURE: bool>(
         &self,
-        last: u32,
+        (start, last): (u32, u32),
         seen: u32,
         through: f32,
         through_voxel: Option<(u32, u32)>,
@@ -260,8 +263,11 @@ impl PairSweep<'_> {
                     }
                 }
             }
-            // SAFETY: `k` lies on this block's line.
-            k = unsafe { self.sides.at(k as usize).link };
+            if k == start {
+                break;
+            }
+            // SAFETY: `k` lies on this block's line, and continues a run: its link is set.
+            k = unsafe { *self.links.at(k as usize) };
         }
     }
 
@@ -362,12 +368,10 @@ impl PairSweep<'_> {
         seen: Option<([f32; 3], usize)>,
         w: f32,
     ) {
-        // SAFETY: voxel `i` lies on a line of this block.
-        let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
         match seen {
             Some((v, k)) => match &self.groups {
                 None => {
-                    let a = &mut sums.light[side];
+                    let a = self.light_of(i, side);
                     a[0] += v[0] * w;
                     a[1] += v[1] * w;
                     a[2] += v[2] * w;
@@ -376,8 +380,9 @@ impl PairSweep<'_> {
             },
             None => {
                 if MEASURE {
-                    // SAFETY: as `sums`; only while measuring.
-                    unsafe { (*geometry.add(i as usize)).dark[side] += w };
+                    // SAFETY: voxel `i` lies on a line of this block; allocated while
+                    // measuring.
+                    unsafe { self.geometry.at(i as usize).dark[side] += w };
                 }
             }
         }
@@ -411,6 +416,15 @@ impl PairSweep<'_> {
         let shows = front || rq.flags & TWO_SIDED != 0;
         let seen = shows.then(|| (v, 2 * q as usize + q_side));
         self.gather_whole::<MEASURE>(i, side, seen, w);
+    }
+
+    /// What receiver side `(i, side)` gathers this pass, with a single light group.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    fn light_of(&self, i: u32, side: usize) -> &mut [f32; 3] {
+        // SAFETY: voxel `i` lies on a line of this block, which alone writes its sides;
+        // the gather allocates them with a single group.
+        unsafe { self.light.at(2 * i as usize + side) }
     }
 
     /// Whether record `r`, met next on a line, continues the run of the line's last voxel
@@ -532,10 +546,9 @@ impl PairSweep<'_> {
                 .prep
                 .ao_reach
                 .is_some_and(|reach| self.distance(i, side, seen, view) > reach);
-        // SAFETY: voxel `i` lies on a line of this block.
-        let (sums, geometry) = unsafe { (self.sides.at(i as usize), self.geometry.0) };
-        // SAFETY: as `sums`; only dereferenced while measuring, when it is allocated.
-        let geometry = || unsafe { &mut *geometry.add(i as usize) };
+        // SAFETY: voxel `i` lies on a line of this block; only dereferenced while
+        // measuring, when it is allocated.
+        let geometry = || unsafe { self.geometry.at(i as usize) };
         if seen == NONE || far {
             if MEASURE {
                 geometry().escape[side] += w;
@@ -545,8 +558,8 @@ impl PairSweep<'_> {
                     } else {
                         self.sky_back
                     };
-                    // SAFETY: as `sums`; non-null only while measuring with a sky.
-                    let a = unsafe { &mut self.sky.at(i as usize)[side] };
+                    // SAFETY: as `geometry`; non-null only while measuring with a sky.
+                    let a = unsafe { self.sky.at(2 * i as usize + side) };
                     for c in 0..3 {
                         a[c] += sky[c] * w;
                     }
@@ -566,7 +579,7 @@ impl PairSweep<'_> {
                 // `seen` and the rest is dark.
                 match &self.groups {
                     None => {
-                        let a = &mut sums.light[side];
+                        let a = self.light_of(i, side);
                         a[0] += v[0] * w * cover;
                         a[1] += v[1] * w * cover;
                         a[2] += v[2] * w * cover;

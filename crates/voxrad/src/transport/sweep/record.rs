@@ -1,5 +1,4 @@
-//! What a gather reads of each voxel, packed in one cache line, and what one look
-//! writes.
+//! What a gather reads of each voxel, packed in one cache line.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -97,28 +96,10 @@ impl Record {
     }
 }
 
-/// A voxel's gathered light, both sides, and its link on its line: what one look writes,
-/// in half a cache line.
-#[derive(Clone, Copy)]
-#[repr(C, align(32))]
-pub(super) struct Sides {
-    pub(super) light: [[f32; 3]; 2],
-    /// The previous voxel of its run of one plane on its line, this direction.
-    pub(super) link: u32,
-}
-
-impl Default for Sides {
-    fn default() -> Sides {
-        Sides {
-            light: [[0.0; 3]; 2],
-            link: NONE,
-        }
-    }
-}
-
-/// What does not change between passes, per side: the weight of the directions in which a
-/// black back or an uncovered part of a line is seen (`dark`), and of those through which
-/// nothing is seen (`escape`). Measured by the first gather.
+/// What the first gather measures per voxel, both sides together so that a look's
+/// updates share a cache line: the weight of the directions in which a black back or an
+/// uncovered part of a line is seen (`dark`), and of those through which nothing is seen
+/// (`escape`).
 #[derive(Clone, Copy, Default)]
 pub(super) struct Geometry {
     pub(super) dark: [f32; 2],
