@@ -115,7 +115,9 @@ pub(crate) fn iterate(
             }
             passes(Sphere::Later, Mode::Gather(&prep.reflected(&state.step)))?
         } else {
-            passes(Sphere::Full, Mode::Gather(&sent(prep, &state)))?
+            // B becomes what the senders send; the update below makes B anew from H.
+            to_sent(prep, state.balance.as_ref(), &mut state.radiosity);
+            passes(Sphere::Full, Mode::Gather(&state.radiosity))?
         };
         // The irradiance before this bounce, kept to extrapolate the remainder and for
         // the change a later set carries.
@@ -180,8 +182,8 @@ pub(crate) fn iterate(
     }
     if resumed && state.bounces == 1 && options.bounces == 1 && unmeasured(prep, &state) {
         // A state saved after a skipped first gather, with no bounce left to measure the
-        // escape weights: one pass measures them (its gather is not used).
-        let sums = passes(Sphere::Full, Mode::Gather(&sent(prep, &state)))?;
+        // escape weights: one pass measures them (its gather is not used, nor B changed).
+        let sums = passes(Sphere::Full, Mode::Gather(&state.radiosity))?;
         state.escape_weight = sums.escape;
     }
     let remainder = if options.remainder
@@ -291,32 +293,26 @@ fn unmeasured(prep: &Prepared, state: &SolverState) -> bool {
         && state.escape_weight.iter().all(|&e| e == 0.0)
 }
 
-/// What the senders send this bounce: B, less E when the direct light is computed
-/// exactly (the lines then carry only reflected light), times the senders' scales when
-/// balanced. B itself, with no copy, when neither applies.
-fn sent<'a>(prep: &Prepared, state: &'a SolverState) -> std::borrow::Cow<'a, [[f32; 3]]> {
-    if state.balance.is_none() && prep.direct.is_empty() {
-        return std::borrow::Cow::Borrowed(&state.radiosity);
+/// Turn B in `radiosity` into what the senders send this bounce: B, less E when the
+/// direct light is computed exactly (the lines then carry only reflected light), times
+/// the senders' scales when `balance`d. In place, with no copy of B: the bounce's update
+/// makes B anew from H (an interrupted bounce's state is not kept).
+fn to_sent(prep: &Prepared, balance: Option<&Balance>, radiosity: &mut [[f32; 3]]) {
+    if balance.is_none() && prep.direct.is_empty() {
+        return;
     }
     let exact = !prep.direct.is_empty();
     let g = prep.groups;
-    std::borrow::Cow::Owned(
-        state
-            .radiosity
-            .iter()
-            .enumerate()
-            .map(|(kg, b)| {
-                let k = kg / g;
-                let e = if exact {
-                    prep.emission_of(k, kg % g)
-                } else {
-                    [0.0; 3]
-                };
-                let c = state.balance.as_ref().map_or(1.0, |s| s.col[k]);
-                [0, 1, 2].map(|i| (b[i] - e[i]) * c)
-            })
-            .collect(),
-    )
+    for (kg, b) in radiosity.iter_mut().enumerate() {
+        let k = kg / g;
+        let e = if exact {
+            prep.emission_of(k, kg % g)
+        } else {
+            [0.0; 3]
+        };
+        let c = balance.map_or(1.0, |s| s.col[k]);
+        *b = [0, 1, 2].map(|i| (b[i] - e[i]) * c);
+    }
 }
 
 /// Whether the last bounce changed the total flux (summed over channels) by at most
