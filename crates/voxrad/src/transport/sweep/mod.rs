@@ -31,7 +31,7 @@ use record::{Geometry, Record, records};
 use scatter::Sweeper;
 
 /// The fast solver's state across passes: slice orders, the compact voxel records, the
-/// shared line table, and the fallback workers of the scatter passes.
+/// per-worker line tables of one block of lines, and the fallback workers of the scatter passes.
 ///
 /// Its first gather measures what does not change between passes (the escape and dark
 /// weights, the sky's light) and hands them over in its sums; later gathers hand over
@@ -49,8 +49,6 @@ pub(crate) struct LineSweep<'d> {
     links: Vec<u32>,
     /// Whether the first gather has measured the escape and dark weights and the sky.
     measured: bool,
-    table: Vec<Entry>,
-    stamp: u32,
     offsets: Vec<(i64, i64)>,
     /// With several light groups: per side, the colours each shows and gathers this pass.
     group_sent: Vec<[f32; 3]>,
@@ -104,8 +102,6 @@ impl<'d> LineSweep<'d> {
             records: records(prep),
             links: huge_vec(prep.pos.len(), NONE),
             measured: false,
-            table: huge_vec(table_size(&dirs.pairs, dims), Entry::EMPTY),
-            stamp: 0,
             offsets: Vec::new(),
             group_sent: Vec::new(),
             group_light: Vec::new(),
@@ -228,9 +224,6 @@ impl<'d> LineSweep<'d> {
             let frame = LineFrame::new(d.v);
             let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
             let (rows, width) = (e1 - e0, (f1 - f0) as usize);
-            let size = rows as usize * width;
-            debug_assert!(self.table.len() >= size);
-            let stamp = self.next_stamp();
             // The shear of every slice, once for all blocks (two divisions a slice).
             let slices = self.orders.by_axis[frame.d].slices();
             self.offsets.clear();
@@ -263,7 +256,6 @@ impl<'d> LineSweep<'d> {
                 width,
                 unit: d.unit.as_vec3(),
                 weight: (d.factor / std::f64::consts::PI) as f32,
-                table: Shared(self.table.as_mut_ptr()),
                 light: Shared(light.as_mut_ptr()),
                 links: Shared(self.links.as_mut_ptr()),
                 geometry: Shared(geometry.as_mut_ptr()),
@@ -275,14 +267,22 @@ impl<'d> LineSweep<'d> {
                 }),
             };
             let blocks = (rows + BLOCK_ROWS - 1) / BLOCK_ROWS;
-            (0..blocks).into_par_iter().for_each(|b| {
-                let lines = (b * BLOCK_ROWS, ((b + 1) * BLOCK_ROWS).min(rows));
-                if measure {
-                    sweep.block::<true>(lines, stamp);
-                } else {
-                    sweep.block::<false>(lines, stamp);
-                }
-            });
+            // Each worker's line table holds one block's rows: small enough to stay in
+            // cache, and no table the size of the grid's cross-section. A block's stamp,
+            // its index plus one, tells its entries from those of the worker's blocks
+            // before (a fresh table's are 0).
+            let block_table = || vec![Entry::EMPTY; BLOCK_ROWS as usize * width];
+            (0..blocks)
+                .into_par_iter()
+                .for_each_init(block_table, |table, b| {
+                    let lines = (b * BLOCK_ROWS, ((b + 1) * BLOCK_ROWS).min(rows));
+                    let stamp = b as u32 + 1;
+                    if measure {
+                        sweep.block::<true>(lines, stamp, table);
+                    } else {
+                        sweep.block::<false>(lines, stamp, table);
+                    }
+                });
             ticker.tick(1)?;
         }
         let acc = if g == 1 {
@@ -299,27 +299,6 @@ impl<'d> LineSweep<'d> {
             sky,
         })
     }
-
-    fn next_stamp(&mut self) -> u32 {
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.stamp == 0 {
-            self.table.iter_mut().for_each(|e| e.stamp = 0);
-            self.stamp = 1;
-        }
-        self.stamp
-    }
-}
-
-/// Entries of the largest line table the directions need: one per line meeting the grid.
-fn table_size(pairs: &[Direction], dims: [u32; 3]) -> usize {
-    pairs
-        .iter()
-        .map(|d| {
-            let ((e0, e1), (f0, f1)) = LineFrame::new(d.v).key_range(dims);
-            ((e1 - e0) * (f1 - f0)) as usize
-        })
-        .max()
-        .unwrap_or(0)
 }
 
 /// Per slice of `order` (axis `d`), where each row of the frame's `e` axis starts.

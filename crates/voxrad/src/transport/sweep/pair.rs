@@ -16,8 +16,8 @@ use crate::transport::shown::Shown;
 
 /// One direction pair's gather, split into blocks of lines.
 ///
-/// A block owns the lines whose first key lies in its range: the table entries of those
-/// lines, and the sums of the voxels on them (a receiver gathers only into its own sums),
+/// A block owns the lines whose first key lies in its range: their line table, its own,
+/// and the sums of the voxels on them (a receiver gathers only into its own sums),
 /// so blocks never write the same element and run in parallel.
 pub(super) struct PairSweep<'a> {
     /// Per slice: the shear plus the key range's origin, per key component.
@@ -32,7 +32,6 @@ pub(super) struct PairSweep<'a> {
     pub(super) width: usize,
     pub(super) unit: Vec3,
     pub(super) weight: f32,
-    pub(super) table: Shared<Entry>,
     /// Per voxel side (`2 * voxel + side`): the light it gathers this pass.
     pub(super) light: Shared<[f32; 3]>,
     /// Per voxel: the previous voxel of its run of one plane on its line, this direction;
@@ -100,7 +99,15 @@ impl PairSweep<'_> {
     /// at the voxel before the seen one's run, ahead (deferred until the next run comes)
     /// at the next run. One walk serves both members of the pair, as in the seed:
     /// consecutive voxels of a line exchange light.
-    pub(super) fn block<const MEASURE: bool>(&self, lines: (i64, i64), stamp: u32) {
+    ///
+    /// `table` holds at least the block's rows of lines; its entries whose stamp is not
+    /// `stamp` count as empty, so one table serves a worker's successive blocks.
+    pub(super) fn block<const MEASURE: bool>(
+        &self,
+        lines: (i64, i64),
+        stamp: u32,
+        table: &mut [Entry],
+    ) {
         // Lines whose run, started by a curved voxel (the table index and that voxel),
         // may be their last: that run's cover of what the run before passes gathers at
         // the line's end in every pass (see `Prepared::curved_closed`).
@@ -122,11 +129,10 @@ impl PairSweep<'_> {
                     prefetch(self.light.0.wrapping_add(2 * next as usize));
                 }
                 let r = &self.records[i as usize];
-                let ke = (r.pos[self.frame.e] as i64 - shift) as usize;
+                // Line `(ke, kf)` belongs to this block: its row `ke` is in `lines`.
+                let ke = (r.pos[self.frame.e] as i64 - shift - lines.0) as usize;
                 let kf = (r.pos[self.frame.f] as i64 - shift_f) as usize;
-                // SAFETY: line `(ke, kf)` belongs to this block (ke in `lines`), inside the
-                // table the pass sized for this frame; voxel `i` lies on it.
-                let entry = unsafe { self.table.at(ke * self.width + kf) };
+                let entry = &mut table[ke * self.width + kf];
                 if entry.stamp != stamp {
                     *entry = entry.after(stamp, r.plane, i, r.flags);
                     if self.turns_back(i, back, i, NONE) {
@@ -192,8 +198,7 @@ impl PairSweep<'_> {
         }
         if !MEASURE {
             for (k, i) in curved_runs {
-                // SAFETY: this block's rows of the table.
-                let entry = unsafe { self.table.at(k) };
+                let entry = &table[k];
                 if entry.first == i {
                     // Still the line's last run: what it covers of the line the run
                     // before passes is seen; the rest escapes, which only measuring counts.
@@ -210,10 +215,9 @@ impl PairSweep<'_> {
         }
         // The last run of each line looks ahead at nothing, and so does what the run
         // before it sees past it.
-        for ke in lines.0 as usize..lines.1 as usize {
+        for ke in 0..(lines.1 - lines.0) as usize {
             for kf in 0..self.width {
-                // SAFETY: this block's rows of the table.
-                let entry = unsafe { self.table.at(ke * self.width + kf) };
+                let entry = &table[ke * self.width + kf];
                 if entry.stamp != stamp {
                     continue;
                 }
