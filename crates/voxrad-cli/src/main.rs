@@ -26,6 +26,7 @@ fn main() -> ExitCode {
         Err(err) => return clap_exit(&err),
     };
     install_panic_hook();
+    voxrad::base::memory::return_large_blocks();
     // Under an MPI launcher: this rank's place in the job, MPI finalised when dropped.
     #[cfg(feature = "mpi")]
     let universe = cluster::start();

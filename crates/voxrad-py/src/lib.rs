@@ -99,6 +99,8 @@ fn _panic(message: &str) -> PyResult<()> {
 /// The native half of the voxrad package.
 #[pymodule]
 fn _voxrad(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Big arrays freed by a solve go back to the system (see the function).
+    voxrad::base::memory::return_large_blocks();
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("Cancelled", m.py().get_type::<Cancelled>())?;
     m.add_class::<values::Material>()?;

@@ -29,6 +29,21 @@ pub fn physical_memory() -> Option<u64> {
     kb.checked_mul(1024)
 }
 
+/// Have the C allocator map each block of 1 MiB or more on its own, and give it back to
+/// the system when it is freed. glibc's malloc otherwise raises that threshold to the
+/// largest block freed so far (up to 32 MiB), so arrays of a few to 32 MiB, which every
+/// bounce makes and frees, are carved from its heap, where the holes they leave stay
+/// resident and count in the peak: 354 against 318 bytes a voxel at 10^6 voxels
+/// (docs/performance.md, Memory). Front ends (the CLI, the Python module) call it once at
+/// start-up; a no-op where the C library is not glibc.
+pub fn return_large_blocks() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: sets one of malloc's tunables; no memory is touched.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
