@@ -95,6 +95,15 @@ pub(crate) fn iterate(
         // change the last one made, light reflected twice or more (see `LaterSet`).
         let coarse = later.is_some() && state.bounces >= 2;
         let empty = empty_gather(prep, options, &state);
+        // The irradiance before this bounce, kept to extrapolate the remainder and for
+        // the change a later set carries; else freed before the pass, whose gathered
+        // light becomes the new one.
+        let last = if options.remainder || later.is_some() {
+            std::mem::take(&mut state.irradiance)
+        } else {
+            state.irradiance = Vec::new();
+            Vec::new()
+        };
         let sums = if empty {
             // It would gather B(0) - E = 0 and measure only the escape weights, which the
             // next bounce's pass measures as well: no pass, sums of zeros.
@@ -118,14 +127,6 @@ pub(crate) fn iterate(
             // B becomes what the senders send; the update below makes B anew from H.
             to_sent(prep, state.balance.as_ref(), &mut state.radiosity);
             passes(Sphere::Full, Mode::Gather(&state.radiosity))?
-        };
-        // The irradiance before this bounce, kept to extrapolate the remainder and for
-        // the change a later set carries.
-        let last = if options.remainder || later.is_some() {
-            std::mem::take(&mut state.irradiance)
-        } else {
-            state.irradiance = Vec::new();
-            Vec::new()
         };
         if coarse {
             let (mut h, kept) = if options.remainder {
