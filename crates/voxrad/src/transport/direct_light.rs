@@ -204,7 +204,7 @@ fn side_normal(prep: &Prepared, k: usize) -> Vec3 {
 fn surface_point(prep: &Prepared, k: usize) -> Vec3 {
     let p = prep.pos[k / 2];
     Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) + 0.5
-        - side_normal(prep, k) * prep.side_height[k]
+        - side_normal(prep, k) * prep.side_height(k)
 }
 
 /// Interleaved bits of the cell coordinates: emitters near in this order are near in space,

@@ -19,14 +19,19 @@ use crate::voxels::smooth_surface::smooth_link;
 
 /// Marks "no voxel" in line tables.
 pub(crate) const NONE: u32 = u32::MAX;
+// The scene's proxies and smooth surfaces are read as they are: their "none" is this.
+const _: () =
+    assert!(NONE == crate::voxels::model::NO_PROXY && NONE == crate::voxels::model::NO_SURFACE);
 
-/// The per-voxel data both solvers read, laid out for the sweep.
-pub(crate) struct Prepared {
+/// The per-voxel data both solvers read, laid out for the sweep. What the voxel scene
+/// keeps as the solvers read it is borrowed, not copied: the scene lives through the
+/// solve, and each copy would cost 4 to 8 bytes a voxel at the peak.
+pub(crate) struct Prepared<'s> {
     pub pos: Vec<[u32; 3]>,
     pub normal: Vec<Vec3>,
     pub plane: Vec<u32>,
     /// Per voxel: its curved smooth surface ([`VoxelScene::smooth_surface`]) or `NONE`.
-    pub smooth: Vec<u32>,
+    pub smooth: &'s [u32],
     pub two_sided: Vec<bool>,
     /// Per side: index into `surfaces` (0, black, for absent sides).
     pub surface: Vec<u32>,
@@ -34,11 +39,12 @@ pub(crate) struct Prepared {
     /// cost 24 bytes a side.
     pub surfaces: Vec<([f32; 3], [f32; 3])>,
     /// Per voxel: the surface voxel a backing voxel stands for (`NONE` otherwise).
-    pub proxy: Vec<u32>,
+    pub proxy: &'s [u32],
     /// Per voxel: fraction of a line's cross-section covered by surface.
-    pub coverage: Vec<f32>,
-    /// Per side: signed distance from the voxel centre to that side's plane, voxels.
-    pub side_height: Vec<f32>,
+    pub coverage: &'s [f32],
+    /// Per side (front, back) and voxel: signed distance from the voxel centre to that
+    /// side's plane, voxels (see [`Prepared::side_height`]).
+    pub heights: [&'s [f32]; 2],
     /// Per voxel: 1 / S(n), the cosine-weighted hemisphere sum of the direction factors.
     pub inv_hemisphere: Vec<f32>,
     /// Per voxel: whether lines may pass part of it, on a curved mesh (see
@@ -50,7 +56,7 @@ pub(crate) struct Prepared {
     /// Per edge index: the convex edge's outline, for lines that pass it.
     pub silhouettes: Vec<Option<Silhouette>>,
     /// Partly covered voxels on a free rim: where it runs, for lines that pass it.
-    pub rims: HashMap<u32, FreeRim>,
+    pub rims: &'s HashMap<u32, FreeRim>,
     /// Per side: the area it receives on (a black back receives on the front's area), with
     /// the areas of the voxels that show it (edge voxels) added to it as a sender.
     pub area: Vec<f32>,
@@ -79,8 +85,8 @@ pub(crate) struct Prepared {
     pub light_groups: Option<LightGroups>,
 }
 
-impl Prepared {
-    pub fn new(scene: &VoxelScene, dirs: &DirectionSet) -> Prepared {
+impl<'s> Prepared<'s> {
+    pub fn new(scene: &'s VoxelScene, dirs: &DirectionSet) -> Prepared<'s> {
         let n = scene.voxels().len();
         let mut surfaces = vec![([0.0; 3], [0.0; 3])];
         let mut index = std::collections::HashMap::new();
@@ -113,24 +119,18 @@ impl Prepared {
             normal,
             inv_hemisphere,
             plane: scene.voxels().iter().map(|v| v.plane).collect(),
-            smooth: (0..n)
-                .map(|i| scene.smooth_surface(i).unwrap_or(NONE))
-                .collect(),
+            smooth: scene.smooth_surfaces(),
             two_sided: scene.voxels().iter().map(|v| v.two_sided()).collect(),
             surface,
             surfaces,
-            proxy: (0..n)
-                .map(|i| scene.proxy(i).map_or(NONE, |p| p as u32))
-                .collect(),
-            coverage: (0..n).map(|i| scene.coverage(i)).collect(),
-            side_height: (0..2 * n)
-                .map(|k| scene.side_height(k / 2, k % 2))
-                .collect(),
+            proxy: scene.proxies(),
+            coverage: scene.coverages(),
+            heights: scene.heights(),
             curved: crate::transport::curved::passing_voxels(scene),
             edge,
             edge_surfaces,
             silhouettes,
-            rims: scene.free_rims().clone(),
+            rims: scene.free_rims(),
             area: Vec::new(),
             sky: scene.sky().copied(),
             sun: Vec::new(),
@@ -146,7 +146,7 @@ impl Prepared {
     }
 
     /// These voxels with their light kept apart in `groups`.
-    pub fn with_groups(mut self, scene: &VoxelScene, groups: &LightGroups) -> Prepared {
+    pub fn with_groups(mut self, scene: &VoxelScene, groups: &LightGroups) -> Prepared<'s> {
         self.groups = groups.len();
         self.sky_group = groups.sky().unwrap_or(0);
         self.sun_group = groups.sun().unwrap_or(0);
@@ -158,6 +158,13 @@ impl Prepared {
             .collect();
         self.light_groups = Some(groups.clone());
         self
+    }
+
+    /// Side `k`'s (`2 * voxel + side`) signed distance from the voxel centre to the side's
+    /// plane, voxels.
+    #[inline]
+    pub fn side_height(&self, k: usize) -> f32 {
+        self.heights[k % 2][k / 2]
     }
 
     /// Side `k`'s emission in group `g` (all of it with one group).
@@ -179,7 +186,7 @@ impl Prepared {
             .collect()
     }
 
-    fn with_areas(mut self, scene: &VoxelScene) -> Prepared {
+    fn with_areas(mut self, scene: &VoxelScene) -> Prepared<'s> {
         self.area = effective_areas(scene);
         self
     }
@@ -279,7 +286,7 @@ impl Prepared {
             a[0] as f32 - b[0] as f32,
             a[1] as f32 - b[1] as f32,
             a[2] as f32 - b[2] as f32,
-        ) - n_p * self.side_height[2 * p + p_side]
+        ) - n_p * self.side_height(2 * p + p_side)
     }
 
     /// [`seen`](Self::seen) for a receiver whose surface point lies `d` (voxels) from
@@ -312,7 +319,7 @@ impl Prepared {
                 .filter(|b| b.0 >= 0.0)
                 .map(|(_, proxy)| Shown::one(2 * proxy, self.coverage[q]));
         }
-        let side = if facing(self.normal[q], self.side_height[2 * q]) >= 0.0 {
+        let side = if facing(self.normal[q], self.side_height(2 * q)) >= 0.0 {
             Some(0)
         } else if self.two_sided[q] {
             Some(1)
@@ -329,7 +336,7 @@ impl Prepared {
             // The real lines the receiver's line stands for are centred on its own, from
             // its surface point: their plane's height is taken from there.
             let centre = in_slice(d, light);
-            let height = self.side_height[2 * q] + self.normal[q].dot(centre);
+            let height = self.side_height(2 * q) + self.normal[q].dot(centre);
             let cover = crossing_cover(self.normal[q], height, light);
             return Some(match side {
                 Some(side) => Shown::passing(2 * q + side, cover),
@@ -353,7 +360,7 @@ impl Prepared {
     /// way light goes from `q` to the receiver).
     #[inline]
     pub fn viewer_front(&self, q: usize, light: Vec3, d: Vec3) -> bool {
-        let c = self.normal[q].dot(d) + self.side_height[2 * q];
+        let c = self.normal[q].dot(d) + self.side_height(2 * q);
         (if c == 0.0 {
             self.normal[q].dot(light)
         } else {
@@ -385,7 +392,7 @@ impl Prepared {
             smooth: self.smooth[v],
             pos: self.pos[v].map(i64::from),
             normal: self.normal[v],
-            height: self.side_height[2 * v],
+            height: self.side_height(2 * v),
         }
     }
 

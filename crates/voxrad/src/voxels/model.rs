@@ -472,6 +472,27 @@ impl VoxelScene {
         (p != NO_PROXY).then_some(p as usize)
     }
 
+    /// Per voxel, [`proxy`](Self::proxy) with `u32::MAX` for none: the solvers read the
+    /// scene's arrays as they are.
+    pub(crate) fn proxies(&self) -> &[u32] {
+        &self.proxy
+    }
+
+    /// Per voxel, [`coverage`](Self::coverage).
+    pub(crate) fn coverages(&self) -> &[f32] {
+        &self.coverage
+    }
+
+    /// Per voxel, [`smooth_surface`](Self::smooth_surface) with `u32::MAX` for none.
+    pub(crate) fn smooth_surfaces(&self) -> &[u32] {
+        &self.smooth
+    }
+
+    /// Per side (front, back) and voxel, [`side_height`](Self::side_height).
+    pub(crate) fn heights(&self) -> [&[f32]; 2] {
+        [&self.height, &self.back_height]
+    }
+
     /// Fraction of a line's cross-section that the voxel's surfaces cover (1 inside a
     /// surface, about 1/2 on a free edge, 1/4 at a free corner).
     pub fn coverage(&self, i: usize) -> f32 {

@@ -22,7 +22,7 @@ use crate::transport::shown::Shown;
 pub(super) struct PairSweep<'a> {
     /// Per slice: the shear plus the key range's origin, per key component.
     pub(super) offsets: &'a [(i64, i64)],
-    pub(super) prep: &'a Prepared,
+    pub(super) prep: &'a Prepared<'a>,
     pub(super) values: &'a [[f32; 3]],
     pub(super) records: &'a [Record],
     pub(super) order: &'a SliceOrder,

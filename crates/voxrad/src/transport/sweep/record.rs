@@ -75,7 +75,7 @@ pub(super) fn records(prep: &Prepared) -> Vec<Record> {
                 normal: prep.normal[i],
                 coverage: prep.coverage[i],
                 smooth: prep.smooth[i],
-                height: [prep.side_height[2 * i], prep.side_height[2 * i + 1]],
+                height: [prep.heights[0][i], prep.heights[1][i]],
                 sent: [[0.0; 3]; 2],
             }
         }
