@@ -375,37 +375,51 @@ fn max_voxels_refuses_oversized_voxelisations() {
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
 }
 
+/// The estimate that `--max-memory` checks is within 15 % of the peak it estimates
+/// (docs/cli.md, Memory limit), for the default scheme, the plain one, and the options
+/// that add arrays.
 #[test]
 fn memory_estimate_is_honest() {
     let dir = TempDir::new().unwrap();
-    for threads in ["1", "2"] {
-        let args = [
+    let runs: [&[&str]; 5] = [
+        &["--threads", "1", "--bounces", "1"],
+        &["--threads", "2", "--bounces", "1"],
+        &[
+            "--threads",
+            "2",
+            "--bounces",
+            "1",
+            "--directions-scheme",
+            "plain",
+        ],
+        &["--threads", "2", "--bounces", "1", "--conserve"],
+        &["--threads", "1", "--bounces", "3", "--remainder"],
+    ];
+    for options in runs {
+        let mut args = vec![
             "solve",
             "cornell",
             "--resolution",
             "128",
             "--directions",
             "300",
-            "--bounces",
-            "1",
-            "--threads",
-            threads,
             "-q",
             "-o",
             "x.ply",
             "--stats",
             "s.json",
         ];
+        args.extend_from_slice(options);
         assert_ok(&voxrad(dir.path(), &args));
         let stats: serde_json::Value =
             serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
         let peak = stats["peak_rss_bytes"].as_f64().unwrap();
         let estimate = stats["estimated_bytes"].as_f64().unwrap();
         if peak > 0.0 {
-            let ratio = peak / estimate;
+            let ratio = estimate / peak;
             assert!(
-                (0.5..=2.0).contains(&ratio),
-                "{threads} threads: peak {peak}, estimate {estimate}"
+                (0.85..=1.15).contains(&ratio),
+                "{options:?}: peak {peak}, estimate {estimate}"
             );
         }
     }

@@ -43,7 +43,7 @@ use crate::scene::Scene;
 use crate::transport::checkpoint::{self, Fingerprint};
 use crate::transport::hooks::{SolveHooks, WorkShare};
 use crate::transport::memory::{
-    BYTES_PER_TRIANGLE, estimated_solve_bytes, later_directions_bytes, light_group_bytes,
+    SolveFootprint, estimated_solve_bytes, later_directions_bytes, light_group_bytes,
 };
 use crate::transport::options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
 use crate::transport::progress::{NoProgress, Progress};
@@ -347,15 +347,29 @@ fn prepare(scene: &Scene, request: &Request, extra_bytes: u64, sharing: bool) ->
         true => scene.light_groups()?.len(),
         false => 1,
     };
+    let footprint = SolveFootprint {
+        directions: settings.directions,
+        threads,
+        conserve: settings.conserve,
+        // Shadow rays only towards emitters (at most: small ones).
+        direct: request.scheme == Scheme::Direct
+            && scene
+                .materials
+                .iter()
+                .any(|m| m.emission.iter().any(|&e| e > 0.0)),
+        triangles: scene.triangles.len() as u64,
+        sky: scene.sky.is_some(),
+        sun: scene.sun.is_some(),
+        remainder: request.remainder,
+    };
     let needed = |voxels: u64, dims| {
-        estimated_solve_bytes(voxels, dims, settings.directions, threads)
+        estimated_solve_bytes(voxels, dims, &footprint)
             .saturating_add(light_group_bytes(voxels, groups))
             .saturating_add(match settings.later_directions {
                 Some(_) => later_directions_bytes(voxels, groups),
                 None => 0,
             })
             .saturating_add(extra_bytes)
-            .saturating_add((scene.triangles.len() as u64).saturating_mul(BYTES_PER_TRIANGLE))
     };
     let what = |voxels: String| {
         format!(

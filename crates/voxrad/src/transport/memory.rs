@@ -1,58 +1,116 @@
 //! The memory a solve will need, estimated before anything big is allocated.
+//!
+//! The estimate follows the solver's data structures, array by array, at the solve's
+//! peak: the end of its first gather, when the sweep, the gathered light and the escape
+//! and dark weights that gather measured are all alive. Keep it in step with them: the
+//! `voxrad-cli` tests hold it to 15 % of the measured peak, and docs/performance.md
+//! (Memory) lists the measurements it was checked against.
 
-/// Memory a solve holds per scene triangle for exact shadow rays, bytes: the voxel scene's
-/// copy of the triangles, their copy in grid units, the hierarchy over them and its
-/// build's boxes and centroids.
+use crate::geom::directions::{Direction, radius_for, sphere_count};
+use crate::transport::sweep::{BLOCK_ROWS, BYTES_PER_LINE, BYTES_PER_VOXEL};
+use crate::voxels::model::Voxel;
+
+/// Memory a solve holds per scene triangle for exact shadow rays, bytes: the scene's
+/// triangles and the voxel scene's copy of them, their copy in grid units, the hierarchy
+/// over them and its build's boxes and centroids. Without shadow rays only the two
+/// copies ([`TRIANGLE_BYTES`] each).
 pub const BYTES_PER_TRIANGLE: u64 = 400;
 
+/// One scene triangle, bytes.
+const TRIANGLE_BYTES: u64 = std::mem::size_of::<crate::geom::triangle::Triangle>() as u64;
+
+/// The program's own resident memory before it holds any scene: code, libraries, the
+/// worker threads' stacks (measured about 6.7 MB for the CLI).
+const PROGRAM_BYTES: u64 = 6 << 20;
+
+/// What a solve's memory depends on beside its voxel count and grid.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SolveFootprint {
+    /// At least this many sphere directions (the line tables follow the set's pairs).
+    pub directions: u32,
+    /// Worker threads: `conserve`'s scatter passes keep sums and a line table per worker.
+    pub threads: usize,
+    /// Balancing (`--conserve`): the scales and the scatter passes' sums.
+    pub conserve: bool,
+    /// The direct scheme with emitters to sample: each side's exact direct light, and
+    /// the shadow rays' hierarchy over the triangles.
+    pub direct: bool,
+    /// The scene's triangles (none for voxel solids).
+    pub triangles: u64,
+    /// The scene has a sky: its light per side, measured once.
+    pub sky: bool,
+    /// The scene has a sun: its irradiance per side.
+    pub sun: bool,
+    /// `--remainder`: the irradiance of the last two bounces is kept.
+    pub remainder: bool,
+}
+
 /// An estimate of the peak memory, in bytes, of solving a scene of `voxels` voxels on a
-/// grid of `dims` with at least `directions` directions on `threads` worker threads, the
-/// voxel scene itself included: what a run needs beyond the program's own few megabytes.
+/// grid of `dims` as `footprint` says, the voxel scene and the program's own few
+/// megabytes included.
 ///
-/// Per voxel (two sides): the voxel scene (about 60 bytes), the solver's per-voxel data
-/// (93, the direct scheme's irradiance included), the sweep's records, sums and geometry (112) and slice orders (12), and for a
-/// bounce B, H, the escape weights, the scales, the pass's sums and, with `--conserve`,
-/// a scaled copy of B (136). One line table
-/// of 28 bytes a line for the direction with the most lines (at most
-/// `(n_e + n_d)(n_f + n_d)` for dominant axis `d`). With `--conserve`, each worker thread
-/// also holds its share of a scatter pass's sums (48 per voxel) and its own line table;
-/// they are counted whatever the options, so this is an upper bound for plain solves. The
-/// direct scheme adds one bit per grid cell while it shoots its shadow rays, and for scenes
-/// of triangles [`BYTES_PER_TRIANGLE`] a triangle, which the caller adds
-/// (this knows no triangle count). The
-/// voxeliser's own peak is below the solver's. Keep this in step with the solver's data
-/// structures (the `voxrad-cli` tests hold it to a factor 2 of the measured peak).
-pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], directions: u32, threads: usize) -> u64 {
-    let scene = std::mem::size_of::<crate::voxels::model::Voxel>() as u64 + 16;
-    // pos, normal, plane, smooth, two_sided, surface, proxy, coverage, side_height,
-    // inv_hemisphere, edge, area, and the direct scheme's irradiance.
-    let prepared = 12 + 12 + 4 + 4 + 1 + 8 + 4 + 4 + 8 + 4 + 4 + 8 + 24;
-    let sweep = crate::transport::sweep::BYTES_PER_VOXEL as u64;
+/// Per voxel (two sides, bytes): the voxel scene (its voxels and five arrays, 64), the
+/// solver's own per-voxel data (positions, normals, planes, materials, areas, edges and
+/// hemisphere sums, 54), B and the receivers' scales (32), the sweep's records, links
+/// and gathered light (92), the three slice orders (12), and what the first gather
+/// measures (the escape and dark weights, 16 while it sweeps and 16 once handed over).
+/// Options add per voxel: the direct light (24), the sky's light (24), the sun's
+/// irradiance (24), two bounces' H for `remainder` (48), and for `conserve` the sender
+/// scales and what a balancing gather sends (32) and a scatter pass's total sums (48),
+/// plus per worker its share of them (48) and a line table of the grid's whole
+/// cross-section. Each worker's gather table holds
+/// one block of lines. Light groups and a later direction set add
+/// [`light_group_bytes`] and [`later_directions_bytes`], which the caller adds. Scenes of
+/// triangles add two copies of them, and for shadow rays [`BYTES_PER_TRIANGLE`] in all
+/// a triangle.
+pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootprint) -> u64 {
+    let scene = std::mem::size_of::<Voxel>() as u64 + 5 * 4;
+    // pos, normal, plane, two_sided, surface, inv_hemisphere, curved, edge, area.
+    let prepared = 12 + 12 + 4 + 1 + 8 + 4 + 1 + 4 + 8;
+    let iterate = 24 + 8;
+    let sweep = BYTES_PER_VOXEL as u64;
     let orders = 12;
-    // B, H, escape weights, row and col, a gather's sums (acc, escape, dark), and with
-    // `conserve` the scaled copy of B the gather reads.
-    let bounce = 24 + 24 + 8 + 16 + (24 + 8 + 8) + 24;
-    let per_voxel = scene + prepared + sweep + orders + bounce;
-    let scatter_sums = 2 * (12 + 4 + 4 + 4);
-    let pairs =
-        crate::geom::directions::sphere_count(crate::geom::directions::radius_for(directions)) / 2;
-    let workers = (threads.max(1) as u64).min(pairs.max(1));
+    let first_gather = 16 + 16;
+    let mut per_voxel = scene + prepared + iterate + sweep + orders + first_gather;
+    let option = |on: bool, bytes: u64| if on { bytes } else { 0 };
+    per_voxel += option(footprint.direct, 24)
+        + option(footprint.sky, 24)
+        + option(footprint.sun, 24)
+        + option(footprint.remainder, 48)
+        + option(footprint.conserve, 32 + 48);
+    let pairs = sphere_count(radius_for(footprint.directions)) / 2;
+    let workers = (footprint.threads.max(1) as u64).min(pairs.max(1));
     let [x, y, z] = dims.map(u64::from);
-    let lines = [(y, z, x), (x, z, y), (x, y, z)]
-        .iter()
-        .map(|&(e, f, d)| (e + d) * (f + d))
-        .max()
-        .unwrap_or(0);
-    let direction_bytes = pairs * std::mem::size_of::<crate::geom::directions::Direction>() as u64;
+    // Lines of the widest direction, and a block's rows of them: at most
+    // `(n_e + n_d)(n_f + n_d)` and `n_f + n_d` a row for dominant axis `d`.
+    let frames = [(y, z, x), (x, z, y), (x, y, z)];
+    let lines = frames.iter().map(|&(e, f, d)| (e + d) * (f + d)).max();
+    let row = frames.iter().map(|&(_, f, d)| f + d).max();
+    let line = BYTES_PER_LINE as u64;
+    let gather_tables = workers * BLOCK_ROWS as u64 * row.unwrap_or(0) * line;
+    let scatter = match footprint.conserve {
+        true => workers.saturating_mul(
+            voxels
+                .saturating_mul(48)
+                .saturating_add(lines.unwrap_or(0) * line),
+        ),
+        false => 0,
+    };
+    let direction_bytes = pairs * std::mem::size_of::<Direction>() as u64;
     // The direct scheme's occupancy bits, one a cell, while the shadow rays are shot.
-    let occupancy = x * y * z / 8;
+    let occupancy = option(footprint.direct, x * y * z / 8);
+    let triangles = footprint.triangles.saturating_mul(match footprint.direct {
+        true => BYTES_PER_TRIANGLE,
+        false => 2 * TRIANGLE_BYTES,
+    });
     voxels
-        .saturating_mul(per_voxel + workers * scatter_sums)
-        .saturating_add(
-            (workers + 1).saturating_mul(lines * crate::transport::sweep::BYTES_PER_LINE as u64),
-        )
+        .saturating_mul(per_voxel)
+        .saturating_add(scatter)
+        .saturating_add(gather_tables)
         .saturating_add(direction_bytes)
         .saturating_add(occupancy)
+        .saturating_add(triangles)
+        .saturating_add(PROGRAM_BYTES)
 }
 
 /// The memory that a coarser sphere for the later bounces (`--later-directions`) adds to

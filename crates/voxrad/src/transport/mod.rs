@@ -52,7 +52,8 @@ pub(crate) mod sweep;
 pub use groups::GroupSolution;
 pub use hooks::{SolveHooks, WorkShare};
 pub use memory::{
-    BYTES_PER_TRIANGLE, estimated_solve_bytes, later_directions_bytes, light_group_bytes,
+    BYTES_PER_TRIANGLE, SolveFootprint, estimated_solve_bytes, later_directions_bytes,
+    light_group_bytes,
 };
 pub use options::{DEFAULT_SHADOW_RAYS, Scheme, SolveOptions};
 pub use progress::{NoProgress, Progress};

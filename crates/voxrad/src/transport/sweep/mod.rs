@@ -63,7 +63,7 @@ pub(crate) struct LineSweep<'d> {
 /// scene this many voxels thick, whose voxels' data stay in cache between a voxel's visit
 /// and its successor's on the same line: blocks are the cache tiles. Fixed, so that
 /// results do not depend on the thread count.
-const BLOCK_ROWS: i64 = 4;
+pub(crate) const BLOCK_ROWS: i64 = 4;
 
 impl<'d> LineSweep<'d> {
     /// The sweep of `prep`'s voxels on a grid of `dims`. Its parallel blocks rely on the
@@ -328,7 +328,7 @@ fn slice_rows(
     rows
 }
 
-/// Per line of the largest direction's partition, what a line table holds.
+/// Per line, what a line table holds.
 pub(crate) const BYTES_PER_LINE: usize = std::mem::size_of::<Entry>();
 
 /// Per voxel, what a gather pass holds: a record, a link and its two sides' light.
