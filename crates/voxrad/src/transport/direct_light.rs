@@ -85,7 +85,7 @@ struct Emitter {
 /// The emitting sides of `prep`, when they are few enough to sample (see
 /// [`MAX_EMITTING_FRACTION`]); `None` otherwise or when nothing emits.
 fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
-    let n = prep.pos.len();
+    let n = prep.voxels.len();
     let mut emitters = Vec::new();
     let mut voxels = 0usize;
     for i in 0..n {
@@ -194,15 +194,15 @@ pub(crate) fn has_small_emitters(prep: &Prepared) -> bool {
 
 fn side_normal(prep: &Prepared, k: usize) -> Vec3 {
     if k.is_multiple_of(2) {
-        prep.normal[k / 2]
+        prep.normal(k / 2)
     } else {
-        -prep.normal[k / 2]
+        -prep.normal(k / 2)
     }
 }
 
 /// The voxel centre moved onto the side's plane, grid units.
 fn surface_point(prep: &Prepared, k: usize) -> Vec3 {
-    let p = prep.pos[k / 2];
+    let p = prep.pos(k / 2);
     Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) + 0.5
         - side_normal(prep, k) * prep.side_height(k)
 }
@@ -247,7 +247,7 @@ impl Occupancy {
             dims,
             bits: vec![0; cells.div_ceil(64) as usize],
         };
-        for p in &prep.pos {
+        for p in prep.voxels.iter().map(|v| v.pos) {
             let c = o.index([p[0] as i64, p[1] as i64, p[2] as i64]);
             o.bits[c / 64] |= 1 << (c % 64);
         }
@@ -295,7 +295,7 @@ fn visible(
             t_max[k] = (cell[k] as f32 - a[k]) / d[k];
         }
     }
-    let (own, theirs) = (prep.plane[from], prep.plane[to]);
+    let (own, theirs) = (prep.plane(from), prep.plane(to));
     // The last voxel passed: the ray goes on through the receiver's smooth surface while
     // each voxel it meets neighbours the one before and turns its normal by little, as a
     // line does (see `crate::voxels::smooth_surface::smooth_link`).
@@ -321,21 +321,21 @@ fn visible(
             continue;
         }
         let p = cell.map(|c| c as u32);
-        let Ok(j) = prep.pos.binary_search(&p) else {
+        let Ok(j) = prep.voxels.binary_search_by_key(&p, |v| v.pos) else {
             continue;
         };
         if j == to {
             return true;
         }
-        if j == from || prep.plane[j] == own || prep.plane[j] == theirs {
+        if j == from || prep.plane(j) == own || prep.plane(j) == theirs {
             previous = j;
             continue;
         }
-        let (a, b) = (prep.pos[previous], prep.pos[j]);
+        let (a, b) = (prep.pos(previous), prep.pos(j));
         let neighbours = (0..3).all(|k| a[k].abs_diff(b[k]) <= 1);
         let alike = crate::voxels::smooth_surface::smooth_alike(
-            (prep.smooth[previous], prep.normal[previous]),
-            (prep.smooth[j], prep.normal[j]),
+            (prep.smooth[previous], prep.normal(previous)),
+            (prep.smooth[j], prep.normal(j)),
         );
         if neighbours && alike {
             previous = j;
@@ -593,7 +593,7 @@ pub(crate) fn direct_irradiance(
     let by_area = prep.groups > 1;
     let lights = Lights::new(emitters, scene.grid().voxel_size, by_area);
     let samples = samples.max(1);
-    let n = prep.pos.len();
+    let n = prep.voxels.len();
     let units = work_units(samples);
     if prep.groups > 1 {
         return grouped_irradiance(prep, &blockers, &lights, (samples, units), ticker, voxels)
@@ -636,7 +636,7 @@ fn grouped_irradiance(
     ticker: &Ticker,
     voxels: Range<usize>,
 ) -> Result<Vec<[f32; 3]>> {
-    let (n, g) = (prep.pos.len(), prep.groups);
+    let (n, g) = (prep.voxels.len(), prep.groups);
     let per_voxel: Vec<Vec<[f32; 3]>> = (0..n)
         .into_par_iter()
         .with_min_len(64)

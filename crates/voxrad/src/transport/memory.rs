@@ -50,8 +50,7 @@ pub struct SolveFootprint {
 /// megabytes included.
 ///
 /// Per voxel (two sides, bytes): the voxel scene (its voxels and five arrays, 64), the
-/// solver's own per-voxel data (positions, normals, planes, materials, areas, edges and
-/// hemisphere sums, 54), B and the receivers' scales (32), the sweep's records, links
+/// solver's own per-voxel data (materials, areas, edges and hemisphere sums, 26), B and the receivers' scales (32), the sweep's records, links
 /// and gathered light (92), the three slice orders (12), and what the first gather
 /// measures (the escape and dark weights, 16 while it sweeps and 16 once handed over).
 /// Options add per voxel: the direct light (24), the sky's light (24), the sun's
@@ -65,8 +64,8 @@ pub struct SolveFootprint {
 /// a triangle.
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootprint) -> u64 {
     let scene = std::mem::size_of::<Voxel>() as u64 + 5 * 4;
-    // pos, normal, plane, two_sided, surface, inv_hemisphere, curved, edge, area.
-    let prepared = 12 + 12 + 4 + 1 + 8 + 4 + 1 + 4 + 8;
+    // two_sided, surface, inv_hemisphere, curved, edge, area (the rest is the scene's).
+    let prepared = 1 + 8 + 4 + 1 + 4 + 8;
     let iterate = 24 + 8;
     let sweep = BYTES_PER_VOXEL as u64;
     let orders = 12;

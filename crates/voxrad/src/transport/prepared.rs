@@ -13,9 +13,9 @@ use crate::transport::curved::{RunEnd, crossing_cover, in_slice, run_covers, tur
 use crate::transport::rim::rim_cover;
 use crate::transport::shown::Shown;
 use crate::transport::silhouette::Silhouette;
-use crate::voxels::FreeRim;
 use crate::voxels::model::VoxelScene;
 use crate::voxels::smooth_surface::smooth_link;
+use crate::voxels::{FreeRim, Voxel};
 
 /// Marks "no voxel" in line tables.
 pub(crate) const NONE: u32 = u32::MAX;
@@ -27,9 +27,8 @@ const _: () =
 /// keeps as the solvers read it is borrowed, not copied: the scene lives through the
 /// solve, and each copy would cost 4 to 8 bytes a voxel at the peak.
 pub(crate) struct Prepared<'s> {
-    pub pos: Vec<[u32; 3]>,
-    pub normal: Vec<Vec3>,
-    pub plane: Vec<u32>,
+    /// The scene's voxels: position, normal and plane (see [`Prepared::pos`]).
+    pub voxels: &'s [Voxel],
     /// Per voxel: its curved smooth surface ([`VoxelScene::smooth_surface`]) or `NONE`.
     pub smooth: &'s [u32],
     pub two_sided: Vec<bool>,
@@ -102,8 +101,7 @@ impl<'s> Prepared<'s> {
                 }
             }
         }
-        let normal: Vec<Vec3> = scene.voxels().iter().map(|v| v.normal).collect();
-        let inv_hemisphere = inverse_hemisphere_sums(&normal, dirs);
+        let inv_hemisphere = inverse_hemisphere_sums(scene.voxels(), dirs);
         let mut edge = vec![NONE; n];
         let mut edge_surfaces = Vec::new();
         let mut silhouettes = Vec::new();
@@ -115,10 +113,8 @@ impl<'s> Prepared<'s> {
             }
         }
         Prepared {
-            pos: scene.voxels().iter().map(|v| v.pos).collect(),
-            normal,
+            voxels: scene.voxels(),
             inv_hemisphere,
-            plane: scene.voxels().iter().map(|v| v.plane).collect(),
             smooth: scene.smooth_surfaces(),
             two_sided: scene.voxels().iter().map(|v| v.two_sided()).collect(),
             surface,
@@ -160,6 +156,24 @@ impl<'s> Prepared<'s> {
         self
     }
 
+    /// Voxel `i`'s grid position.
+    #[inline]
+    pub fn pos(&self, i: usize) -> [u32; 3] {
+        self.voxels[i].pos
+    }
+
+    /// Voxel `i`'s unit normal (of its front side).
+    #[inline]
+    pub fn normal(&self, i: usize) -> Vec3 {
+        self.voxels[i].normal
+    }
+
+    /// Voxel `i`'s plane id (coplanar surfaces share it; an edge voxel has its own).
+    #[inline]
+    pub fn plane(&self, i: usize) -> u32 {
+        self.voxels[i].plane
+    }
+
     /// Side `k`'s (`2 * voxel + side`) signed distance from the voxel centre to the side's
     /// plane, voxels.
     #[inline]
@@ -196,10 +210,10 @@ impl<'s> Prepared<'s> {
     /// or [`edge_linked`](Self::edge_linked).
     #[inline]
     pub fn linked(&self, a: usize, b: usize, axis: usize) -> bool {
-        self.plane[a] == self.plane[b]
+        self.plane(a) == self.plane(b)
             || smooth_link(
-                (self.smooth[a], self.pos[a][axis], self.normal[a]),
-                (self.smooth[b], self.pos[b][axis], self.normal[b]),
+                (self.smooth[a], self.pos(a)[axis], self.normal(a)),
+                (self.smooth[b], self.pos(b)[axis], self.normal(b)),
             )
             || self.edge_linked(a, b, axis)
     }
@@ -228,14 +242,14 @@ impl<'s> Prepared<'s> {
         if self.silhouette(a).is_none() && self.silhouette(b).is_none() {
             return false;
         }
-        if self.pos[a][axis].abs_diff(self.pos[b][axis]) != 1 {
+        if self.pos(a)[axis].abs_diff(self.pos(b)[axis]) != 1 {
             return false;
         }
         let backing = |i: usize| self.proxy[i] != NONE && self.edge[i] == NONE;
         if backing(a) || backing(b) {
             return false;
         }
-        let planes = |i: usize| self.silhouette(i).map_or([self.plane[i]; 2], |s| s.planes);
+        let planes = |i: usize| self.silhouette(i).map_or([self.plane(i); 2], |s| s.planes);
         let (pa, pb) = (planes(a), planes(b));
         pa.iter().any(|p| pb.contains(p))
     }
@@ -247,7 +261,7 @@ impl<'s> Prepared<'s> {
         if self.proxy[i] != NONE {
             return None; // a backing voxel takes its surface's light (see `update`)
         }
-        let c = self.normal[i].dot(view);
+        let c = self.normal(i).dot(view);
         // The back of a one-sided voxel is black: it gathers only so the light it absorbs
         // is accounted for (its reflectance and emission are zero).
         if c > 0.0 {
@@ -276,11 +290,11 @@ impl<'s> Prepared<'s> {
     /// Where receiver side `(p, p_side)`'s surface point lies from voxel `q`'s centre.
     #[inline]
     pub fn receiver_offset(&self, q: usize, p: usize, p_side: usize) -> Vec3 {
-        let (a, b) = (self.pos[p], self.pos[q]);
+        let (a, b) = (self.pos(p), self.pos(q));
         let n_p = if p_side == 0 {
-            self.normal[p]
+            self.normal(p)
         } else {
-            -self.normal[p]
+            -self.normal(p)
         };
         Vec3::new(
             a[0] as f32 - b[0] as f32,
@@ -319,7 +333,7 @@ impl<'s> Prepared<'s> {
                 .filter(|b| b.0 >= 0.0)
                 .map(|(_, proxy)| Shown::one(2 * proxy, self.coverage[q]));
         }
-        let side = if facing(self.normal[q], self.side_height(2 * q)) >= 0.0 {
+        let side = if facing(self.normal(q), self.side_height(2 * q)) >= 0.0 {
             Some(0)
         } else if self.two_sided[q] {
             Some(1)
@@ -336,8 +350,8 @@ impl<'s> Prepared<'s> {
             // The real lines the receiver's line stands for are centred on its own, from
             // its surface point: their plane's height is taken from there.
             let centre = in_slice(d, light);
-            let height = self.side_height(2 * q) + self.normal[q].dot(centre);
-            let cover = crossing_cover(self.normal[q], height, light);
+            let height = self.side_height(2 * q) + self.normal(q).dot(centre);
+            let cover = crossing_cover(self.normal(q), height, light);
             return Some(match side {
                 Some(side) => Shown::passing(2 * q + side, cover),
                 None => Shown {
@@ -360,9 +374,9 @@ impl<'s> Prepared<'s> {
     /// way light goes from `q` to the receiver).
     #[inline]
     pub fn viewer_front(&self, q: usize, light: Vec3, d: Vec3) -> bool {
-        let c = self.normal[q].dot(d) + self.side_height(2 * q);
+        let c = self.normal(q).dot(d) + self.side_height(2 * q);
         (if c == 0.0 {
-            self.normal[q].dot(light)
+            self.normal(q).dot(light)
         } else {
             c
         }) >= 0.0
@@ -390,8 +404,8 @@ impl<'s> Prepared<'s> {
     fn run_end(&self, v: usize) -> RunEnd {
         RunEnd {
             smooth: self.smooth[v],
-            pos: self.pos[v].map(i64::from),
-            normal: self.normal[v],
+            pos: self.pos(v).map(i64::from),
+            normal: self.normal(v),
             height: self.side_height(2 * v),
         }
     }
@@ -586,9 +600,9 @@ impl<'s> Prepared<'s> {
 
 /// `1 / S(n)` per voxel normal, each distinct normal computed once (a plane's voxels share
 /// one; a mesh has one per triangle).
-pub(crate) fn inverse_hemisphere_sums(normals: &[Vec3], dirs: &DirectionSet) -> Vec<f32> {
-    let key = |n: &Vec3| n.to_array().map(f32::to_bits);
-    let mut distinct: Vec<[u32; 3]> = normals.iter().map(key).collect();
+pub(crate) fn inverse_hemisphere_sums(voxels: &[Voxel], dirs: &DirectionSet) -> Vec<f32> {
+    let key = |v: &Voxel| v.normal.to_array().map(f32::to_bits);
+    let mut distinct: Vec<[u32; 3]> = voxels.iter().map(key).collect();
     distinct.sort_unstable();
     distinct.dedup();
     let sums: Vec<f32> = distinct
@@ -597,9 +611,9 @@ pub(crate) fn inverse_hemisphere_sums(normals: &[Vec3], dirs: &DirectionSet) -> 
             (1.0 / dirs.hemisphere_sum(Vec3::from_array(b.map(f32::from_bits)).as_dvec3())) as f32
         })
         .collect();
-    normals
+    voxels
         .iter()
-        .map(|n| sums[distinct.binary_search(&key(n)).unwrap_or(0)])
+        .map(|v| sums[distinct.binary_search(&key(v)).unwrap_or(0)])
         .collect()
 }
 
@@ -682,10 +696,10 @@ mod tests {
         for a in (0..vs.voxels().len()).filter(|&a| prep.silhouette(a).is_some()) {
             for b in 0..vs.voxels().len() {
                 let planes = prep.silhouette(a).unwrap().planes;
-                if a == b || prep.edge[b] != NONE || !planes.contains(&prep.plane[b]) {
+                if a == b || prep.edge[b] != NONE || !planes.contains(&prep.plane(b)) {
                     continue;
                 }
-                let (pa, pb) = (prep.pos[a], prep.pos[b]);
+                let (pa, pb) = (prep.pos(a), prep.pos(b));
                 for axis in 0..3 {
                     let gap = pa[axis].abs_diff(pb[axis]);
                     let linked = prep.edge_linked(a, b, axis);

@@ -117,7 +117,7 @@ pub fn solve_reference(scene: &VoxelScene, options: &SolveOptions) -> Result<Sol
     };
     let later = later_dirs.as_ref().map(|l| LaterSet {
         directions: l.len(),
-        inv_hemisphere: inverse_hemisphere_sums(&prep.normal, l),
+        inv_hemisphere: inverse_hemisphere_sums(prep.voxels, l),
     });
     let solution = iterate(
         &prep,
@@ -165,7 +165,7 @@ fn seen_first(
     }
     let frame = LineFrame::new(sigma);
     let (far, _) = run_from(scene, prep, q, sigma);
-    let exit = frame.next(prep.pos[far].map(i64::from), sigma[frame.d].signum() as i64);
+    let exit = frame.next(prep.pos(far).map(i64::from), sigma[frame.d].signum() as i64);
     let front = prep.viewer_front(q, light, prep.receiver_offset(q, i, side));
     Some(
         if prep.curved_closed(q, far, exit, scene.find(exit).is_none(), front) {
@@ -190,7 +190,7 @@ fn own_end(
     }
     let frame = LineFrame::new(sigma);
     let (end, _) = run_from(scene, prep, i, sigma);
-    let exit = frame.next(prep.pos[end].map(i64::from), sigma[frame.d].signum() as i64);
+    let exit = frame.next(prep.pos(end).map(i64::from), sigma[frame.d].signum() as i64);
     prep.own_turns_back(i, side, end, exit, scene.find(exit).is_none())
         .then_some(end)
 }
@@ -211,7 +211,7 @@ fn run_from(
     sigma: [i32; 3],
 ) -> (usize, Option<usize>) {
     let frame = LineFrame::new(sigma);
-    let p = prep.pos[i].map(|c| c as i64);
+    let p = prep.pos(i).map(|c| c as i64);
     let key = frame.key(p);
     let step = if sigma[frame.d] > 0 { 1 } else { -1 };
     let len = scene.grid().dims[frame.d] as i64;

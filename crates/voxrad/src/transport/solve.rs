@@ -183,7 +183,7 @@ pub fn solve_with(
         };
         let later = later_dirs.as_ref().map(|l| LaterSet {
             directions: l.len(),
-            inv_hemisphere: inverse_hemisphere_sums(&prep.normal, l),
+            inv_hemisphere: inverse_hemisphere_sums(prep.voxels, l),
         });
         iterate(&prep, options, dirs.len(), &mut passes, later, hooks)?
     };

@@ -79,7 +79,7 @@ pub(crate) fn lit_sides(
     open.iter()
         .enumerate()
         .map(|(k, &cos)| {
-            let n = prep.normal[k / 2] * if k % 2 == 0 { 1.0 } else { -1.0 };
+            let n = prep.normal(k / 2) * if k % 2 == 0 { 1.0 } else { -1.0 };
             if n.dot(towards_sun) > 0.0 {
                 sun.irradiance.map(|e| e * cos)
             } else {

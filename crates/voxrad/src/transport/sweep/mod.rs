@@ -80,8 +80,11 @@ impl<'d> LineSweep<'d> {
                 "voxel scene: grid {dims:?} is larger than 65535 voxels on a side"
             )));
         }
-        let inside = prep.pos.iter().all(|p| (0..3).all(|a| p[a] < dims[a]));
-        let sorted = prep.pos.windows(2).all(|w| w[0] < w[1]);
+        let inside = prep
+            .voxels
+            .iter()
+            .all(|v| (0..3).all(|a| v.pos[a] < dims[a]));
+        let sorted = prep.voxels.windows(2).all(|w| w[0].pos < w[1].pos);
         if !inside || !sorted {
             return Err(crate::Error::input(
                 "voxel scene: voxels must lie inside the grid, sorted by position, one per cell",
@@ -92,15 +95,18 @@ impl<'d> LineSweep<'d> {
 
     fn checked(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
         let chunk = dirs.pairs.len().div_ceil(64).max(1);
-        let orders = Orders::new(&prep.pos, dims);
-        let rows = [0, 1, 2].map(|d| slice_rows(&orders.by_axis[d], &prep.pos, dims, d));
+        // The positions once more, only while the orders are made (below the solve's peak).
+        let positions: Vec<[u32; 3]> = prep.voxels.iter().map(|v| v.pos).collect();
+        let orders = Orders::new(&positions, dims);
+        let rows = [0, 1, 2].map(|d| slice_rows(&orders.by_axis[d], &positions, dims, d));
+        drop(positions);
         LineSweep {
             orders,
             rows,
             dims,
             pairs: &dirs.pairs,
             records: records(prep),
-            links: huge_vec(prep.pos.len(), NONE),
+            links: huge_vec(prep.voxels.len(), NONE),
             measured: false,
             offsets: Vec::new(),
             group_sent: Vec::new(),
@@ -148,7 +154,7 @@ impl<'d> LineSweep<'d> {
                 .map(|_| Sweeper::new(self.links.len() * 2))
                 .collect();
         }
-        let mut total = PassSums::new(2 * prep.pos.len());
+        let mut total = PassSums::new(2 * prep.voxels.len());
         let (orders, dims) = (&self.orders, self.dims);
         for wave in chunks.chunks(self.workers.len().max(1)) {
             self.workers[..wave.len()]
@@ -196,24 +202,24 @@ impl<'d> LineSweep<'d> {
             };
             self.group_sent.clear();
             self.group_sent
-                .extend((0..2 * prep.pos.len() * g).map(|kg| {
+                .extend((0..2 * prep.voxels.len() * g).map(|kg| {
                     let (k, group) = (kg / g, kg % g);
                     values[(2 * owner(k / 2) + k % 2) * g + group]
                 }));
             self.group_light.clear();
-            self.group_light.resize(2 * prep.pos.len() * g, [0.0; 3]);
+            self.group_light.resize(2 * prep.voxels.len() * g, [0.0; 3]);
         }
         // Each pass gathers into a new array, which its sums take with no copy.
         let mut light = if g == 1 {
-            huge_vec(2 * prep.pos.len(), [0.0f32; 3])
+            huge_vec(2 * prep.voxels.len(), [0.0f32; 3])
         } else {
             Vec::new()
         };
         // What the first gather measures, per side, handed over in its sums.
         let measure = !self.measured;
-        let sides = 2 * prep.pos.len();
+        let sides = 2 * prep.voxels.len();
         let mut geometry = match measure {
-            true => vec![Geometry::default(); prep.pos.len()],
+            true => vec![Geometry::default(); prep.voxels.len()],
             false => Vec::new(),
         };
         let mut sky = match prep.sky {

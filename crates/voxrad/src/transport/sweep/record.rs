@@ -45,7 +45,7 @@ pub(super) struct Record {
 }
 
 pub(super) fn records(prep: &Prepared) -> Vec<Record> {
-    let mut records = huge_vec(prep.pos.len(), Record::default());
+    let mut records = huge_vec(prep.voxels.len(), Record::default());
     records.par_iter_mut().enumerate().for_each(|(i, record)| {
         *record = {
             let mut flags = 0;
@@ -69,10 +69,10 @@ pub(super) fn records(prep: &Prepared) -> Vec<Record> {
             }
             Record {
                 // Grid sides are at most MAX_RESOLUTION plus margins: they fit 16 bits.
-                pos: prep.pos[i].map(|c| c as u16),
+                pos: prep.pos(i).map(|c| c as u16),
                 flags,
-                plane: prep.plane[i],
-                normal: prep.normal[i],
+                plane: prep.plane(i),
+                normal: prep.normal(i),
                 coverage: prep.coverage[i],
                 smooth: prep.smooth[i],
                 height: [prep.heights[0][i], prep.heights[1][i]],

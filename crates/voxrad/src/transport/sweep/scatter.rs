@@ -76,14 +76,14 @@ impl Sweeper {
             let (oe, of) = frame.offset(t as i64);
             for &i in order.slice(t) {
                 let i = i as usize;
-                let p = prep.pos[i];
+                let p = prep.pos(i);
                 let ke = (p[frame.e] as i64 - oe - e0) as usize;
                 let kf = (p[frame.f] as i64 - of - f0) as usize;
                 let linked = |last: u32| prep.linked(last as usize, i, frame.d);
                 // Only a curved voxel's run needs its first voxel kept (see `pair`).
                 let flags = if prep.curved[i] { CURVED } else { 0 };
                 let entry = &mut self.table[ke * width + kf];
-                let (seen, past) = entry.step(stamp, prep.plane[i], i as u32, flags, linked);
+                let (seen, past) = entry.step(stamp, prep.plane(i), i as u32, flags, linked);
                 let (far, own_end) = (entry.before_first, entry.first);
                 let Some((side, cos)) = prep.receiving(i, view) else {
                     continue;
@@ -91,8 +91,8 @@ impl Sweeper {
                 if own_end != NONE && prep.curved[i] {
                     // Its own run's far end back along the view, and the line leaving it.
                     let step = if ascending { -1 } else { 1 };
-                    let exit = frame.next(prep.pos[own_end as usize].map(i64::from), step);
-                    let exit_empty = seen == NONE || prep.pos[seen as usize].map(i64::from) != exit;
+                    let exit = frame.next(prep.pos(own_end as usize).map(i64::from), step);
+                    let exit_empty = seen == NONE || prep.pos(seen as usize).map(i64::from) != exit;
                     if prep.own_turns_back(i, side, own_end as usize, exit, exit_empty) {
                         let own = Some(prep.own_shown(own_end as usize, side));
                         self.sums.add_near(2 * i + side, own, cos * weight, mode);
@@ -108,9 +108,9 @@ impl Sweeper {
                         let front = prep.viewer_front(q, light, prep.receiver_offset(q, i, side));
                         let closed = far == NONE || {
                             let step = if ascending { -1 } else { 1 };
-                            let exit = frame.next(prep.pos[far as usize].map(i64::from), step);
+                            let exit = frame.next(prep.pos(far as usize).map(i64::from), step);
                             let exit_empty =
-                                past == NONE || prep.pos[past as usize].map(i64::from) != exit;
+                                past == NONE || prep.pos(past as usize).map(i64::from) != exit;
                             prep.curved_closed(q, far as usize, exit, exit_empty, front)
                         };
                         if closed {
