@@ -52,7 +52,8 @@ pub struct SolveFootprint {
 /// Per voxel (two sides, bytes): the voxel scene (its voxels and five arrays, 64), the
 /// solver's own per-voxel data (materials, areas, edges and hemisphere sums, 26), B and the receivers' scales (32), the sweep's records, links
 /// and gathered light (92), the three slice orders (12), and what the first gather
-/// measures (the escape and dark weights, 16 while it sweeps and 16 once handed over).
+/// measures (the escape and dark weights: 16 while it sweeps, 24 while they are handed
+/// over, 16 after).
 /// Options add per voxel: the direct light (24), the sky's light (24), the sun's
 /// irradiance (24), two bounces' H for `remainder` (48), and for `conserve` the sender
 /// scales and what a balancing gather sends (32) and a scatter pass's total sums (48),
@@ -69,7 +70,7 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootp
     let iterate = 24 + 8;
     let sweep = BYTES_PER_VOXEL as u64;
     let orders = 12;
-    let first_gather = 16 + 16;
+    let first_gather = 16 + 8;
     let mut per_voxel = scene + prepared + iterate + sweep + orders + first_gather;
     let option = |on: bool, bytes: u64| if on { bytes } else { 0 };
     per_voxel += option(footprint.direct, 24)

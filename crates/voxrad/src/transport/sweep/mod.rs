@@ -297,11 +297,16 @@ impl<'d> LineSweep<'d> {
             std::mem::take(&mut self.group_light)
         };
         self.measured = true;
+        // The dark weights are made where the geometry lay (a collect in place, the rest
+        // given back), so the conversion adds only the escape weights to the peak.
+        let escape = geometry.iter().flat_map(|g| g.escape).collect();
+        let mut dark: Vec<[f32; 2]> = geometry.into_iter().map(|g| g.dark).collect();
+        dark.shrink_to_fit();
         Ok(PassSums {
             acc,
             col: Vec::new(), // only scatters collect
-            escape: geometry.iter().flat_map(|g| g.escape).collect(),
-            dark: geometry.iter().flat_map(|g| g.dark).collect(),
+            escape,
+            dark: dark.into_flattened(),
             sky,
         })
     }
