@@ -42,20 +42,14 @@ pub(crate) struct Gathered {
     pub sky: Vec<[f32; 3]>,
 }
 
-/// The scales of the transport: receivers normalised, and with `conserve` senders
-/// balanced against them by [`BALANCE_PASSES`] passes of `pass`.
-pub(crate) fn balance(prep: &Prepared, pass: &mut Pass, conserve: bool) -> Result<Scales> {
+/// The balanced scales of the transport (`conserve`): receivers normalised, senders
+/// balanced against them by [`BALANCE_PASSES`] passes of `pass`. Unbalanced solves need
+/// none: their receivers' scales are the hemisphere sums ([`Receivers::Voxels`]).
+///
+/// [`Receivers::Voxels`]: crate::transport::prepared::Receivers
+pub(crate) fn balance(prep: &Prepared, pass: &mut Pass) -> Result<Scales> {
     let sides = prep.area.len();
     let mut row: Vec<f32> = (0..sides).map(|k| prep.inv_hemisphere[k / 2]).collect();
-    if !conserve {
-        // Senders unscaled: no array of ones.
-        return Ok(Scales {
-            row,
-            col: Vec::new(),
-            escape_weight: None,
-            gathered: Gathered::default(),
-        });
-    }
     let mut col = vec![1.0f32; sides];
     let mut escape_weight = vec![0.0f32; sides];
     // Measured by the first gather, and kept: later gathers of a sweep hand over none.

@@ -7,7 +7,7 @@ use crate::transport::direct_light::uses_direct;
 use crate::transport::groups::GroupSolution;
 use crate::transport::hooks::SolveHooks;
 use crate::transport::options::SolveOptions;
-use crate::transport::prepared::{Prepared, flux, group_flux};
+use crate::transport::prepared::{Prepared, Receivers, flux, group_flux};
 use crate::transport::solution::{Remainder, Solution};
 use crate::transport::state::{Balance, SolverState};
 use crate::transport::sums::{Mode, PassSums};
@@ -66,30 +66,12 @@ pub(crate) fn iterate(
             &mut report,
         )?,
     };
-    // Without balancing the scales cost no pass: recomputed, never saved.
-    let plain = match state.balance {
-        Some(_) => Balance {
-            row: Vec::new(),
-            col: Vec::new(),
-        },
-        None => {
-            let scales = balance(prep, &mut |mode| passes(Sphere::Full, mode), false)?;
-            Balance {
-                row: scales.row,
-                col: scales.col,
-            }
-        }
-    };
-    // The later set's receivers' scales, per side (the later set is never balanced).
-    let later_row: Vec<f32> = later.as_ref().map_or(Vec::new(), |l| {
-        (0..prep.area.len())
-            .map(|k| l.inv_hemisphere[k / 2])
-            .collect()
-    });
+    // The later set's receivers' scales (the later set is never balanced).
+    let later_row = Receivers::Voxels(later.as_ref().map_or(&[][..], |l| &l.inv_hemisphere));
     // The irradiance before the last bounce, kept only to extrapolate the remainder.
     let mut previous: Vec<[f32; 3]> = Vec::new();
     while state.bounces < options.bounces {
-        let scales = state.balance.as_ref().unwrap_or(&plain);
+        let row = receivers(prep, state.balance.as_ref());
         // With a later set, the first two gathers (of the emitted and of the once
         // reflected light) sweep the full one; each bounce after them carries only the
         // change the last one made, light reflected twice or more (see `LaterSet`).
@@ -134,7 +116,7 @@ pub(crate) fn iterate(
             } else {
                 (last, Vec::new())
             };
-            state.step = prep.step(sums.acc, &later_row, &mut h, &mut state.radiosity);
+            state.step = prep.step(sums.acc, later_row, &mut h, &mut state.radiosity);
             state.irradiance = h;
             previous = kept;
         } else {
@@ -153,7 +135,7 @@ pub(crate) fn iterate(
             if !measured.escape.is_empty() {
                 state.escape_weight = measured.escape;
             }
-            state.irradiance = prep.update(sums.acc, &state.sky, &scales.row, &mut state.radiosity);
+            state.irradiance = prep.update(sums.acc, &state.sky, row, &mut state.radiosity);
             if later.is_some() && state.bounces == 1 {
                 // The second bounce's change, which the first on the later set carries.
                 state.step = state
@@ -204,12 +186,9 @@ pub(crate) fn iterate(
         flux: std::mem::take(&mut state.group_flux),
         ..GroupSolution::default()
     });
-    let row = &state.balance.as_ref().unwrap_or(&plain).row;
-    let escape = state
-        .escape_weight
-        .iter()
-        .zip(row)
-        .map(|(e, r)| e * r)
+    let row = receivers(prep, state.balance.as_ref());
+    let escape = (state.escape_weight.iter().enumerate())
+        .map(|(k, e)| e * row.at(k))
         .collect();
     let external = external(prep, &state.sky, row);
     Ok(Solution {
@@ -247,7 +226,7 @@ fn first_state(
     let mut state = SolverState::start(prep);
     let mut gathered = Gathered::default();
     if options.conserve && options.bounces > 0 {
-        let scales = balance(prep, pass, true)?;
+        let scales = balance(prep, pass)?;
         gathered = scales.gathered;
         state.escape_weight = scales.escape_weight.unwrap_or(state.escape_weight);
         state.balance = Some(Balance {
@@ -257,6 +236,15 @@ fn first_state(
         report(&state)?;
     }
     Ok((state, gathered))
+}
+
+/// The receivers' scales: `balance`d, or the hemisphere sums (unbalanced solves keep no
+/// copy of them, and save none in their state).
+fn receivers<'a>(prep: &'a Prepared, balance: Option<&'a Balance>) -> Receivers<'a> {
+    match balance {
+        Some(b) => Receivers::Sides(&b.row),
+        None => Receivers::Voxels(&prep.inv_hemisphere),
+    }
 }
 
 /// Whether this bounce's gather would carry nothing: the first bounce of the direct scheme
@@ -327,7 +315,7 @@ fn settled(flux: &[[f64; 3]], tolerance: f64) -> bool {
 
 /// Per side, the irradiance from outside the scene: the sky's, scaled as the receivers
 /// are (`row`), and the sun's. Empty without either.
-fn external(prep: &Prepared, sky: &[[f32; 3]], row: &[f32]) -> Vec<[f32; 3]> {
+fn external(prep: &Prepared, sky: &[[f32; 3]], row: Receivers) -> Vec<[f32; 3]> {
     if sky.is_empty() && prep.sun.is_empty() {
         return Vec::new();
     }
@@ -336,7 +324,7 @@ fn external(prep: &Prepared, sky: &[[f32; 3]], row: &[f32]) -> Vec<[f32; 3]> {
         .map(|kg| {
             let (k, group) = (kg / g, kg % g);
             let s = match sky.get(k) {
-                Some(s) if group == prep.sky_group => s.map(|x| x * row[k]),
+                Some(s) if group == prep.sky_group => s.map(|x| x * row.at(k)),
                 _ => [0.0; 3],
             };
             let sun = match prep.sun.get(k) {

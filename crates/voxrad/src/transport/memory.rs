@@ -50,10 +50,10 @@ pub struct SolveFootprint {
 /// megabytes included.
 ///
 /// Per voxel (two sides, bytes): the voxel scene (its voxels and five arrays, 64), the
-/// solver's own per-voxel data (materials, areas, edges and hemisphere sums, 26), B and the receivers' scales (32), the sweep's records, links
-/// and gathered light (92), the three slice orders (12), and what the first gather
-/// measures (the escape and dark weights: 16 while it sweeps, 24 while they are handed
-/// over, 16 after).
+/// solver's own per-voxel data (materials, areas, edges and hemisphere sums, 26), B
+/// (24), the sweep's records, links and gathered light (92), the three slice orders
+/// (12), and what the first gather measures (the escape and dark weights: 16 while it
+/// sweeps, 24 while they are handed over, 16 after).
 /// Options add per voxel: the direct light (24), the sky's light (24), the sun's
 /// irradiance (24), two bounces' H for `remainder` (48), and for `conserve` the sender
 /// scales and what a balancing gather sends (32) and a scatter pass's total sums (48),
@@ -67,7 +67,7 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootp
     let scene = std::mem::size_of::<Voxel>() as u64 + 5 * 4;
     // two_sided, surface, inv_hemisphere, curved, edge, area (the rest is the scene's).
     let prepared = 1 + 8 + 4 + 1 + 4 + 8;
-    let iterate = 24 + 8;
+    let iterate = 24;
     let sweep = BYTES_PER_VOXEL as u64;
     let orders = 12;
     let first_gather = 16 + 8;

@@ -17,6 +17,26 @@ use crate::voxels::model::VoxelScene;
 use crate::voxels::smooth_surface::smooth_link;
 use crate::voxels::{FreeRim, Voxel};
 
+/// The receivers' scales of a bounce: per side when balanced, else 1 / S(n), the voxels'
+/// hemisphere sums read as they are (a voxel's two sides share theirs), so that an
+/// unbalanced solve keeps no per-side copy of them.
+#[derive(Clone, Copy)]
+pub(crate) enum Receivers<'a> {
+    Sides(&'a [f32]),
+    Voxels(&'a [f32]),
+}
+
+impl Receivers<'_> {
+    /// Side `k`'s scale.
+    #[inline]
+    pub fn at(&self, k: usize) -> f32 {
+        match *self {
+            Receivers::Sides(row) => row[k],
+            Receivers::Voxels(inv_hemisphere) => inv_hemisphere[k / 2],
+        }
+    }
+}
+
 /// Marks "no voxel" in line tables.
 pub(crate) const NONE: u32 = u32::MAX;
 // The scene's proxies and smooth surfaces are read as they are: their "none" is this.
@@ -497,14 +517,15 @@ impl<'s> Prepared<'s> {
         &self,
         acc: Vec<[f32; 3]>,
         sky: &[[f32; 3]],
-        row: &[f32],
+        row: Receivers,
         b: &mut [[f32; 3]],
     ) -> Vec<[f32; 3]> {
         let g = self.groups;
         let mut h = self.scaled(acc, row);
         // The sky's and the sun's light go to their groups (all of it with one group).
         if !sky.is_empty() {
-            for (k, (s, r)) in sky.iter().zip(row).enumerate() {
+            for (k, s) in sky.iter().enumerate() {
+                let r = row.at(k);
                 let a = &mut h[k * g + self.sky_group];
                 for c in 0..3 {
                     a[c] += s[c] * r;
@@ -534,7 +555,7 @@ impl<'s> Prepared<'s> {
     pub fn step(
         &self,
         acc: Vec<[f32; 3]>,
-        row: &[f32],
+        row: Receivers,
         h: &mut [[f32; 3]],
         b: &mut [[f32; 3]],
     ) -> Vec<[f32; 3]> {
@@ -550,11 +571,11 @@ impl<'s> Prepared<'s> {
     }
 
     /// Gathered light `acc` times each receiver's scale in `row` (one a side), in place.
-    fn scaled(&self, acc: Vec<[f32; 3]>, row: &[f32]) -> Vec<[f32; 3]> {
+    fn scaled(&self, acc: Vec<[f32; 3]>, row: Receivers) -> Vec<[f32; 3]> {
         let g = self.groups;
         let mut h = acc;
         for (kg, a) in h.iter_mut().enumerate() {
-            let r = row[kg / g];
+            let r = row.at(kg / g);
             *a = a.map(|x| x * r);
         }
         h
