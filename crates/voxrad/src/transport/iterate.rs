@@ -86,6 +86,9 @@ pub(crate) fn iterate(
             state.irradiance = Vec::new();
             Vec::new()
         };
+        // The H of two bounces ago, which this bounce's end replaces: not held through
+        // its pass.
+        drop(std::mem::take(&mut previous));
         let sums = if empty {
             // It would gather B(0) - E = 0 and measure only the escape weights, which the
             // next bounce's pass measures as well: no pass, sums of zeros.

@@ -12,12 +12,14 @@ use crate::voxels::model::Voxel;
 
 /// Memory a solve holds per scene triangle for exact shadow rays, bytes: the scene's
 /// triangles and the voxel scene's copy of them, their copy in grid units, the hierarchy
-/// over them and its build's boxes and centroids. Without shadow rays only the two
-/// copies ([`TRIANGLE_BYTES`] each).
+/// over them and its build's boxes and centroids. Without shadow rays only
+/// [`HELD_TRIANGLE_BYTES`].
 pub const BYTES_PER_TRIANGLE: u64 = 400;
 
-/// One scene triangle, bytes.
-const TRIANGLE_BYTES: u64 = std::mem::size_of::<crate::geom::triangle::Triangle>() as u64;
+/// Memory held per scene triangle without shadow rays, bytes: the scene's triangle, its
+/// mesh part's index and texture coordinates, and the voxel scene's copy.
+const HELD_TRIANGLE_BYTES: u64 =
+    2 * std::mem::size_of::<crate::geom::triangle::Triangle>() as u64 + 4 + 24;
 
 /// The program's own resident memory before it holds any scene: code, libraries, the
 /// worker threads' stacks (measured about 6.7 MB for the CLI).
@@ -55,14 +57,15 @@ pub struct SolveFootprint {
 /// (12), and what the first gather measures (the escape and dark weights: 16 while it
 /// sweeps, 24 while they are handed over, 16 after).
 /// Options add per voxel: the direct light (24), the sky's light (24), the sun's
-/// irradiance (24), two bounces' H for `remainder` (48), and for `conserve` the sender
+/// irradiance (24), the last bounce's H for `remainder` (24), and for `conserve` the sender
 /// scales and what a balancing gather sends (32) and a scatter pass's total sums (48),
 /// plus per worker its share of them (48) and a line table of the grid's whole
 /// cross-section. Each worker's gather table holds
 /// one block of lines. Light groups and a later direction set add
-/// [`light_group_bytes`] and [`later_directions_bytes`], which the caller adds. Scenes of
-/// triangles add two copies of them, and for shadow rays [`BYTES_PER_TRIANGLE`] in all
-/// a triangle.
+/// [`light_group_bytes`] and [`later_directions_bytes`], and the scene's voxel solids
+/// their label grids, which the caller adds. Scenes of triangles add what the scene and
+/// the voxel scene hold of them, and for shadow rays [`BYTES_PER_TRIANGLE`] in all a
+/// triangle.
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootprint) -> u64 {
     let scene = std::mem::size_of::<Voxel>() as u64 + 5 * 4;
     // two_sided, surface, inv_hemisphere, curved, edge, area (the rest is the scene's).
@@ -76,7 +79,7 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootp
     per_voxel += option(footprint.direct, 24)
         + option(footprint.sky, 24)
         + option(footprint.sun, 24)
-        + option(footprint.remainder, 48)
+        + option(footprint.remainder, 24)
         + option(footprint.conserve, 32 + 48);
     let pairs = sphere_count(radius_for(footprint.directions)) / 2;
     let workers = (footprint.threads.max(1) as u64).min(pairs.max(1));
@@ -101,7 +104,7 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootp
     let occupancy = option(footprint.direct, x * y * z / 8);
     let triangles = footprint.triangles.saturating_mul(match footprint.direct {
         true => BYTES_PER_TRIANGLE,
-        false => 2 * TRIANGLE_BYTES,
+        false => HELD_TRIANGLE_BYTES,
     });
     voxels
         .saturating_mul(per_voxel)
