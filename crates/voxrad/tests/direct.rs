@@ -263,26 +263,16 @@ fn direct_light_does_not_depend_on_the_thread_count() {
     assert_eq!(one.irradiance(), on(3).irradiance());
 }
 
-struct Total(std::sync::atomic::AtomicU64);
-impl voxrad::transport::progress::Progress for Total {
-    fn report(&self, _done: u64, total: u64) {
-        self.0.store(total, std::sync::atomic::Ordering::Relaxed);
-    }
-}
-
 /// The first gather of the direct scheme carries B(0) - E = 0: with no sky to measure and
 /// another bounce to come, it is skipped, and nothing changes but the time.
 #[test]
 fn the_first_gather_of_nothing_is_skipped() {
-    use voxrad::transport::hooks::SolveHooks;
-    use voxrad::transport::solve::solve_with;
-    use voxrad::transport::state::SolverState;
     let vs = voxelize(&Scene::builtin("cornell").unwrap(), 16).unwrap();
     let total = |bounces: u32| {
-        let t = Total(std::sync::atomic::AtomicU64::new(0));
+        let t = Count::new();
         let sol = solve(&vs, &direct(200, bounces), &t).unwrap();
         assert!(sol.shadow_rays() > 0);
-        (t.0.into_inner(), sol)
+        (t.1.into_inner(), sol)
     };
     let pairs = voxrad::geom::directions::DirectionSet::with_at_least(200)
         .pairs
@@ -293,16 +283,7 @@ fn the_first_gather_of_nothing_is_skipped() {
     assert_eq!(three - two, pairs);
     // The two-bounce solve's first state is the one-bounce solution, bit for bit, and its
     // escape weights, measured by the second bounce's pass, are the first's.
-    let mut states: Vec<SolverState> = Vec::new();
-    let mut keep = |s: &SolverState| {
-        states.push(s.clone());
-        Ok(())
-    };
-    let hooks = SolveHooks {
-        on_state: Some(&mut keep),
-        ..SolveHooks::default()
-    };
-    let second = solve_with(&vs, &direct(200, 2), &NoProgress, hooks).unwrap();
+    let (second, states) = solve_keeping(&vs, &direct(200, 2), None);
     assert_eq!(states[0].radiosity, first.radiosity());
     assert_eq!(states[0].irradiance, first.irradiance());
     assert_eq!(second.escape(), first.escape());
@@ -313,11 +294,7 @@ fn the_first_gather_of_nothing_is_skipped() {
     // That first state, saved before any pass measured the escape, resumed with no
     // bounce left: the escape is measured all the same.
     assert!(states[0].escape_weight.iter().all(|&e| e == 0.0));
-    let hooks = SolveHooks {
-        resume: Some(states[0].clone()),
-        ..SolveHooks::default()
-    };
-    let finished = solve_with(&vs, &direct(200, 1), &NoProgress, hooks).unwrap();
+    let (finished, _) = solve_keeping(&vs, &direct(200, 1), Some(states[0].clone()));
     assert_eq!(finished.radiosity(), first.radiosity());
     assert_eq!(finished.escape(), first.escape());
     // A tolerance never stops on the bounce that measured nothing.

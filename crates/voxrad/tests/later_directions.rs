@@ -5,7 +5,7 @@
 
 mod common;
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::AtomicU64;
 
 use common::*;
 use glam::DVec3;
@@ -14,7 +14,7 @@ use voxrad::scene::{Scene, Sky};
 use voxrad::transport::checkpoint;
 use voxrad::transport::hooks::SolveHooks;
 use voxrad::transport::options::{Scheme, SolveOptions};
-use voxrad::transport::progress::{NoProgress, Progress};
+use voxrad::transport::progress::NoProgress;
 use voxrad::transport::reference::solve_reference;
 use voxrad::transport::solution::Solution;
 use voxrad::transport::solve::{solve, solve_with};
@@ -171,29 +171,12 @@ fn options_that_cannot_be_honoured_are_refused() {
     }
 }
 
-struct Count(AtomicU64, AtomicU64);
-impl Progress for Count {
-    fn report(&self, done: u64, total: u64) {
-        self.0.store(done, Ordering::Relaxed);
-        self.1.store(total, Ordering::Relaxed);
-    }
-}
-
 #[test]
 fn resumes_bit_for_bit_across_the_switch_of_spheres() {
     let vs = voxelize(&Scene::builtin("cornell").unwrap(), 16).unwrap();
     let o = later(300, 40, 4);
     let whole = solve(&vs, &o, &NoProgress).unwrap();
-    let mut states: Vec<SolverState> = Vec::new();
-    let mut keep = |s: &SolverState| {
-        states.push(s.clone());
-        Ok(())
-    };
-    let hooks = SolveHooks {
-        on_state: Some(&mut keep),
-        ..SolveHooks::default()
-    };
-    solve_with(&vs, &o, &NoProgress, hooks).unwrap();
+    let (_, states) = solve_keeping(&vs, &o, None);
     assert_eq!(states.len(), 4);
     let pairs = |n: u32| DirectionSet::with_at_least(n).pairs.len() as u64;
     for state in states {

@@ -1,8 +1,11 @@
 //! Stopping and resuming a solve: the state after bounce k, continued, gives the
 //! uninterrupted solution bit for bit, also through a checkpoint file.
 
+mod common;
+
 use std::sync::atomic::{AtomicU64, Ordering};
 
+use common::{Count, solve_keeping};
 use voxrad::scene::Scene;
 use voxrad::transport::checkpoint;
 use voxrad::transport::hooks::SolveHooks;
@@ -45,26 +48,6 @@ fn assert_same(a: &Solution, b: &Solution) {
     assert_eq!(a.direct(), b.direct());
 }
 
-/// Solve, keeping every state reported.
-fn solve_keeping(
-    vs: &VoxelScene,
-    options: &SolveOptions,
-    resume: Option<SolverState>,
-) -> (Solution, Vec<SolverState>) {
-    let mut states = Vec::new();
-    let mut keep = |s: &SolverState| {
-        states.push(s.clone());
-        Ok(())
-    };
-    let hooks = SolveHooks {
-        resume,
-        on_state: Some(&mut keep),
-        ..SolveHooks::default()
-    };
-    let sol = solve_with(vs, options, &NoProgress, hooks).unwrap();
-    (sol, states)
-}
-
 #[test]
 fn resumed_solve_is_bit_exact() {
     let vs = cornell();
@@ -92,14 +75,6 @@ fn resumed_solve_is_bit_exact() {
                 (k + 1..=4).collect::<Vec<_>>()
             );
         }
-    }
-}
-
-struct Count(AtomicU64, AtomicU64);
-impl Progress for Count {
-    fn report(&self, done: u64, total: u64) {
-        self.0.store(done, Ordering::Relaxed);
-        self.1.store(total, Ordering::Relaxed);
     }
 }
 

@@ -1,14 +1,54 @@
 //! Scene builders and measurements shared by the physics tests.
 #![allow(dead_code)]
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use glam::DVec3;
 use voxrad::scene::Scene;
+use voxrad::transport::hooks::SolveHooks;
 use voxrad::transport::options::SolveOptions;
-use voxrad::transport::progress::NoProgress;
+use voxrad::transport::progress::{NoProgress, Progress};
 use voxrad::transport::solution::Solution;
-use voxrad::transport::solve::solve;
+use voxrad::transport::solve::{solve, solve_with};
+use voxrad::transport::state::SolverState;
 use voxrad::voxels::model::VoxelScene;
 use voxrad::voxels::voxelize::voxelize;
+
+/// Solve (from `resume`, if given), keeping every state reported.
+pub fn solve_keeping(
+    vs: &VoxelScene,
+    options: &SolveOptions,
+    resume: Option<SolverState>,
+) -> (Solution, Vec<SolverState>) {
+    let mut states = Vec::new();
+    let mut keep = |s: &SolverState| {
+        states.push(s.clone());
+        Ok(())
+    };
+    let hooks = SolveHooks {
+        resume,
+        on_state: Some(&mut keep),
+        ..SolveHooks::default()
+    };
+    let sol = solve_with(vs, options, &NoProgress, hooks).unwrap();
+    (sol, states)
+}
+
+/// The last progress report: the work done and the work planned.
+pub struct Count(pub AtomicU64, pub AtomicU64);
+
+impl Count {
+    pub fn new() -> Count {
+        Count(AtomicU64::new(0), AtomicU64::new(0))
+    }
+}
+
+impl Progress for Count {
+    fn report(&self, done: u64, total: u64) {
+        self.0.store(done, Ordering::Relaxed);
+        self.1.store(total, Ordering::Relaxed);
+    }
+}
 
 pub fn run(
     scene: &Scene,
