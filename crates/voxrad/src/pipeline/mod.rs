@@ -358,14 +358,11 @@ fn prepare(scene: &Scene, request: &Request, extra_bytes: u64, sharing: bool) ->
                 .iter()
                 .any(|m| m.emission.iter().any(|&e| e > 0.0)),
         triangles: scene.triangles.len() as u64,
+        solid_cells: scene.solids.iter().map(|s| s.labels.len() as u64).sum(),
         sky: scene.sky.is_some(),
         sun: scene.sun.is_some(),
         remainder: request.remainder,
     };
-    // The scene's label grids, which it holds through the solve.
-    let solid_bytes: u64 = (scene.solids.iter())
-        .map(|s| s.labels.len() as u64 * std::mem::size_of::<u16>() as u64)
-        .sum();
     let needed = |voxels: u64, dims| {
         estimated_solve_bytes(voxels, dims, &footprint)
             .saturating_add(light_group_bytes(voxels, groups))
@@ -374,7 +371,6 @@ fn prepare(scene: &Scene, request: &Request, extra_bytes: u64, sharing: bool) ->
                 None => 0,
             })
             .saturating_add(extra_bytes)
-            .saturating_add(solid_bytes)
     };
     let what = |voxels: String| {
         format!(

@@ -24,13 +24,12 @@ pub(crate) const BALANCE_PASSES: u64 = 7;
 /// receivers' hemispheres stay complete to about 1e-3 (a furnace stays within 0.07 %).
 pub(crate) struct Scales {
     pub row: Vec<f32>,
-    /// Empty without `conserve`.
     pub col: Vec<f32>,
-    /// Per side, the weight of the directions through which nothing is seen, when a
-    /// balancing pass measured it (the bounces measure it otherwise).
-    pub escape_weight: Option<Vec<f32>>,
+    /// Per side, the weight of the directions through which nothing is seen, as the
+    /// first scatter pass measured it.
+    pub escape_weight: Vec<f32>,
     /// What the first balancing gather measured that the bounces' gathers would measure
-    /// again, but a sweep measures once (see [`PassSums`]); empty without `conserve`.
+    /// again, but a sweep measures once (see [`PassSums`]).
     pub gathered: Gathered,
 }
 
@@ -101,7 +100,7 @@ pub(crate) fn balance(prep: &Prepared, pass: &mut Pass) -> Result<Scales> {
     Ok(Scales {
         row,
         col,
-        escape_weight: Some(escape_weight),
+        escape_weight,
         gathered,
     })
 }

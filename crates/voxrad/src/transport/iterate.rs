@@ -231,7 +231,7 @@ fn first_state(
     if options.conserve && options.bounces > 0 {
         let scales = balance(prep, pass)?;
         gathered = scales.gathered;
-        state.escape_weight = scales.escape_weight.unwrap_or(state.escape_weight);
+        state.escape_weight = scales.escape_weight;
         state.balance = Some(Balance {
             row: scales.row,
             col: scales.col,

@@ -16,6 +16,9 @@ use crate::voxels::model::Voxel;
 /// [`HELD_TRIANGLE_BYTES`].
 pub const BYTES_PER_TRIANGLE: u64 = 400;
 
+/// One cell of a voxel solid's label grid, bytes.
+const LABEL_BYTES: u64 = std::mem::size_of::<u16>() as u64;
+
 /// Memory held per scene triangle without shadow rays, bytes: the scene's triangle, its
 /// mesh part's index and texture coordinates, and the voxel scene's copy.
 const HELD_TRIANGLE_BYTES: u64 =
@@ -39,6 +42,9 @@ pub struct SolveFootprint {
     pub direct: bool,
     /// The scene's triangles (none for voxel solids).
     pub triangles: u64,
+    /// The cells of the scene's voxel solids: their label grids, which the scene holds
+    /// through the solve.
+    pub solid_cells: u64,
     /// The scene has a sky: its light per side, measured once.
     pub sky: bool,
     /// The scene has a sun: its irradiance per side.
@@ -62,10 +68,9 @@ pub struct SolveFootprint {
 /// plus per worker its share of them (48) and a line table of the grid's whole
 /// cross-section. Each worker's gather table holds
 /// one block of lines. Light groups and a later direction set add
-/// [`light_group_bytes`] and [`later_directions_bytes`], and the scene's voxel solids
-/// their label grids, which the caller adds. Scenes of triangles add what the scene and
-/// the voxel scene hold of them, and for shadow rays [`BYTES_PER_TRIANGLE`] in all a
-/// triangle.
+/// [`light_group_bytes`] and [`later_directions_bytes`], which the caller adds. Voxel
+/// solids add their label grids (2 bytes a cell); triangles what the scene and the voxel
+/// scene hold of them, and for shadow rays [`BYTES_PER_TRIANGLE`] in all a triangle.
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootprint) -> u64 {
     let scene = std::mem::size_of::<Voxel>() as u64 + 5 * 4;
     // two_sided, surface, inv_hemisphere, curved, edge, area (the rest is the scene's).
@@ -113,6 +118,7 @@ pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootp
         .saturating_add(direction_bytes)
         .saturating_add(occupancy)
         .saturating_add(triangles)
+        .saturating_add(footprint.solid_cells.saturating_mul(LABEL_BYTES))
         .saturating_add(PROGRAM_BYTES)
 }
 

@@ -31,7 +31,8 @@ use record::{Geometry, Record, records};
 use scatter::Sweeper;
 
 /// The fast solver's state across passes: slice orders, the compact voxel records, the
-/// per-worker line tables of one block of lines, and the fallback workers of the scatter passes.
+/// links along runs, and the workers of the scatter passes. Each gather's worker makes
+/// its own line table, one block of lines long.
 ///
 /// Its first gather measures what does not change between passes (the escape and dark
 /// weights, the sky's light) and hands them over in its sums; later gathers hand over
