@@ -464,6 +464,35 @@ fn tolerance_stops_early_and_stats_show_the_residuals() {
     }
 }
 
+/// `--stats` says how much of the sweep its fast tier served: most of a larger Cornell
+/// box's visits (plain walls seeing plain walls), not all (edges, rims, backings).
+#[test]
+fn stats_report_the_fast_tier_share() {
+    let dir = TempDir::new().unwrap();
+    let args = [
+        "solve",
+        "cornell",
+        "--resolution",
+        "48",
+        "--directions",
+        "100",
+        "--bounces",
+        "3",
+        "--directions-scheme",
+        "plain",
+        "-q",
+        "-o",
+        "c.ply",
+        "--stats",
+        "s.json",
+    ];
+    assert_ok(&voxrad(dir.path(), &args));
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("s.json")).unwrap()).unwrap();
+    let share = stats["fast_tier_share"].as_f64().unwrap();
+    assert!(share > 0.4 && share < 0.95, "{stats}");
+}
+
 /// Regression: --remainder with fewer than two bounces silently did nothing.
 #[test]
 fn remainder_without_two_bounces_warns() {

@@ -52,6 +52,10 @@ pub struct Stats {
     pub bounce_residual: Vec<[f64; 3]>,
     /// The estimate of the bounces not computed, with `--remainder`.
     pub remainder: Option<crate::transport::solution::Remainder>,
+    /// The share of the line sweep's receiver visits that its fast tier served whole
+    /// ([`Solution::fast_tier_share`](crate::transport::solution::Solution::fast_tier_share)).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fast_tier_share: Option<f64>,
     /// Power from emitters, from outside (sky, sun), absorbed, and escaping.
     pub power: Option<crate::transport::solution::PowerBalance>,
     /// The scale of a false-colour render (`render --false-color`), absent otherwise.

@@ -159,6 +159,7 @@ impl Solved {
             bounce_flux: self.solution.bounce_flux().to_vec(),
             bounce_residual: self.solution.bounce_residuals(),
             remainder: self.solution.remainder(),
+            fast_tier_share: self.solution.fast_tier_share(),
             power: Some(self.solution.power_balance(&self.voxels)),
             false_colour,
             cluster: None,

@@ -214,6 +214,8 @@ pub(crate) fn iterate(
         direct: Vec::new(),
         sun: Vec::new(),
         groups,
+        // The solver counts them: `iterate` does not see its sweeps.
+        sweep_visits: [0; 2],
     })
 }
 

@@ -48,6 +48,9 @@ pub struct Solution {
     /// With light groups: each group's share of the radiosity, irradiance and direct
     /// light; the fields above hold their sums.
     pub(crate) groups: Option<GroupSolution>,
+    /// The line sweep's receiver visits in this run's gathers, and those its fast tier
+    /// served whole.
+    pub(crate) sweep_visits: [u64; 2],
 }
 
 /// The estimate of the bounces not computed; see [`Solution::remainder`].
@@ -117,6 +120,14 @@ impl Solution {
     /// irradiance.
     pub fn remainder(&self) -> Option<Remainder> {
         self.remainder
+    }
+
+    /// The share of the line sweep's receiver visits in this run that its fast tier served
+    /// whole (plain voxels seeing plain voxels; method.md, The sweep's two tiers); `None`
+    /// when no gather ran here (the reference solver, a resumed solve with no bounce left).
+    pub fn fast_tier_share(&self) -> Option<f64> {
+        let [all, fast] = self.sweep_visits;
+        (all > 0).then(|| fast as f64 / all as f64)
     }
 
     /// Shadow rays per side that gathered the small emitters' light; 0 when the

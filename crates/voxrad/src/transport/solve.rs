@@ -152,9 +152,18 @@ pub fn solve_with(
         let dims = scene.grid().dims;
         let mut full: Option<LineSweep> = None;
         let mut coarse: Option<LineSweep> = None;
+        // The visits of the sweeps dropped so far (see `Solution::fast_tier_share`).
+        let mut visits = [0u64; 2];
+        let count = |visits: &mut [u64; 2], sweep: &Option<LineSweep>| {
+            if let Some(sweep) = sweep {
+                let [all, fast] = sweep.visits();
+                *visits = [visits[0] + all, visits[1] + fast];
+            }
+        };
         let mut passes = |sphere: Sphere, mode: Mode| {
             let own = match (sphere, &later_dirs, &later_pairs) {
                 (Sphere::Later, Some(later), Some(later_pairs)) => {
+                    count(&mut visits, &full);
                     full = None;
                     if coarse.is_none() {
                         coarse = Some(LineSweep::new(&prep, dims, later)?);
@@ -185,7 +194,13 @@ pub fn solve_with(
             directions: l.len(),
             inv_hemisphere: inverse_hemisphere_sums(prep.voxels, l),
         });
-        iterate(&prep, options, dirs.len(), &mut passes, later, hooks)?
+        let solution = iterate(&prep, options, dirs.len(), &mut passes, later, hooks)?;
+        count(&mut visits, &full);
+        count(&mut visits, &coarse);
+        Solution {
+            sweep_visits: visits,
+            ..solution
+        }
     };
     let solution = Solution {
         direct: std::mem::take(&mut prep.direct),

@@ -1,6 +1,6 @@
 //! A line table's entry: what the sweep remembers of each line between slices.
 
-use super::record::{CONVEX, PASSABLE};
+use super::record::{CONVEX, PASSABLE, SLOW};
 use crate::transport::prepared::NONE;
 
 /// One line-table entry: the last voxel of the run met last on the line, the last voxel
@@ -25,6 +25,9 @@ pub(super) struct Entry {
     pub(super) start: u32,
     pub(super) before_start: u32,
     pub(super) last_convex: bool,
+    /// Whether every voxel of the run that `last` ends is plain (none of the
+    /// [`SLOW`] flags): the sweep's fast tier then serves the run's looks.
+    pub(super) run_plain: bool,
 }
 
 impl Entry {
@@ -39,6 +42,7 @@ impl Entry {
         start: NONE,
         before_start: NONE,
         last_convex: false,
+        run_plain: false,
     };
 
     /// A line's entry once voxel `i` of plane `plane` and record flags `flags` starts a
@@ -61,6 +65,7 @@ impl Entry {
             start: i,
             before_start,
             last_convex: flags & CONVEX != 0,
+            run_plain: flags & SLOW == 0,
         }
     }
 

@@ -23,12 +23,14 @@ mod memory;
 mod pair;
 mod record;
 mod scatter;
+mod visits;
 
 use entry::Entry;
 use memory::{Shared, huge_vec};
 use pair::{Groups, PairSweep};
-use record::{Geometry, Record, records};
+use record::{Geometry, Record, arrange, record_flags};
 use scatter::Sweeper;
+use visits::Visits;
 
 /// The fast solver's state across passes: slice orders, the compact voxel records, the
 /// links along runs, and the workers of the scatter passes. Each gather's worker makes
@@ -45,7 +47,10 @@ pub(crate) struct LineSweep<'d> {
     rows: [Vec<u32>; 3],
     dims: [u32; 3],
     pairs: &'d [Direction],
+    /// The voxels' records, in the slice order of the axis whose pairs are being swept.
     records: Vec<Record>,
+    /// Per voxel of the scene, its record's flags.
+    flags: Vec<u16>,
     /// Per voxel, the previous voxel of its run on its line (see [`PairSweep`]).
     links: Vec<u32>,
     /// Whether the first gather has measured the escape and dark weights and the sky.
@@ -58,6 +63,12 @@ pub(crate) struct LineSweep<'d> {
     /// worker at a time.
     chunk: usize,
     workers: Vec<Sweeper>,
+    /// Whether plain voxels take the fast tier (always, but in the tests that compare
+    /// the tiers).
+    fast_tier: bool,
+    /// Receiver visits of the gathers so far: all of them, and those the fast tier
+    /// served whole.
+    visits: Visits,
 }
 
 /// Rows of lines (consecutive first keys) per block. A block's lines sweep a slab of the
@@ -106,7 +117,8 @@ impl<'d> LineSweep<'d> {
             rows,
             dims,
             pairs: &dirs.pairs,
-            records: records(prep),
+            records: huge_vec(prep.voxels.len(), Record::default()),
+            flags: record_flags(prep),
             links: huge_vec(prep.voxels.len(), NONE),
             measured: false,
             offsets: Vec::new(),
@@ -114,6 +126,8 @@ impl<'d> LineSweep<'d> {
             group_light: Vec::new(),
             chunk,
             workers: Vec::new(),
+            fast_tier: true,
+            visits: Visits::default(),
         }
     }
 
@@ -138,6 +152,11 @@ impl<'d> LineSweep<'d> {
             Mode::Gather(values) => self.gather(prep, pairs, values, ticker),
             Mode::Scatter(_) => self.scatter(prep, pairs, mode, ticker),
         }
+    }
+
+    /// The gathers' receiver visits so far, and those the fast tier served whole.
+    pub fn visits(&self) -> [u64; 2] {
+        self.visits.counts()
     }
 
     fn scatter(
@@ -183,20 +202,9 @@ impl<'d> LineSweep<'d> {
         values: &[[f32; 3]],
         ticker: &Ticker,
     ) -> Result<PassSums> {
-        // What each voxel shows this pass travels with its record (a backing voxel shows
-        // its surface's), so a receiver reads one cache line of the voxel it sees.
+        // Several groups' colours do not fit the record: they travel beside it.
         let g = prep.groups;
-        if g == 1 {
-            self.records.par_iter_mut().enumerate().for_each(|(i, r)| {
-                let owner = if prep.proxy[i] == NONE {
-                    i
-                } else {
-                    prep.proxy[i] as usize
-                };
-                r.sent = [values[2 * owner], values[2 * owner + 1]];
-            });
-        } else {
-            // Several groups' colours do not fit the record: they travel beside it.
+        if g > 1 {
             let owner = |i: usize| match prep.proxy[i] {
                 NONE => i,
                 p => p as usize,
@@ -211,87 +219,44 @@ impl<'d> LineSweep<'d> {
             self.group_light.resize(2 * prep.voxels.len() * g, [0.0; 3]);
         }
         // Each pass gathers into a new array, which its sums take with no copy.
-        let mut light = if g == 1 {
-            huge_vec(2 * prep.voxels.len(), [0.0f32; 3])
-        } else {
-            Vec::new()
-        };
-        // What the first gather measures, per side, handed over in its sums.
         let measure = !self.measured;
         let sides = 2 * prep.voxels.len();
-        let mut geometry = match measure {
-            true => vec![Geometry::default(); prep.voxels.len()],
-            false => Vec::new(),
+        let mut out = Gathered {
+            light: match g {
+                1 => huge_vec(sides, [0.0f32; 3]),
+                _ => Vec::new(),
+            },
+            // What the first gather measures, per side, handed over in its sums.
+            geometry: match measure {
+                true => vec![Geometry::default(); prep.voxels.len()],
+                false => Vec::new(),
+            },
+            sky: match prep.sky {
+                Some(_) if measure => vec![[0.0f32; 3]; sides],
+                _ => Vec::new(),
+            },
         };
-        let mut sky = match prep.sky {
-            Some(_) if measure => vec![[0.0f32; 3]; sides],
-            _ => Vec::new(),
-        };
-        for d in pairs {
-            let frame = LineFrame::new(d.v);
-            let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
-            let (rows, width) = (e1 - e0, (f1 - f0) as usize);
-            // The shear of every slice, once for all blocks (two divisions a slice).
-            let slices = self.orders.by_axis[frame.d].slices();
-            self.offsets.clear();
-            self.offsets.extend((0..slices as i64).map(|t| {
-                let (oe, of) = frame.offset(t);
-                (oe + e0, of + f0)
-            }));
-            // A gather weighs what it sees by its radiosity, pi x radiance.
-            let sky_seen = |towards: glam::DVec3| {
-                prep.sky.map_or([0.0; 3], |s| {
-                    s.radiance(towards).map(|c| c * std::f32::consts::PI)
-                })
-            };
-            let sweep = PairSweep {
-                sky_ahead: sky_seen(d.unit),
-                sky_back: sky_seen(-d.unit),
-                sky: Shared(if sky.is_empty() {
-                    std::ptr::null_mut()
-                } else {
-                    sky.as_mut_ptr()
-                }),
-                offsets: &self.offsets,
-                prep,
-                values,
-                records: &self.records,
-                order: &self.orders.by_axis[frame.d],
-                rows: &self.rows[frame.d],
-                dims_e: self.dims[frame.e] as i64,
-                frame,
-                width,
-                unit: d.unit.as_vec3(),
-                weight: (d.factor / std::f64::consts::PI) as f32,
-                light: Shared(light.as_mut_ptr()),
-                links: Shared(self.links.as_mut_ptr()),
-                geometry: Shared(geometry.as_mut_ptr()),
-                groups: (g > 1).then(|| Groups {
-                    count: g,
-                    sent: &self.group_sent,
-                    values,
-                    light: Shared(self.group_light.as_mut_ptr()),
-                }),
-            };
-            let blocks = (rows + BLOCK_ROWS - 1) / BLOCK_ROWS;
-            // Each worker's line table holds one block's rows: small enough to stay in
-            // cache, and no table the size of the grid's cross-section. A block's stamp,
-            // its index plus one, tells its entries from those of the worker's blocks
-            // before (a fresh table's are 0).
-            let block_table = || vec![Entry::EMPTY; BLOCK_ROWS as usize * width];
-            (0..blocks)
-                .into_par_iter()
-                .for_each_init(block_table, |table, b| {
-                    let lines = (b * BLOCK_ROWS, ((b + 1) * BLOCK_ROWS).min(rows));
-                    let stamp = b as u32 + 1;
-                    if measure {
-                        sweep.block::<true>(lines, stamp, table);
-                    } else {
-                        sweep.block::<false>(lines, stamp, table);
-                    }
-                });
-            ticker.tick(1)?;
+        // The pairs of each axis in turn, with the records in that axis's slice order: a
+        // slice's receivers are then a stream, and the voxels its lines met before lie in
+        // the block's parts of the slices behind. Within an axis, pairs keep their order.
+        let frames: Vec<LineFrame> = pairs.iter().map(|d| LineFrame::new(d.v)).collect();
+        for axis in 0..3 {
+            if frames.iter().all(|f| f.d != axis) {
+                continue;
+            }
+            let order = &self.orders.by_axis[axis].voxels;
+            let shown = (g == 1).then_some(values);
+            arrange(&mut self.records, prep, &self.flags, order, shown);
+            for (d, &frame) in pairs.iter().zip(&frames).filter(|(_, f)| f.d == axis) {
+                self.gather_pair(prep, d, frame, values, measure, &mut out);
+                ticker.tick(1)?;
+            }
         }
+        let Gathered {
+            light,
+            geometry,
+            sky,
+        } = out;
         let acc = if g == 1 {
             light
         } else {
@@ -311,6 +276,92 @@ impl<'d> LineSweep<'d> {
             sky,
         })
     }
+
+    /// Gather pair `d` (of frame `frame`) into `out`, the records being in the slice order
+    /// of the frame's axis.
+    fn gather_pair(
+        &mut self,
+        prep: &Prepared,
+        d: &Direction,
+        frame: LineFrame,
+        values: &[[f32; 3]],
+        measure: bool,
+        out: &mut Gathered,
+    ) {
+        let g = prep.groups;
+        let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
+        let (rows, width) = (e1 - e0, (f1 - f0) as usize);
+        // The shear of every slice, once for all blocks (two divisions a slice).
+        let slices = self.orders.by_axis[frame.d].slices();
+        self.offsets.clear();
+        self.offsets.extend((0..slices as i64).map(|t| {
+            let (oe, of) = frame.offset(t);
+            (oe + e0, of + f0)
+        }));
+        // A gather weighs what it sees by its radiosity, pi x radiance.
+        let sky_seen = |towards: glam::DVec3| {
+            prep.sky.map_or([0.0; 3], |s| {
+                s.radiance(towards).map(|c| c * std::f32::consts::PI)
+            })
+        };
+        let sweep = PairSweep {
+            sky_ahead: sky_seen(d.unit),
+            sky_back: sky_seen(-d.unit),
+            sky: Shared(if out.sky.is_empty() {
+                std::ptr::null_mut()
+            } else {
+                out.sky.as_mut_ptr()
+            }),
+            offsets: &self.offsets,
+            prep,
+            values,
+            records: &self.records,
+            order: &self.orders.by_axis[frame.d],
+            rows: &self.rows[frame.d],
+            dims_e: self.dims[frame.e] as i64,
+            frame,
+            width,
+            unit: d.unit.as_vec3(),
+            weight: (d.factor / std::f64::consts::PI) as f32,
+            light: Shared(out.light.as_mut_ptr()),
+            fast_tier: self.fast_tier,
+            visits: &self.visits,
+            links: Shared(self.links.as_mut_ptr()),
+            geometry: Shared(out.geometry.as_mut_ptr()),
+            groups: (g > 1).then(|| Groups {
+                count: g,
+                sent: &self.group_sent,
+                values,
+                light: Shared(self.group_light.as_mut_ptr()),
+            }),
+        };
+        let blocks = (rows + BLOCK_ROWS - 1) / BLOCK_ROWS;
+        // Each worker's line table holds one block's rows: small enough to stay in
+        // cache, and no table the size of the grid's cross-section. A block's stamp,
+        // its index plus one, tells its entries from those of the worker's blocks
+        // before (a fresh table's are 0).
+        let block_table = || vec![Entry::EMPTY; BLOCK_ROWS as usize * width];
+        (0..blocks)
+            .into_par_iter()
+            .for_each_init(block_table, |table, b| {
+                let lines = (b * BLOCK_ROWS, ((b + 1) * BLOCK_ROWS).min(rows));
+                let stamp = b as u32 + 1;
+                if measure {
+                    sweep.block::<true>(lines, stamp, table);
+                } else {
+                    sweep.block::<false>(lines, stamp, table);
+                }
+            });
+    }
+}
+
+/// What a gather pass writes, by the scene's voxel index: the light per side (with a
+/// single light group), and with the first gather the [`Geometry`] per voxel and the
+/// sky's light per side (when there is a sky).
+struct Gathered {
+    light: Vec<[f32; 3]>,
+    geometry: Vec<Geometry>,
+    sky: Vec<[f32; 3]>,
 }
 
 /// Per slice of `order` (axis `d`), where each row of the frame's `e` axis starts.
@@ -343,7 +394,125 @@ fn slice_rows(
 /// Per line, what a line table holds.
 pub(crate) const BYTES_PER_LINE: usize = std::mem::size_of::<Entry>();
 
-/// Per voxel, what a gather pass holds: a record, a link and its two sides' light.
+/// Per voxel, what a gather pass holds: a record, a link, its record's flags and its two
+/// sides' light.
 pub(crate) const BYTES_PER_VOXEL: usize = std::mem::size_of::<Record>()
     + std::mem::size_of::<u32>()
+    + std::mem::size_of::<u16>()
     + 2 * std::mem::size_of::<[f32; 3]>();
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::*;
+    use crate::scene::Scene;
+    use crate::transport::progress::Ticker;
+    use crate::voxels::voxelize::voxelize;
+
+    /// A UV sphere of `rings` x `2 rings` quads, for a curved mesh's voxels.
+    fn add_sphere(scene: &mut Scene, centre: DVec3, radius: f64, rings: usize, m: u32) {
+        let mut vertices = Vec::new();
+        for a in 0..=rings {
+            for b in 0..2 * rings {
+                let (theta, phi) = (
+                    std::f64::consts::PI * a as f64 / rings as f64,
+                    std::f64::consts::PI * b as f64 / rings as f64,
+                );
+                let d = DVec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.sin() * phi.sin(),
+                    theta.cos(),
+                );
+                vertices.push(centre + radius * d);
+            }
+        }
+        let at = |a: usize, b: usize| a * 2 * rings + b % (2 * rings);
+        let mut faces = Vec::new();
+        for a in 0..rings {
+            for b in 0..2 * rings {
+                let (p, q, r, s) = (at(a, b), at(a + 1, b), at(a + 1, b + 1), at(a, b + 1));
+                if a > 0 {
+                    faces.push([p, q, s]);
+                }
+                if a + 1 < rings {
+                    faces.push([q, r, s]);
+                }
+            }
+        }
+        scene.add_mesh(&vertices, &faces, m, false).unwrap();
+    }
+
+    /// Two gathers (the measuring one, then a later one) over every pair of `dirs`, with
+    /// the fast tier or without it.
+    fn gathers(prep: &Prepared, dims: [u32; 3], dirs: &DirectionSet, fast: bool) -> [PassSums; 2] {
+        let values: Vec<[f32; 3]> = (0..2 * prep.voxels.len())
+            .map(|k| {
+                [
+                    0.1 + (k % 7) as f32 * 0.13,
+                    0.2 + (k % 5) as f32 * 0.11,
+                    0.3,
+                ]
+            })
+            .collect();
+        let mut sweep = LineSweep::new(prep, dims, dirs).unwrap();
+        sweep.fast_tier = fast;
+        let all = 0..dirs.pairs.len();
+        let mut pass = || {
+            let mode = Mode::Gather(&values);
+            sweep
+                .pass(prep, all.clone(), mode, &Ticker::silent())
+                .unwrap()
+        };
+        let sums = [pass(), pass()];
+        let [visits, served] = sweep.visits();
+        assert_eq!(visits, 2 * (dirs.pairs.len() * prep.voxels.len()) as u64);
+        assert_eq!(served > 0, fast, "{served} of {visits} visits served fast");
+        sums
+    }
+
+    /// The fast tier gives bit for bit what the exact rules give: on the Cornell box
+    /// (edges, convex corners, the open front's rims, backings), on a curved mesh beside a
+    /// free-standing quad (curved runs, free rims), and with a distance-limited occlusion
+    /// (whose measuring pass keeps the slow tier).
+    #[test]
+    fn fast_tier_agrees_bit_for_bit_with_the_exact_rules() {
+        let cornell = Scene::builtin("cornell").unwrap();
+        let mut curved = Scene::new("sphere and quad");
+        let m = curved.add_material("white", [0.6; 3], [0.0; 3]);
+        add_sphere(&mut curved, DVec3::new(0.5, 0.5, 0.45), 0.3, 12, m);
+        let quad = [[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]];
+        curved.add_quad(quad.map(|[x, y]| DVec3::new(x, y, 0.1)), m, true);
+        for (scene, resolution, reach) in [
+            (&cornell, 40, None),
+            (&curved, 48, None),
+            (&cornell, 32, Some(4.0)),
+        ] {
+            let vs = voxelize(scene, resolution).unwrap();
+            let dirs = DirectionSet::with_at_least(80);
+            let mut prep = Prepared::new(&vs, &dirs);
+            prep.ao_reach = reach;
+            let dims = vs.grid().dims;
+            let fast = gathers(&prep, dims, &dirs, true);
+            let exact = gathers(&prep, dims, &dirs, false);
+            for (f, e) in fast.iter().zip(&exact) {
+                let bits =
+                    |v: &[[f32; 3]]| v.iter().flatten().map(|x| x.to_bits()).collect::<Vec<_>>();
+                let bits1 = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert!(
+                    bits(&f.acc) == bits(&e.acc),
+                    "{}: gathered light",
+                    scene.name
+                );
+                assert!(
+                    bits1(&f.escape) == bits1(&e.escape),
+                    "{}: escape",
+                    scene.name
+                );
+                assert!(bits1(&f.dark) == bits1(&e.dark), "{}: dark", scene.name);
+                assert!(bits(&f.sky) == bits(&e.sky), "{}: sky", scene.name);
+            }
+            assert!(fast[0].acc.iter().flatten().any(|&x| x > 0.0));
+        }
+    }
+}

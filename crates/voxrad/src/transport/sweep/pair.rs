@@ -5,9 +5,10 @@ use glam::Vec3;
 use super::entry::Entry;
 use super::memory::{PREFETCH, Shared, prefetch};
 use super::record::{
-    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, TWO_SIDED, curved_side, seen_curved,
-    seen_plain, surface_point,
+    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, SLOW, SMOOTH, TWO_SIDED, curved_side,
+    seen_curved, seen_plain, surface_point,
 };
+use super::visits::Visits;
 use crate::geom::lines::LineFrame;
 use crate::geom::order::SliceOrder;
 use crate::transport::curved::{run_covers, turns_back};
@@ -19,11 +20,16 @@ use crate::transport::shown::Shown;
 /// A block owns the lines whose first key lies in its range: their line table, its own,
 /// and the sums of the voxels on them (a receiver gathers only into its own sums),
 /// so blocks never write the same element and run in parallel.
+///
+/// Voxels are named by their place in the slice order of the pair's axis, which is the
+/// records' order (and the links'); a record's `voxel` is its index in the scene, of
+/// everything else (the light, the weights, what [`Prepared`] holds).
 pub(super) struct PairSweep<'a> {
     /// Per slice: the shear plus the key range's origin, per key component.
     pub(super) offsets: &'a [(i64, i64)],
     pub(super) prep: &'a Prepared<'a>,
     pub(super) values: &'a [[f32; 3]],
+    /// In the slice order of the pair's axis.
     pub(super) records: &'a [Record],
     pub(super) order: &'a SliceOrder,
     pub(super) rows: &'a [u32],
@@ -32,9 +38,14 @@ pub(super) struct PairSweep<'a> {
     pub(super) width: usize,
     pub(super) unit: Vec3,
     pub(super) weight: f32,
-    /// Per voxel side (`2 * voxel + side`): the light it gathers this pass.
+    /// Whether plain voxels may take the fast tier.
+    pub(super) fast_tier: bool,
+    /// Where the blocks count their receiver visits.
+    pub(super) visits: &'a Visits,
+    /// Per voxel side (`2 * voxel + side`, the scene's index): the light it gathers this
+    /// pass.
     pub(super) light: Shared<[f32; 3]>,
-    /// Per voxel: the previous voxel of its run of one plane on its line, this direction;
+    /// Per record: the previous voxel of its run of one plane on its line, this direction;
     /// written only where it continues a run (a run's walk back stops at its first).
     pub(super) links: Shared<u32>,
     /// Per voxel, where the first gather measures the [`Geometry`]; unallocated in later
@@ -115,37 +126,50 @@ impl PairSweep<'_> {
         let slices = self.order.slices();
         let stride = self.dims_e as usize + 1;
         let back = -self.unit;
+        // The fast tier needs a single light group, and no reach to test while measuring.
+        let fast =
+            self.fast_tier && self.groups.is_none() && !(MEASURE && self.prep.ao_reach.is_some());
+        // Receivers the block meets, and those the fast tier serves whole.
+        let (mut all, mut served) = (0u64, 0u64);
         for t in 0..slices {
             let (shift, shift_f) = self.offsets[t];
             let lo = (lines.0 + shift).clamp(0, self.dims_e) as usize;
             let hi = (lines.1 + shift).clamp(0, self.dims_e) as usize;
             let row = &self.rows[t * stride..];
-            let run = &self.order.voxels[row[lo] as usize..row[hi] as usize];
-            for (j, &i) in run.iter().enumerate() {
-                // Receivers of the slice are scattered in memory for two of the three axes:
-                // ask for them early.
-                if let Some(&next) = run.get(j + PREFETCH) {
-                    prefetch(&self.records[next as usize]);
-                    prefetch(self.light.0.wrapping_add(2 * next as usize));
+            for j in row[lo] as usize..row[hi] as usize {
+                // The receivers' light is scattered in memory for two of the three axes:
+                // ask for it early, and for the records that say where it is earlier still
+                // (a block's receivers in a slice are too few for the hardware's prefetch).
+                prefetch(self.records.as_ptr().wrapping_add(j + 2 * PREFETCH));
+                if let Some(next) = self.records.get(j + PREFETCH) {
+                    prefetch(self.light.0.wrapping_add(2 * next.voxel as usize));
                 }
-                let r = &self.records[i as usize];
+                all += 1;
+                let (i, r) = (j as u32, &self.records[j]);
                 // Line `(ke, kf)` belongs to this block: its row `ke` is in `lines`.
                 let ke = (r.pos[self.frame.e] as i64 - shift - lines.0) as usize;
                 let kf = (r.pos[self.frame.f] as i64 - shift_f) as usize;
                 let entry = &mut table[ke * self.width + kf];
+                // The fast tier: a plain receiver meeting a plain voxel.
+                let plain = fast && r.flags & SLOW == 0;
                 if entry.stamp != stamp {
                     *entry = entry.after(stamp, r.plane, i, r.flags);
-                    if self.turns_back(i, back, i, NONE) {
+                    if plain && !MEASURE {
+                        // It sees nothing back: escaping light, which only measuring counts.
+                        served += 1;
+                    } else if self.turns_back(i, back, i, NONE) {
                         self.own_look::<MEASURE>(i, back, i);
                     } else {
                         self.look::<MEASURE>(i, back, NONE, 1.0, false);
                     }
                 } else if entry.plane == r.plane
-                    || (r.smooth != NONE && self.smooth_linked(entry.last, r))
+                    || (r.flags & SMOOTH != 0 && self.smooth_linked(entry.last, r))
                     || ((r.flags & CONVEX != 0 || entry.last_convex)
-                        && self
-                            .prep
-                            .edge_linked(entry.last as usize, i as usize, self.frame.d))
+                        && self.prep.edge_linked(
+                            self.voxel(entry.last),
+                            r.voxel as usize,
+                            self.frame.d,
+                        ))
                 {
                     // A grazing line crossing its own plane again, its own curved
                     // surface's next voxel, or a convex edge and its faces' voxels:
@@ -154,8 +178,19 @@ impl PairSweep<'_> {
                     unsafe { *self.links.at(i as usize) = entry.last };
                     entry.last = i;
                     entry.last_convex = r.flags & CONVEX != 0;
+                    entry.run_plain &= r.flags & SLOW == 0;
                     entry.plane = r.plane;
-                    if self.turns_back(i, back, entry.first, entry.before) {
+                    if plain && entry.before == NONE && !MEASURE {
+                        // As above: nothing seen.
+                        served += 1;
+                    } else if plain
+                        && entry.before != NONE
+                        && self.records[entry.before as usize].flags & SLOW == 0
+                    {
+                        let seen = &self.records[entry.before as usize];
+                        self.plain_look::<MEASURE>(r, seen, back);
+                        served += 1;
+                    } else if self.turns_back(i, back, entry.first, entry.before) {
                         self.own_look::<MEASURE>(i, back, entry.first);
                     } else {
                         self.look_through::<MEASURE>(
@@ -166,6 +201,24 @@ impl PairSweep<'_> {
                             entry.before_first,
                         );
                     }
+                } else if plain && entry.run_plain {
+                    // A plain run ends: its voxels look ahead at `i`, and `i` back at its
+                    // last. As the rule below, whose other looks see nothing here: plain
+                    // voxels leave no part of the line uncovered, and the run before saw
+                    // none past this run's first.
+                    let mut k = entry.last;
+                    loop {
+                        let seen = &self.records[k as usize];
+                        self.plain_look::<MEASURE>(seen, r, self.unit);
+                        if k == entry.start {
+                            break;
+                        }
+                        // SAFETY: `k` lies on this block's line and continues a run.
+                        k = unsafe { *self.links.at(k as usize) };
+                    }
+                    self.plain_look::<MEASURE>(r, &self.records[entry.last as usize], back);
+                    *entry = entry.after(stamp, r.plane, i, r.flags);
+                    served += 1;
                 } else {
                     // The run met last looks ahead at `i`; what it leaves uncovered of
                     // the line is seen past it when the next run comes.
@@ -196,6 +249,7 @@ impl PairSweep<'_> {
                 }
             }
         }
+        self.visits.add(all, served);
         if !MEASURE {
             for (k, i) in curved_runs {
                 let entry = &table[k];
@@ -319,21 +373,24 @@ impl PairSweep<'_> {
         let exit_empty = beyond == NONE || self.records[beyond as usize].pos.map(i64::from) != exit;
         let side = usize::from(r.normal.dot(view) < 0.0);
         let (_, _, front) = curved_side(rq, surface_point(r, side, rq), -view);
-        let run_end = rf.run_end();
-        run_covers(rq.smooth, run_end, exit, exit_empty, front)
+        let run_end = rf.run_end(self.smooth(rf));
+        run_covers(self.smooth(rq), run_end, exit, exit_empty, front)
     }
 
     /// Whether curved receiver `i`'s line along `view` turns behind its surface where it
     /// leaves its own run, whose far end that way is `end` (`NONE`: not kept), the next
     /// voxel met being `next` (see [`crate::transport::curved`], Own run).
-    #[inline]
+    #[inline(always)]
     fn turns_back(&self, i: u32, view: Vec3, end: u32, next: u32) -> bool {
         let r = &self.records[i as usize];
-        if r.flags & CURVED == 0 || end == NONE {
-            return false;
-        }
+        r.flags & CURVED != 0 && end != NONE && self.curved_turns_back(r, view, end, next)
+    }
+
+    /// [`Self::turns_back`] for curved receiver `r`, out of line: the rare case.
+    #[inline(never)]
+    fn curved_turns_back(&self, r: &Record, view: Vec3, end: u32, next: u32) -> bool {
         let re = &self.records[end as usize];
-        if re.flags & CURVED == 0 || re.smooth != r.smooth {
+        if re.flags & CURVED == 0 || self.smooth(re) != self.smooth(r) {
             return false;
         }
         // Representatives run up their dominant axis: ahead is up the slices.
@@ -341,7 +398,7 @@ impl PairSweep<'_> {
         let exit = self.frame.next(re.pos.map(i64::from), step);
         let exit_empty = next == NONE || self.records[next as usize].pos.map(i64::from) != exit;
         let side = usize::from(r.normal.dot(view) < 0.0);
-        let run_end = re.run_end();
+        let run_end = re.run_end(self.smooth(re));
         turns_back(run_end, exit, exit_empty, side)
     }
 
@@ -358,7 +415,7 @@ impl PairSweep<'_> {
         let w = c.abs() * self.weight;
         let re = &self.records[end as usize];
         let shows = side == 0 || re.flags & TWO_SIDED != 0;
-        let seen = shows.then(|| (re.sent[side], 2 * end as usize + side));
+        let seen = shows.then(|| (re.sent[side], 2 * re.voxel as usize + side));
         self.gather_whole::<MEASURE>(i, side, seen, w);
     }
 
@@ -380,13 +437,13 @@ impl PairSweep<'_> {
                     a[1] += v[1] * w;
                     a[2] += v[2] * w;
                 }
-                Some(groups) => groups.add(2 * i as usize + side, Source::Side(k), w),
+                Some(groups) => groups.add(2 * self.voxel(i) + side, Source::Side(k), w),
             },
             None => {
                 if MEASURE {
                     // SAFETY: voxel `i` lies on a line of this block; allocated while
                     // measuring.
-                    unsafe { self.geometry.at(i as usize).dark[side] += w };
+                    unsafe { self.geometry.at(self.voxel(i)).dark[side] += w };
                 }
             }
         }
@@ -418,8 +475,43 @@ impl PairSweep<'_> {
         let rq = &self.records[q as usize];
         let (q_side, v, front) = curved_side(rq, surface_point(r, side, rq), -view);
         let shows = front || rq.flags & TWO_SIDED != 0;
-        let seen = shows.then(|| (v, 2 * q as usize + q_side));
+        let seen = shows.then(|| (v, 2 * rq.voxel as usize + q_side));
         self.gather_whole::<MEASURE>(i, side, seen, w);
+    }
+
+    /// The fast tier's look: plain receiver `rp` (a record) looks along `view` at plain
+    /// voxel `rq`, which covers its coverage of the line and leaves the rest
+    /// dark. The same sums as [`Self::look`] there, with no branch on the rare cases.
+    #[inline(always)]
+    fn plain_look<const MEASURE: bool>(&self, rp: &Record, rq: &Record, view: Vec3) {
+        let c = rp.normal.dot(view);
+        if c == 0.0 {
+            return;
+        }
+        let side = usize::from(c < 0.0);
+        let w = c.abs() * self.weight;
+        match seen_plain(rp, side, rq, -view) {
+            Some((_, v, cover)) => {
+                // SAFETY: the receiver lies on a line of this block, which alone writes its
+                // sides; the gather allocates them with a single group.
+                let a = unsafe { self.light.at(2 * rp.voxel as usize + side) };
+                a[0] += v[0] * w * cover;
+                a[1] += v[1] * w * cover;
+                a[2] += v[2] * w * cover;
+                if MEASURE {
+                    // SAFETY: as in `look`.
+                    unsafe {
+                        self.geometry.at(rp.voxel as usize).dark[side] += w * (1.0 - cover).max(0.0)
+                    };
+                }
+            }
+            None => {
+                if MEASURE {
+                    // SAFETY: as in `look`.
+                    unsafe { self.geometry.at(rp.voxel as usize).dark[side] += w };
+                }
+            }
+        }
     }
 
     /// What receiver side `(i, side)` gathers this pass, with a single light group.
@@ -428,7 +520,19 @@ impl PairSweep<'_> {
     fn light_of(&self, i: u32, side: usize) -> &mut [f32; 3] {
         // SAFETY: voxel `i` lies on a line of this block, which alone writes its sides;
         // the gather allocates them with a single group.
-        unsafe { self.light.at(2 * i as usize + side) }
+        unsafe { self.light.at(2 * self.voxel(i) + side) }
+    }
+
+    /// The scene's index of the voxel whose record is `records[j]`.
+    #[inline(always)]
+    fn voxel(&self, j: u32) -> usize {
+        self.records[j as usize].voxel as usize
+    }
+
+    /// The curved smooth surface of the voxel of record `r` (`NONE`: none).
+    #[inline]
+    fn smooth(&self, r: &Record) -> u32 {
+        self.prep.smooth[r.voxel as usize]
     }
 
     /// Whether record `r`, met next on a line, continues the run of the line's last voxel
@@ -438,8 +542,8 @@ impl PairSweep<'_> {
         let q = &self.records[last as usize];
         let d = self.frame.d;
         crate::voxels::smooth_surface::smooth_link(
-            (q.smooth, q.pos[d] as u32, q.normal),
-            (r.smooth, r.pos[d] as u32, r.normal),
+            (self.smooth(q), q.pos[d] as u32, q.normal),
+            (self.smooth(r), r.pos[d] as u32, r.normal),
         )
     }
 
@@ -474,11 +578,16 @@ impl PairSweep<'_> {
         let light = -view;
         let shown = if q.flags & CURVED != 0 {
             let (q_side, v, cover, past, _) = seen_curved(r, side, q, light);
-            Some((v, cover, past, Source::Side(2 * seen as usize + q_side)))
+            Some((v, cover, past, Source::Side(2 * q.voxel as usize + q_side)))
         } else if q.flags & (EDGE | RIM) != 0 {
             let black_back = side == 1 && r.flags & TWO_SIDED == 0;
             self.prep
-                .seen_from(seen as usize, light, surface_point(r, side, q), black_back)
+                .seen_from(
+                    q.voxel as usize,
+                    light,
+                    surface_point(r, side, q),
+                    black_back,
+                )
                 .map(|shown| {
                     let v = match self.groups {
                         None => shown.radiosity(self.values),
@@ -487,8 +596,9 @@ impl PairSweep<'_> {
                     (v, shown.cover, shown.past, Source::Shown(shown))
                 })
         } else {
-            seen_plain(r, side, q, light)
-                .map(|(q_side, v, cover)| (v, cover, 0.0, Source::Side(2 * seen as usize + q_side)))
+            seen_plain(r, side, q, light).map(|(q_side, v, cover)| {
+                (v, cover, 0.0, Source::Side(2 * q.voxel as usize + q_side))
+            })
         };
         Some((side, cos, shown))
     }
@@ -552,7 +662,7 @@ impl PairSweep<'_> {
                 .is_some_and(|reach| self.distance(i, side, seen, view) > reach);
         // SAFETY: voxel `i` lies on a line of this block; only dereferenced while
         // measuring, when it is allocated.
-        let geometry = || unsafe { self.geometry.at(i as usize) };
+        let geometry = || unsafe { self.geometry.at(self.voxel(i)) };
         if seen == NONE || far {
             if MEASURE {
                 geometry().escape[side] += w;
@@ -563,7 +673,7 @@ impl PairSweep<'_> {
                         self.sky_back
                     };
                     // SAFETY: as `geometry`; non-null only while measuring with a sky.
-                    let a = unsafe { self.sky.at(2 * i as usize + side) };
+                    let a = unsafe { self.sky.at(2 * self.voxel(i) + side) };
                     for c in 0..3 {
                         a[c] += sky[c] * w;
                     }
@@ -588,7 +698,7 @@ impl PairSweep<'_> {
                         a[1] += v[1] * w * cover;
                         a[2] += v[2] * w * cover;
                     }
-                    Some(groups) => groups.add(2 * i as usize + side, source, w * cover),
+                    Some(groups) => groups.add(2 * self.voxel(i) + side, source, w * cover),
                 }
                 let passed = if passes { past } else { 0.0 };
                 if MEASURE {

@@ -3,7 +3,6 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::memory::huge_vec;
 use crate::transport::curved::{RunEnd, crossing_cover, in_slice};
 use crate::transport::prepared::{NONE, Prepared};
 
@@ -26,8 +25,16 @@ pub(super) const PASSABLE: u16 = CONVEX | RIM | CURVED;
 /// On a curved mesh, a proud voxel that lines may pass in part: see
 /// [`crate::transport::curved`].
 pub(super) const CURVED: u16 = 32;
+/// Voxels that take the sweep's slow tier, with its rules for edges, rims, curved meshes
+/// and backings; the others are plain: one plane, fully covered where a line meets them.
+pub(super) const SLOW: u16 = BACKING | EDGE | CONVEX | RIM | CURVED;
+/// On a curved smooth surface ([`Prepared::smooth`] is not `NONE`): runs may join it to
+/// its surface's next voxel.
+pub(super) const SMOOTH: u16 = 64;
 
-/// Everything a gather reads about a voxel, in one cache line.
+/// Everything a gather reads about a voxel, in one cache line. The records are kept in the
+/// slice order of the axis being swept (see [`arrange`]), so that a slice's receivers are
+/// read as a stream; `voxel` says which of the scene's voxels a record is.
 #[derive(Clone, Copy, Default)]
 #[repr(C, align(64))]
 pub(super) struct Record {
@@ -36,18 +43,20 @@ pub(super) struct Record {
     pub(super) plane: u32,
     pub(super) normal: Vec3,
     pub(super) coverage: f32,
-    /// The voxel's curved smooth surface, or `NONE`.
-    pub(super) smooth: u32,
+    /// The voxel's index in the scene: of its light, its weights and its other data.
+    pub(super) voxel: u32,
     /// Signed distance from the centre to each side's plane (see `Prepared::side_height`).
     pub(super) height: [f32; 2],
     /// The radiosity of the sides it shows, this pass.
     pub(super) sent: [[f32; 3]; 2],
 }
 
-pub(super) fn records(prep: &Prepared) -> Vec<Record> {
-    let mut records = huge_vec(prep.voxels.len(), Record::default());
-    records.par_iter_mut().enumerate().for_each(|(i, record)| {
-        *record = {
+/// Per voxel of the scene, its record's flags: what does not change between passes and
+/// takes more than a read to find (a rim is a hash lookup).
+pub(super) fn record_flags(prep: &Prepared) -> Vec<u16> {
+    (0..prep.voxels.len())
+        .into_par_iter()
+        .map(|i| {
             let mut flags = 0;
             if prep.two_sided[i] {
                 flags |= TWO_SIDED;
@@ -67,28 +76,53 @@ pub(super) fn records(prep: &Prepared) -> Vec<Record> {
             if prep.curved[i] {
                 flags |= CURVED;
             }
-            Record {
+            if prep.smooth[i] != NONE {
+                flags |= SMOOTH;
+            }
+            flags
+        })
+        .collect()
+}
+
+/// Fill `records` with the voxels that `order` lists (a slice order), in that order, each
+/// showing `values` per side (a backing voxel its surface's), or nothing where the sweep
+/// carries several light groups' colours beside the records.
+pub(super) fn arrange(
+    records: &mut [Record],
+    prep: &Prepared,
+    flags: &[u16],
+    order: &[u32],
+    values: Option<&[[f32; 3]]>,
+) {
+    records
+        .par_iter_mut()
+        .zip(order.par_iter())
+        .for_each(|(record, &voxel)| {
+            let i = voxel as usize;
+            let owner = match prep.proxy[i] {
+                NONE => i,
+                p => p as usize,
+            };
+            *record = Record {
                 // Grid sides are at most MAX_RESOLUTION plus margins: they fit 16 bits.
                 pos: prep.pos(i).map(|c| c as u16),
-                flags,
+                flags: flags[i],
                 plane: prep.plane(i),
                 normal: prep.normal(i),
                 coverage: prep.coverage[i],
-                smooth: prep.smooth[i],
+                voxel,
                 height: [prep.heights[0][i], prep.heights[1][i]],
-                sent: [[0.0; 3]; 2],
-            }
-        }
-    });
-    records
+                sent: values.map_or([[0.0; 3]; 2], |v| [v[2 * owner], v[2 * owner + 1]]),
+            };
+        });
 }
 
 impl Record {
-    /// This voxel as the last voxel of a curved run.
+    /// This voxel as the last voxel of a run on curved smooth surface `smooth`.
     #[inline]
-    pub(super) fn run_end(&self) -> RunEnd {
+    pub(super) fn run_end(&self, smooth: u32) -> RunEnd {
         RunEnd {
-            smooth: self.smooth,
+            smooth,
             pos: self.pos.map(i64::from),
             normal: self.normal,
             height: self.height[0],
