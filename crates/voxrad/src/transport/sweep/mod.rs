@@ -473,8 +473,8 @@ mod tests {
 
     /// The fast tier gives bit for bit what the exact rules give: on the Cornell box
     /// (edges, convex corners, the open front's rims, backings), on a curved mesh beside a
-    /// free-standing quad (curved runs, free rims), and with a distance-limited occlusion
-    /// (whose measuring pass keeps the slow tier).
+    /// free-standing quad under a sky (curved runs, free rims, escaping light), and with a
+    /// distance-limited occlusion (whose measuring pass keeps the slow tier).
     #[test]
     fn fast_tier_agrees_bit_for_bit_with_the_exact_rules() {
         let cornell = Scene::builtin("cornell").unwrap();
@@ -483,6 +483,7 @@ mod tests {
         add_sphere(&mut curved, DVec3::new(0.5, 0.5, 0.45), 0.3, 12, m);
         let quad = [[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]];
         curved.add_quad(quad.map(|[x, y]| DVec3::new(x, y, 0.1)), m, true);
+        curved.sky = Some(crate::scene::Sky::new([0.9, 0.8, 0.7], [0.3; 3], DVec3::Z).unwrap());
         for (scene, resolution, reach) in [
             (&cornell, 40, None),
             (&curved, 48, None),
@@ -513,6 +514,7 @@ mod tests {
                 assert!(bits(&f.sky) == bits(&e.sky), "{}: sky", scene.name);
             }
             assert!(fast[0].acc.iter().flatten().any(|&x| x > 0.0));
+            assert_eq!(fast[0].sky.is_empty(), scene.sky.is_none(), "{}", scene.name);
         }
     }
 }
