@@ -514,7 +514,12 @@ mod tests {
                 assert!(bits(&f.sky) == bits(&e.sky), "{}: sky", scene.name);
             }
             assert!(fast[0].acc.iter().flatten().any(|&x| x > 0.0));
-            assert_eq!(fast[0].sky.is_empty(), scene.sky.is_none(), "{}", scene.name);
+            assert_eq!(
+                fast[0].sky.is_empty(),
+                scene.sky.is_none(),
+                "{}",
+                scene.name
+            );
         }
     }
 }
