@@ -59,7 +59,7 @@ pub struct SolveFootprint {
 ///
 /// Per voxel (two sides, bytes): the voxel scene (its voxels and five arrays, 64), the
 /// solver's own per-voxel data (materials, areas, edges and hemisphere sums, 26), B
-/// (24), the sweep's records, links and gathered light (92), the three slice orders
+/// (24), the sweep's records, links, flags and gathered light (94), the three slice orders
 /// (12), and what the first gather measures (the escape and dark weights: 16 while it
 /// sweeps, 24 while they are handed over, 16 after).
 /// Options add per voxel: the direct light (24), the sky's light (24), the sun's
