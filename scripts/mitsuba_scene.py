@@ -38,6 +38,14 @@ if mi.variant() is None:
 _TMP = None
 
 
+# Shade meshes with voxrad's corner normals (reference.py --voxrad-normals) instead of
+# the vertex normals Mitsuba computes: the two conventions differ on a noisy scan.
+VOXRAD_NORMALS = False
+
+# voxrad's crease for corner normals (geom::triangle::CREASE, cos 40 degrees).
+_CREASE = 0.766
+
+
 def _tmpdir() -> str:
     global _TMP
     if _TMP is None:
@@ -81,6 +89,114 @@ def _box_triangles(lo, hi):
         b = len(verts)
         verts += q
         faces += [(b, b + 1, b + 2), (b, b + 2, b + 3)]
+    return verts, faces
+
+
+def _voxrad_normals_obj(name: str, mpath: str, scale: float, translate) -> str:
+    """The OBJ at `mpath`, scaled and moved, rewritten with voxrad's shading normals
+    (geom::bvh::corner_normals): each corner takes the area-weighted mean normal of the
+    triangles sharing its vertex (welded by position) that turn from its own by less
+    than 40 degrees. Polygons are fanned into triangles, as voxrad's reader does."""
+    verts, faces = [], []
+    with open(mpath) as f:
+        for line in f:
+            p = line.split()
+            if not p:
+                continue
+            if p[0] == "v":
+                verts.append([float(x) for x in p[1:4]])
+            elif p[0] == "f":
+                idx = [int(x.split("/")[0]) for x in p[1:]]
+                idx = [i - 1 if i > 0 else len(verts) + i for i in idx]
+                faces += [(idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1)]
+    v = np.array(verts, float) * scale + np.array(translate, float)
+    t = np.array(faces, np.int64)
+    # Weld by position, as voxrad does.
+    _, weld = np.unique(v, axis=0, return_inverse=True)
+    weld = weld.reshape(-1)
+    cross = np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])
+    length = np.linalg.norm(cross, axis=1)
+    keep = length > 0
+    t, cross, length = t[keep], cross[keep], length[keep]
+    unit = cross / length[:, None]
+    around: dict[int, list[int]] = {}
+    for i, tri in enumerate(t):
+        for c in tri:
+            around.setdefault(int(weld[c]), []).append(i)
+    path = os.path.join(_tmpdir(), name + ".obj")
+    with open(path, "w") as f:
+        for x in v:
+            f.write("v %.9g %.9g %.9g\n" % tuple(x))
+        for i, tri in enumerate(t):
+            for c in tri:
+                js = np.array(around[int(weld[c])])
+                ok = js[unit[js] @ unit[i] >= _CREASE]
+                n = cross[ok].sum(0)
+                norm = np.linalg.norm(n)
+                n = n / norm if norm > 0 else unit[i]
+                f.write("vn %.9g %.9g %.9g\n" % tuple(n))
+        for i, tri in enumerate(t):
+            a, b, c = (int(x) + 1 for x in tri)
+            f.write("f %d//%d %d//%d %d//%d\n" % (a, 3 * i + 1, b, 3 * i + 2, c, 3 * i + 3))
+    return path
+
+
+def _vox_cells(path: str) -> tuple[np.ndarray, tuple]:
+    """The occupied cells of a MagicaVoxel file of one model and no scene graph (its
+    SIZE and XYZI chunks), and its size; others are refused."""
+    import struct
+    with open(path, "rb") as f:
+        b = f.read()
+    if b[:4] != b"VOX ":
+        raise SystemExit(f"{path}: not a MagicaVoxel file")
+    i, size, cells = 20, None, None  # past "VOX ", the version and MAIN's header
+    while i + 12 <= len(b):
+        cid = b[i:i + 4]
+        n, m = struct.unpack("<ii", b[i + 4:i + 12])
+        body = b[i + 12:i + 12 + n]
+        if cid == b"SIZE":
+            if size is not None:
+                raise SystemExit(f"{path}: several models: only one-model files are translated")
+            size = struct.unpack("<iii", body[:12])
+        elif cid == b"XYZI":
+            count = struct.unpack("<i", body[:4])[0]
+            cells = np.frombuffer(body[4:4 + 4 * count], dtype=np.uint8).reshape(count, 4)[:, :3].astype(np.int64)
+        elif cid in (b"nTRN", b"nGRP", b"nSHP"):
+            raise SystemExit(f"{path}: a scene graph: only one-model files are translated")
+        i += 12 + n + m
+    if size is None or cells is None:
+        raise SystemExit(f"{path}: no SIZE/XYZI chunks")
+    return cells, size
+
+
+def _vox_triangles(path: str, voxel_size: float, translate) -> tuple[list, list]:
+    """The faces of a .vox solid that no other of its voxels covers, as triangles
+    counter-clockwise seen from outside: voxel (i, j, k) spans translate + voxel_size *
+    [i, i+1] x [j, j+1] x [k, k+1], the file's axes kept (z up), as voxrad places it."""
+    cells, size = _vox_cells(path)
+    occ = np.zeros(tuple(s + 2 for s in size), bool)
+    occ[cells[:, 0] + 1, cells[:, 1] + 1, cells[:, 2] + 1] = True
+    # Per axis and sign, the unit cube's face, counter-clockwise from outside (as
+    # _box_triangles).
+    unit = {
+        (0, -1): [(0, 0, 0), (0, 0, 1), (0, 1, 1), (0, 1, 0)],
+        (0, 1): [(1, 0, 0), (1, 1, 0), (1, 1, 1), (1, 0, 1)],
+        (1, -1): [(0, 0, 0), (1, 0, 0), (1, 0, 1), (0, 0, 1)],
+        (1, 1): [(0, 1, 0), (0, 1, 1), (1, 1, 1), (1, 1, 0)],
+        (2, -1): [(0, 0, 0), (0, 1, 0), (1, 1, 0), (1, 0, 0)],
+        (2, 1): [(0, 0, 1), (1, 0, 1), (1, 1, 1), (0, 1, 1)],
+    }
+    t = np.array(translate, float)
+    verts, faces = [], []
+    for (axis, sign), quad in unit.items():
+        step = np.zeros(3, np.int64)
+        step[axis] = sign
+        nb = cells + 1 + step
+        open_ = ~occ[nb[:, 0], nb[:, 1], nb[:, 2]]
+        for c in cells[open_]:
+            b = len(verts)
+            verts += [(t + voxel_size * (c + np.array(q))).tolist() for q in quad]
+            faces += [(b, b + 1, b + 2), (b, b + 2, b + 3)]
     return verts, faces
 
 
@@ -138,6 +254,16 @@ def shapes(path: str, reflectance: float | None = None) -> tuple[dict, list]:
         elif kind == "box":
             v, f = _box_triangles(obj["min"], obj["max"])
             shape = {"type": "obj", "filename": _write_obj(name, v, f), "face_normals": True}
+        elif kind == "vox":
+            vpath = obj["path"]
+            if not os.path.isabs(vpath):
+                vpath = os.path.normpath(os.path.join(base, vpath))
+            if mname is None:
+                raise SystemExit(f"{path}: objects[{i}]: give the vox a material (palettes are not translated)")
+            if int(obj.get("frame", 0)) != 0:
+                raise SystemExit(f"{path}: objects[{i}]: only frame 0 is translated")
+            v, f = _vox_triangles(vpath, float(obj.get("voxel_size", 1.0)), obj.get("translate", [0, 0, 0]))
+            shape = {"type": "obj", "filename": _write_obj(name, v, f), "face_normals": True}
         elif kind == "mesh":
             mpath = obj["path"]
             if not os.path.isabs(mpath):
@@ -149,14 +275,18 @@ def shapes(path: str, reflectance: float | None = None) -> tuple[dict, list]:
             s = float(obj.get("scale", 1.0))
             t = list(map(float, obj.get("translate", [0, 0, 0])))
             T = mi.ScalarTransform4f
-            shape = {
-                "type": "obj",
-                "filename": mpath,
-                # Shading normals interpolated from the vertices, as voxrad shades a mesh
-                # (its direct light at each pixel); primitives stay flat, as in voxrad.
-                "face_normals": False,
-                "to_world": T().translate(t) @ T().scale(s),
-            }
+            if VOXRAD_NORMALS:
+                # The OBJ's own normals replaced by voxrad's, written with the transform applied.
+                shape = {"type": "obj", "filename": _voxrad_normals_obj(name, mpath, s, t), "face_normals": False}
+            else:
+                shape = {
+                    "type": "obj",
+                    "filename": mpath,
+                    # Shading normals interpolated from the vertices, as voxrad shades a mesh
+                    # (its direct light at each pixel); primitives stay flat, as in voxrad.
+                    "face_normals": False,
+                    "to_world": T().translate(t) @ T().scale(s),
+                }
         else:
             raise SystemExit(f"{path}: objects[{i}]: type {kind!r} is not translated")
         mat = mats[mname]

@@ -78,11 +78,15 @@ def main() -> None:
     ap.add_argument("--probe-min-batches", type=int, default=8)
     ap.add_argument("--probe-max-batches", type=int, default=32)
     ap.add_argument("--ladder", default="4,16,64,256,1024", help="spp of the error-vs-time renders")
+    ap.add_argument("--voxrad-normals", action="store_true",
+                    help="shade meshes with voxrad's corner normals (area-weighted, 40-degree crease) "
+                         "instead of Mitsuba's own vertex normals")
     ap.add_argument("--skip-image", action="store_true")
     ap.add_argument("--skip-probes", action="store_true")
     ap.add_argument("--skip-ladder", action="store_true")
     a = ap.parse_args()
 
+    ms.VOXRAD_NORMALS = a.voxrad_normals
     spec = common.load_probes(a.probes)
     toml = spec["scene"]
     os.makedirs(a.out, exist_ok=True)
@@ -95,6 +99,7 @@ def main() -> None:
         # radiosity: B = pi L of a radiancemeter; irradiance: the same meter on the scene
         # with reflectance 1 everywhere and one reflection (scene_dict's irradiance mode).
         "quantity": "irradiance" if a.irradiance else "radiosity",
+        "mesh_normals": "voxrad" if a.voxrad_normals else "mitsuba",
     }
 
     ref_path = os.path.join(a.out, "reference.exr")
