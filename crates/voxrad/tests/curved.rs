@@ -5,7 +5,7 @@ mod common;
 
 use common::{add_closed_cube, add_icosphere};
 use glam::DVec3;
-use voxrad::scene::Scene;
+use voxrad::scene::{Scene, Sky};
 use voxrad::transport::options::{Scheme, SolveOptions};
 use voxrad::transport::solution::Solution;
 use voxrad::voxels::model::VoxelScene;
@@ -46,6 +46,27 @@ fn convex_mesh_in_a_furnace_sees_only_the_room() {
     // up to a voxel under the surface, and may graze the body for a few voxels.
     assert!((mean - 1.0).abs() < 0.015, "mean irradiance {mean}");
     assert!(min > 0.85, "least irradiance {min}");
+}
+
+#[test]
+fn convex_mesh_under_a_uniform_sky_sees_all_of_it() {
+    // A lone black sphere under a uniform sky: nothing hides any of its hemispheres, so
+    // every side's irradiance is pi L exactly. A receiver on a convex surface stands
+    // behind the plane of every voxel of that surface its line meets, yet its line passes
+    // above them (`Prepared::curved_front`): judged where the receiver stands, grazing
+    // lines stopped on those voxels and the sphere saw 0.985 to 0.99 of its sky at
+    // resolutions 64 to 256.
+    let mut s = Scene::new("sphere under the sky");
+    let black = s.add_material("black", [0.0; 3], [0.0; 3]);
+    add_icosphere(&mut s, (CENTRE, 0.25), 5, black, false);
+    s.sky = Some(Sky {
+        zenith: [1.0; 3],
+        horizon: [1.0; 3],
+        up: DVec3::Y,
+    });
+    let (vs, sol) = common::run(&s, 128, 2000, 1);
+    let seen = common::mean_irradiance(&vs, &sol, black) / std::f64::consts::PI;
+    assert!(seen > 0.995, "the sphere sees {seen} of its sky");
 }
 
 #[test]

@@ -26,6 +26,13 @@
 //! * **The receiver's line.** Covers are measured about the real line from the
 //!   receiver's surface point where it crosses the voxel's slice ([`in_slice`]), the
 //!   centre of the real lines the receiver's discrete line stands for.
+//! * **Own surface.** A receiver behind the plane of a voxel of its own smooth surface
+//!   meets it from the side its real line crosses the voxel's slice on
+//!   ([`Prepared::curved_front`]): on a convex body every receiver stands behind the
+//!   planes of the others, yet its lines rise above them. Elsewhere the side is where the
+//!   receiver stands, so a line that has crossed a closed surface stays closed.
+//!
+//! [`Prepared::curved_front`]: crate::transport::prepared::Prepared::curved_front
 //!
 //! Only voxels of a mesh's curved surface whose normal turns by more than a degree from
 //! a neighbour's take the rule ([`passing_voxels`]): a nearly flat mesh stays with the

@@ -304,7 +304,8 @@ impl<'s> Prepared<'s> {
     #[inline]
     pub fn seen(&self, q: usize, light: Vec3, p: usize, p_side: usize) -> Option<Shown> {
         let d = self.receiver_offset(q, p, p_side);
-        self.seen_from(q, light, d, p_side == 1 && !self.two_sided[p])
+        let own = self.same_smooth(p, q);
+        self.seen_from(q, light, d, p_side == 1 && !self.two_sided[p], own)
     }
 
     /// Where receiver side `(p, p_side)`'s surface point lies from voxel `q`'s centre.
@@ -327,7 +328,14 @@ impl<'s> Prepared<'s> {
     /// voxel `q`'s centre, `black_back` when it receives on the black back of a one-sided
     /// voxel: what the sweep asks with the receiver's own record at hand.
     #[inline]
-    pub fn seen_from(&self, q: usize, light: Vec3, d: Vec3, black_back: bool) -> Option<Shown> {
+    pub fn seen_from(
+        &self,
+        q: usize,
+        light: Vec3,
+        d: Vec3,
+        black_back: bool,
+        own: bool,
+    ) -> Option<Shown> {
         let facing = |n: Vec3, h: f32| {
             let c = n.dot(d) + h;
             if c == 0.0 { n.dot(light) } else { c }
@@ -372,6 +380,11 @@ impl<'s> Prepared<'s> {
             let centre = in_slice(d, light);
             let height = self.side_height(2 * q) + self.normal(q).dot(centre);
             let cover = crossing_cover(self.normal(q), height, light);
+            let side = if self.curved_front(q, light, d, own) {
+                Some(0)
+            } else {
+                side
+            };
             return Some(match side {
                 Some(side) => Shown::passing(2 * q + side, cover),
                 None => Shown {
@@ -389,17 +402,29 @@ impl<'s> Prepared<'s> {
         Some(Shown::one(2 * owner + side, self.coverage[q]))
     }
 
-    /// Whether a receiver whose surface point lies `d` from voxel `q`'s centre stands in
-    /// front of `q`'s plane, as [`seen_from`](Self::seen_from) decides it (`light`: the
-    /// way light goes from `q` to the receiver).
+    /// Whether voxels `p` and `q` lie on one curved smooth surface.
     #[inline]
-    pub fn viewer_front(&self, q: usize, light: Vec3, d: Vec3) -> bool {
-        let c = self.normal(q).dot(d) + self.side_height(2 * q);
-        (if c == 0.0 {
-            self.normal(q).dot(light)
-        } else {
-            c
-        }) >= 0.0
+    pub fn same_smooth(&self, p: usize, q: usize) -> bool {
+        self.smooth[p] != NONE && self.smooth[p] == self.smooth[q]
+    }
+
+    /// Whether a receiver whose surface point lies `d` from curved voxel `q`'s centre
+    /// meets `q` from the front of its plane: where it stands, or, standing behind it on
+    /// `q`'s own surface (`own`), where its real line crosses `q`'s slice. A receiver on a
+    /// convex surface stands behind the plane of every voxel of that surface its line
+    /// meets, yet its line passes above them: judged where it stands, a lone convex mesh
+    /// hid 1 to 2 % of its own sky. Off `q`'s surface, a receiver behind its plane is
+    /// inside the body (the inner wall of a hollow shell), and one in front whose line
+    /// passes behind has crossed the surface: both keep where they stand, and no light
+    /// passes a closed surface.
+    #[inline]
+    pub fn curved_front(&self, q: usize, light: Vec3, d: Vec3, own: bool) -> bool {
+        let (n, h) = (self.normal(q), self.side_height(2 * q));
+        let facing = |at: Vec3| {
+            let c = n.dot(at) + h;
+            (if c == 0.0 { n.dot(light) } else { c }) >= 0.0
+        };
+        facing(d) || (own && facing(in_slice(d, light)))
     }
 
     /// Whether the part of a line that passes curved voxel `q`, met first by a viewer in
@@ -438,7 +463,8 @@ impl<'s> Prepared<'s> {
         if !self.curved[q] {
             return Some(shown);
         }
-        let front = self.viewer_front(q, light, self.receiver_offset(q, p, p_side));
+        let own = self.same_smooth(p, q);
+        let front = self.curved_front(q, light, self.receiver_offset(q, p, p_side), own);
         Some(self.close_shown(shown, q, front))
     }
 

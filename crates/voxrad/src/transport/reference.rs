@@ -166,7 +166,12 @@ fn seen_first(
     let frame = LineFrame::new(sigma);
     let (far, _) = run_from(scene, prep, q, sigma);
     let exit = frame.next(prep.pos(far).map(i64::from), sigma[frame.d].signum() as i64);
-    let front = prep.viewer_front(q, light, prep.receiver_offset(q, i, side));
+    let front = prep.curved_front(
+        q,
+        light,
+        prep.receiver_offset(q, i, side),
+        prep.same_smooth(i, q),
+    );
     Some(
         if prep.curved_closed(q, far, exit, scene.find(exit).is_none(), front) {
             prep.close_shown(shown, q, front)

@@ -372,7 +372,8 @@ impl PairSweep<'_> {
         let exit = self.frame.next(rf.pos.map(i64::from), step);
         let exit_empty = beyond == NONE || self.records[beyond as usize].pos.map(i64::from) != exit;
         let side = usize::from(r.normal.dot(view) < 0.0);
-        let (_, _, front) = curved_side(rq, surface_point(r, side, rq), -view);
+        let own = self.same_smooth(r, rq);
+        let (_, _, front) = curved_side(rq, surface_point(r, side, rq), -view, own);
         let run_end = rf.run_end(self.smooth(rf));
         run_covers(self.smooth(rq), run_end, exit, exit_empty, front)
     }
@@ -473,7 +474,8 @@ impl PairSweep<'_> {
         let side = usize::from(c < 0.0);
         let w = c.abs() * self.weight * through;
         let rq = &self.records[q as usize];
-        let (q_side, v, front) = curved_side(rq, surface_point(r, side, rq), -view);
+        let own = self.same_smooth(r, rq);
+        let (q_side, v, front) = curved_side(rq, surface_point(r, side, rq), -view, own);
         let shows = front || rq.flags & TWO_SIDED != 0;
         let seen = shows.then(|| (v, 2 * rq.voxel as usize + q_side));
         self.gather_whole::<MEASURE>(i, side, seen, w);
@@ -529,6 +531,12 @@ impl PairSweep<'_> {
         self.records[j as usize].voxel as usize
     }
 
+    /// Whether the voxels of records `a` and `b` lie on one curved smooth surface.
+    #[inline]
+    fn same_smooth(&self, a: &Record, b: &Record) -> bool {
+        self.prep.same_smooth(a.voxel as usize, b.voxel as usize)
+    }
+
     /// The curved smooth surface of the voxel of record `r` (`NONE`: none).
     #[inline]
     fn smooth(&self, r: &Record) -> u32 {
@@ -577,7 +585,8 @@ impl PairSweep<'_> {
         let q = &self.records[seen as usize];
         let light = -view;
         let shown = if q.flags & CURVED != 0 {
-            let (q_side, v, cover, past, _) = seen_curved(r, side, q, light);
+            let own = self.same_smooth(r, q);
+            let (q_side, v, cover, past, _) = seen_curved(r, side, q, light, own);
             Some((v, cover, past, Source::Side(2 * q.voxel as usize + q_side)))
         } else if q.flags & (EDGE | RIM) != 0 {
             let black_back = side == 1 && r.flags & TWO_SIDED == 0;
@@ -587,6 +596,7 @@ impl PairSweep<'_> {
                     light,
                     surface_point(r, side, q),
                     black_back,
+                    false, // an edge or a rim, never curved
                 )
                 .map(|shown| {
                     let v = match self.groups {

@@ -194,12 +194,13 @@ pub(super) fn seen_curved(
     p_side: usize,
     q: &Record,
     light: Vec3,
+    own: bool,
 ) -> (usize, [f32; 3], f32, f32, bool) {
     let at = surface_point(p, p_side, q);
     // As `Prepared::seen_from`: the plane's height from the receiver's own real line.
     let height = q.height[0] + q.normal.dot(in_slice(at, light));
     let cover = crossing_cover(q.normal, height, light);
-    let (side, v, front) = curved_side(q, at, light);
+    let (side, v, front) = curved_side(q, at, light, own);
     let shown = if front || q.flags & TWO_SIDED != 0 {
         cover
     } else {
@@ -212,8 +213,10 @@ pub(super) fn seen_curved(
 /// centre sees, the radiosity it shows (none for a black back), and whether the receiver
 /// stands in front of its plane.
 #[inline]
-pub(super) fn curved_side(q: &Record, at: Vec3, light: Vec3) -> (usize, [f32; 3], bool) {
-    if facing(q, at, light) >= 0.0 {
+pub(super) fn curved_side(q: &Record, at: Vec3, light: Vec3, own: bool) -> (usize, [f32; 3], bool) {
+    // As `Prepared::curved_front`: behind the plane of a voxel of its own surface, the
+    // receiver's real line may still pass in front of it.
+    if facing(q, at, light) >= 0.0 || (own && facing(q, in_slice(at, light), light) >= 0.0) {
         (0, q.sent[0], true)
     } else if q.flags & TWO_SIDED != 0 {
         (1, q.sent[1], false)

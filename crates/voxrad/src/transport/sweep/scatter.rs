@@ -105,7 +105,12 @@ impl Sweeper {
                     if s.past > 0.0 && prep.curved[seen as usize] {
                         // The seen run lies back along the view; `past` is met past it.
                         let q = seen as usize;
-                        let front = prep.viewer_front(q, light, prep.receiver_offset(q, i, side));
+                        let front = prep.curved_front(
+                            q,
+                            light,
+                            prep.receiver_offset(q, i, side),
+                            prep.same_smooth(i, q),
+                        );
                         let closed = far == NONE || {
                             let step = if ascending { -1 } else { 1 };
                             let exit = frame.next(prep.pos(far as usize).map(i64::from), step);
