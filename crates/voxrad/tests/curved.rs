@@ -370,3 +370,40 @@ fn closed_inward_shell_lets_no_lamp_light_through() {
         }
     }
 }
+
+#[test]
+fn a_scanned_mesh_is_one_surface_not_a_web_of_edges() {
+    // The Stanford bunny: 69 451 triangles, most smaller than a voxel at 128, and a
+    // scan's triangles turn from their neighbours by more than the crease angle at random.
+    // Triangles of one smooth surface meeting in a voxel make no edge there. When they
+    // did, 2.3 % of the bunny's surface voxels were edges here (84 of 56 276 now), and
+    // 5.7 % of them at 256 in `scripts/scenes/bunny-yard.toml`, whose edges and their
+    // backings hid 6 % of the hemisphere from the surface around them.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/meshes");
+    if !path.is_dir() {
+        println!("skipped: {} is absent", path.display());
+        return;
+    }
+    let text = r#"
+        [[materials]]
+        name = "grey"
+        reflectance = [0.5, 0.5, 0.5]
+        [[objects]]
+        type = "mesh"
+        path = "stanford-bunny.obj"
+        material = "grey"
+    "#;
+    let s = Scene::from_toml_str(text, &path.join("bunny.toml")).expect("the bunny loads");
+    let vs = voxrad::voxels::voxelize::voxelize(&s, 128).expect("voxelise");
+    let surface = (0..vs.voxels().len())
+        .filter(|&i| vs.voxels()[i].area[0] > 0.0)
+        .count();
+    let edges = (0..vs.voxels().len())
+        .filter(|&i| vs.edge_surfaces(i).is_some())
+        .count();
+    assert!(surface > 5000, "{surface} surface voxels");
+    assert!(
+        (edges as f64) < 0.005 * surface as f64,
+        "{edges} of {surface} surface voxels are edges"
+    );
+}

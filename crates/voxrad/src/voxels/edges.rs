@@ -6,17 +6,27 @@ use glam::{DVec3, Vec3};
 use crate::geom::triangle::CREASE;
 use crate::voxels::claims::Claim;
 use crate::voxels::grid_triangle::GridTriangle;
+use crate::voxels::model::NO_SURFACE;
 
 /// Whether surfaces that are not parallel meet in this voxel (an edge or corner where a
 /// floor meets a wall). Such a voxel stands on both surfaces, so what its centre sees is
 /// not what either surface sees; it shows the radiosity of a neighbour instead.
-pub(crate) fn on_an_edge(group: &[(u64, Claim)], tris: &[GridTriangle]) -> bool {
-    let mut surface = group.iter().filter(|c| !c.1.backing);
+///
+/// Triangles of one curved smooth surface (`smooth`, per triangle) do not make an edge
+/// however they turn within the voxel: a scanned mesh's triangles, smaller than a voxel,
+/// turn by more than the crease angle from each other at random, and the voxels of the
+/// Stanford bunny's surface that counted as edges (714 of 6 400 at resolution 256) hid
+/// 6 % of the sky from the surface around them.
+pub(crate) fn on_an_edge(group: &[(u64, Claim)], tris: &[GridTriangle], smooth: &[u32]) -> bool {
+    let mut surface = group
+        .iter()
+        .filter(|c| !c.1.backing)
+        .map(|c| c.1.tri as usize);
     let Some(first) = surface.next() else {
         return false;
     };
-    let n = tris[first.1.tri as usize].normal;
-    surface.any(|c| tris[c.1.tri as usize].normal.dot(n).abs() < CREASE)
+    let (n, s) = (tris[first].normal, smooth[first]);
+    surface.any(|t| (s == NO_SURFACE || smooth[t] != s) && tris[t].normal.dot(n).abs() < CREASE)
 }
 
 /// For an edge voxel whose two surfaces (`sides`, by plane) meet in a convex edge, each

@@ -178,7 +178,7 @@ impl Built {
                 }
                 _ => -h as f32,
             });
-            let edge = on_an_edge(group, tris);
+            let edge = on_an_edge(group, tris, smooth_ids);
             let backing = group.iter().all(|c| c.1.backing);
             b.needs_proxy.push(backing || edge);
             // A backing voxel lies inside the body: a line reaching it has crossed the
