@@ -326,7 +326,9 @@ impl<'s> Prepared<'s> {
 
     /// [`seen`](Self::seen) for a receiver whose surface point lies `d` (voxels) from
     /// voxel `q`'s centre, `black_back` when it receives on the black back of a one-sided
-    /// voxel: what the sweep asks with the receiver's own record at hand.
+    /// voxel, `own` when it lies on `q`'s curved smooth surface (see
+    /// [`curved_front`](Self::curved_front)): what the sweep asks with the receiver's own
+    /// record at hand.
     #[inline]
     pub fn seen_from(
         &self,

@@ -14,9 +14,9 @@ use crate::voxels::model::NO_SURFACE;
 ///
 /// Triangles of one curved smooth surface (`smooth`, per triangle) do not make an edge
 /// however they turn within the voxel: a scanned mesh's triangles, smaller than a voxel,
-/// turn by more than the crease angle from each other at random, and the voxels of the
-/// Stanford bunny's surface that counted as edges (714 of 6 400 at resolution 256) hid
-/// 6 % of the sky from the surface around them.
+/// turn by more than the crease angle from each other at random, and the bunny's voxels
+/// that counted as edges (714 of its 12 496 at resolution 256), with their backings, hid
+/// 6 % of the hemisphere from the surface around them.
 pub(crate) fn on_an_edge(group: &[(u64, Claim)], tris: &[GridTriangle], smooth: &[u32]) -> bool {
     let mut surface = group
         .iter()

@@ -211,7 +211,8 @@ pub(super) fn seen_curved(
 
 /// The side of curved voxel `q` that a receiver whose surface point lies at `at` from its
 /// centre sees, the radiosity it shows (none for a black back), and whether the receiver
-/// stands in front of its plane.
+/// meets it from the front of its plane (`own`: the receiver lies on `q`'s smooth
+/// surface, see `Prepared::curved_front`).
 #[inline]
 pub(super) fn curved_side(q: &Record, at: Vec3, light: Vec3, own: bool) -> (usize, [f32; 3], bool) {
     // As `Prepared::curved_front`: behind the plane of a voxel of its own surface, the
