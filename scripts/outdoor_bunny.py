@@ -20,7 +20,6 @@ around each probe stay on its surface and in its sun visibility.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -31,8 +30,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mitsuba as mi  # noqa: E402
 
 mi.set_variant("scalar_rgb")
-import mitsuba_scene as ms  # noqa: E402
-from outdoor_scenes import clearance, fmt, spot_hit, sun_visible  # noqa: E402
+from outdoor_scenes import SETTINGS, clearance, fmt, materials_toml, write_and_check  # noqa: E402
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")
 STEM = "bunny-yard"
@@ -70,18 +68,11 @@ def toml(variant: str) -> str:
             "# that, not this): a 6 x 6 ground, a long wall with a canopy, and the Stanford bunny\n"
             f"# (../shared/data/meshes/stanford-bunny.obj) half a metre in front of it, {what}.\n"
             "# y up; paths are relative to this file (scripts/scenes/).\n")
-    mats = "".join(f'[[materials]]\nname = "{k}"\nreflectance = {fmt([0, 0, 0] if sky_only else v)}\n\n'
-                   for k, v in MATS.items())
+    mats = materials_toml(MATS, sky_only)
     sun = "" if sky_only else (f"[sun]\ndirection = {fmt(sun_dir())}  # towards the sun: elevation {SUN_ELEV:g}, "
                                f"azimuth {SUN_AZ:g} from +x towards +z\nirradiance = {SUN_E:g}\ncolour = {fmt(SUN_COL)}\n")
     sky = "" if variant == "sun" else f"[sky]\nradiance = {fmt(SKY_L)}\nup = [0, 1, 0]\n"
-    return f"""{head}[voxels]
-resolution = 128
-
-[solver]
-directions = 4000
-bounces = 8
-
+    return f"""{head}{SETTINGS}
 {mats}# objects[0]: ground, lit upwards.
 [[objects]]
 type = "quad"
@@ -212,39 +203,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check-only", action="store_true", help="check the stored probe files, write nothing")
     a = ap.parse_args()
-    variants = {"full": STEM, "sky": STEM + "-sky", "sun": STEM + "-sun"}
-    if not a.check_only:
-        for v, stem in variants.items():
-            with open(os.path.join(SCENES, stem + ".toml"), "w") as f:
-                f.write(toml(v))
-    d, _ = ms.scene_dict(os.path.join(SCENES, STEM + ".toml"), spp=1, width=4, height=4)
-    scene = mi.load_dict(d)
-    voxel = VOXEL
     sun = np.array(sun_dir())
-    if a.check_only:
-        with open(os.path.join(SCENES, STEM + ".probes.json")) as f:
-            probes = json.load(f)["probes"]
-    else:
-        probes = probe_list(scene)
-    print(f"{'probe':38s} {'position':>28s} {'sun cos':>8s} {'lit':>4s} {'clearance (voxels at 256)':>26s}")
-    for pr in probes:
-        p, n = np.array(pr["position"]), np.array(pr["normal"])
-        lit = sun_visible(scene, p, n, sun)
-        c, why = clearance(scene, pr, voxel, sun)
-        pr["sunlit"] = bool(lit)
-        pr["clearance_voxels_256"] = int(c)
-        print(f"{pr['name']:38s} {str(np.round(p, 3).tolist()):>28s} {float(n @ sun):8.3f} {'yes' if lit else 'no':>4s} "
-              f"{c:6d} {why}")
-    if not a.check_only:
-        comment = ("Probe points with their lit-side normal (written by scripts/outdoor_bunny.py). Ground probes "
-                   "at y = 0; the bunny probes are where rays along axes first hit the mesh in Mitsuba, with the "
-                   "triangle's geometric normal. `sunlit`: the sun reaches the point (Mitsuba shadow ray); "
-                   "`clearance_voxels_256`: rings of up to that many voxels (6 / 256) around the probe stay on "
-                   "the same surface and in the same sun visibility (10 = checked no further).")
-        for stem in variants.values():
-            with open(os.path.join(SCENES, stem + ".probes.json"), "w") as f:
-                json.dump({"scene": stem + ".toml", "comment": comment, "probes": probes}, f, indent=1)
-        print("wrote", ", ".join(s + ".toml" for s in variants.values()), "in", SCENES, "and their probe files")
+    comment = ("Probe points with their lit-side normal (written by scripts/outdoor_bunny.py). Ground probes "
+               "at y = 0; the bunny probes are where rays along axes first hit the mesh in Mitsuba, with the "
+               "triangle's geometric normal. `sunlit`: the sun reaches the point (Mitsuba shadow ray); "
+               "`clearance_voxels_256`: rings of up to that many voxels (6 / 256) around the probe stay on "
+               "the same surface and in the same sun visibility (10 = checked no further).")
+    write_and_check(STEM, toml, probe_list, sun, VOXEL, comment, a.check_only, width=38)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,6 @@ overhang; on the statue, where horizontal rays from each side and rays down meet
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -30,9 +29,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import mitsuba as mi  # noqa: E402
 
 mi.set_variant("scalar_rgb")
-import mitsuba_scene as ms  # noqa: E402
 from outdoor_bunny import patch_probe  # noqa: E402
-from outdoor_scenes import clearance, fmt, sun_visible  # noqa: E402
+from outdoor_scenes import SETTINGS, clearance, fmt, materials_toml, sun_visible, write_and_check  # noqa: E402
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "scenes")
 STEM = "monument"
@@ -63,18 +61,11 @@ def toml(variant: str) -> str:
     head = ("# Outdoor scene for the Mitsuba comparison (written by scripts/outdoor_monument.py; edit\n"
             "# that, not this): the MagicaVoxel monument ../shared/data/vox/monu1.vox on a 6 x 6 ground,\n"
             f"# {what}. z up, as the file is; its voxels are the scene's at resolution 256.\n")
-    mats = "".join(f'[[materials]]\nname = "{k}"\nreflectance = {fmt([0, 0, 0] if sky_only else v)}\n\n'
-                   for k, v in MATS.items())
+    mats = materials_toml(MATS, sky_only)
     sun = "" if sky_only else (f"[sun]\ndirection = {fmt(sun_dir())}  # towards the sun\n"
                                f"irradiance = {SUN_E:g}\ncolour = {fmt(SUN_COL)}\n")
     sky = "" if variant == "sun" else f"[sky]\nradiance = {fmt(SKY_L)}\nup = [0, 0, 1]\n"
-    return f"""{head}[voxels]
-resolution = 128
-
-[solver]
-directions = 4000
-bounces = 8
-
+    return f"""{head}{SETTINGS}
 {mats}# objects[0]: ground, lit upwards (+z).
 [[objects]]
 type = "quad"
@@ -205,38 +196,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check-only", action="store_true", help="check the stored probe files, write nothing")
     a = ap.parse_args()
-    variants = {"full": STEM, "sky": STEM + "-sky", "sun": STEM + "-sun"}
-    if not a.check_only:
-        for v, stem in variants.items():
-            with open(os.path.join(SCENES, stem + ".toml"), "w") as f:
-                f.write(toml(v))
-    d, _ = ms.scene_dict(os.path.join(SCENES, STEM + ".toml"), spp=1, width=4, height=4)
-    scene = mi.load_dict(d)
     sun = np.array(sun_dir())
-    if a.check_only:
-        with open(os.path.join(SCENES, STEM + ".probes.json")) as f:
-            probes = json.load(f)["probes"]
-    else:
-        probes = ground_probes(scene, sun) + statue_probes(scene, sun)
-    print(f"{'probe':34s} {'position':>28s} {'sun cos':>8s} {'lit':>4s} {'clearance (voxels at 256)':>26s}")
-    for pr in probes:
-        p, n = np.array(pr["position"]), np.array(pr["normal"])
-        lit = sun_visible(scene, p, n, sun)
-        c, why = clearance(scene, pr, VOXEL, sun)
-        pr["sunlit"] = bool(lit)
-        pr["clearance_voxels_256"] = int(c)
-        print(f"{pr['name']:34s} {str(np.round(p, 3).tolist()):>28s} {float(n @ sun):8.3f} {'yes' if lit else 'no':>4s} "
-              f"{c:6d} {why}")
-    if not a.check_only:
-        comment = ("Probe points with their lit-side normal (written by scripts/outdoor_monument.py), chosen by "
-                   "scans: ground points by sun and sky visibility, statue points where axis rays meet it (a ray down: the horizontal face with the largest clearance). "
-                   "`sunlit`: the sun reaches the point (Mitsuba shadow ray); `clearance_voxels_256`: rings of up "
-                   "to that many voxels (6 / 256) around the probe stay on the same surface and in the same sun "
-                   "visibility (10 = checked no further).")
-        for stem in variants.values():
-            with open(os.path.join(SCENES, stem + ".probes.json"), "w") as f:
-                json.dump({"scene": stem + ".toml", "comment": comment, "probes": probes}, f, indent=1)
-        print("wrote", ", ".join(s + ".toml" for s in variants.values()), "in", SCENES, "and their probe files")
+    comment = ("Probe points with their lit-side normal (written by scripts/outdoor_monument.py), chosen by "
+               "scans: ground points by sun and sky visibility, statue points where axis rays meet it (a ray down: "
+               "the horizontal face with the largest clearance). `sunlit`: the sun reaches the point (Mitsuba "
+               "shadow ray); `clearance_voxels_256`: rings of up to that many voxels (6 / 256) around the probe "
+               "stay on the same surface and in the same sun visibility (10 = checked no further).")
+    probes = lambda scene: ground_probes(scene, sun) + statue_probes(scene, sun)  # noqa: E731
+    write_and_check(STEM, toml, probes, sun, VOXEL, comment, a.check_only, width=34)
 
 
 if __name__ == "__main__":

@@ -61,6 +61,16 @@ def fmt(v) -> str:
     return "[" + ", ".join("%.9g" % x for x in v) + "]"
 
 
+SETTINGS = "[voxels]\nresolution = 128\n\n[solver]\ndirections = 4000\nbounces = 8\n"
+
+
+def materials_toml(mats: dict, sky_only: bool) -> str:
+    """The `[[materials]]` tables of `mats` (name: reflectance), every reflectance 0 in
+    a sky-only variant (its probes' irradiance is then the sky they see)."""
+    return "".join(f'[[materials]]\nname = "{k}"\nreflectance = {fmt([0, 0, 0] if sky_only else v)}\n\n'
+                   for k, v in mats.items())
+
+
 def toml(variant: str) -> str:
     """variant: "full" (sky and sun), "sky" (sky only, reflectance 0: the sky's
     visibility), "sun" (sun only, reflectances kept: its direct light and bounces)."""
@@ -76,17 +86,10 @@ def toml(variant: str) -> str:
             "# that, not this): a 6 x 6 ground, a box standing on it, a floating two-sided plate and\n"
             "# Spot (OBJ, ../shared/data/meshes/spot.obj) under a uniform sky and a sun at 40 degrees\n"
             "# elevation. y up; paths are relative to this file (scripts/scenes/).\n")
-    mats = "".join(f'[[materials]]\nname = "{k}"\nreflectance = {fmt([0, 0, 0] if sky_only else v)}\n\n'
-                   for k, v in MATS.items())
+    mats = materials_toml(MATS, sky_only)
     sun = "" if sky_only else (f"[sun]\ndirection = {fmt(sun_dir())}  # towards the sun: elevation {SUN_ELEV:g}, "
                                f"azimuth {SUN_AZ:g} from +x towards +z\nirradiance = {SUN_E:g}\ncolour = {fmt(SUN_COL)}\n")
-    return f"""{head}[voxels]
-resolution = 128
-
-[solver]
-directions = 4000
-bounces = 8
-
+    return f"""{head}{SETTINGS}
 {mats}# objects[0]: ground, lit upwards.
 [[objects]]
 type = "quad"
@@ -213,44 +216,50 @@ def clearance(scene, pr, voxel, sun, max_vox=10) -> tuple[float, str]:
     return max_vox, ""
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--check-only", action="store_true", help="check the stored probe files, write nothing")
-    a = ap.parse_args()
-    full = os.path.join(SCENES, "outdoor.toml")
-    variants = {"full": "outdoor", "sky": "outdoor-sky", "sun": "outdoor-sun"}
-    if not a.check_only:
-        for v, stem in variants.items():
-            with open(os.path.join(SCENES, stem + ".toml"), "w") as f:
-                f.write(toml(v))
-    d, _ = ms.scene_dict(full, spp=1, width=4, height=4)
+def write_and_check(stem: str, toml_of, probe_list, sun: np.ndarray, voxel: float, comment: str,
+                    check_only: bool, width: int = 34) -> None:
+    """Write the scene's full, sky-only and sun-only TOMLs (`toml_of(variant)`), find its
+    probes (`probe_list(mitsuba scene)`) or read the stored ones (`check_only`), print
+    each probe's sun visibility and clearance, and store them, with `comment`, as the
+    three variants' probe files."""
+    variants = {"full": stem, "sky": stem + "-sky", "sun": stem + "-sun"}
+    if not check_only:
+        for v, name in variants.items():
+            with open(os.path.join(SCENES, name + ".toml"), "w") as f:
+                f.write(toml_of(v))
+    d, _ = ms.scene_dict(os.path.join(SCENES, stem + ".toml"), spp=1, width=4, height=4)
     scene = mi.load_dict(d)
-    voxel = 2 * GROUND / 256
-    sun = np.array(sun_dir())
-    if a.check_only:
-        with open(os.path.join(SCENES, "outdoor.probes.json")) as f:
+    if check_only:
+        with open(os.path.join(SCENES, stem + ".probes.json")) as f:
             probes = json.load(f)["probes"]
     else:
         probes = probe_list(scene)
-    print(f"{'probe':34s} {'position':>28s} {'sun cos':>8s} {'lit':>4s} {'clearance (voxels at 256)':>26s}")
+    print(f"{'probe':{width}s} {'position':>28s} {'sun cos':>8s} {'lit':>4s} {'clearance (voxels at 256)':>26s}")
     for pr in probes:
         p, n = np.array(pr["position"]), np.array(pr["normal"])
         lit = sun_visible(scene, p, n, sun)
         c, why = clearance(scene, pr, voxel, sun)
         pr["sunlit"] = bool(lit)
         pr["clearance_voxels_256"] = int(c)
-        print(f"{pr['name']:34s} {str(np.round(p, 3).tolist()):>28s} {float(n @ sun):8.3f} {'yes' if lit else 'no':>4s} "
-              f"{c:6d} {why}")
-    if not a.check_only:
-        comment = ("Probe points with their lit-side normal (written by scripts/outdoor_scenes.py). Ground probes "
-                   "at y = 0; the Spot probes are where rays along axes first hit the mesh in Mitsuba, with the "
-                   "triangle's geometric normal. `sunlit`: the sun reaches the point (Mitsuba shadow ray); "
-                   "`clearance_voxels_256`: rings of up to that many voxels (6 / 256) around the probe stay on "
-                   "the same surface and in the same sun visibility (10 = checked no further).")
-        for stem in variants.values():
-            with open(os.path.join(SCENES, stem + ".probes.json"), "w") as f:
-                json.dump({"scene": stem + ".toml", "comment": comment, "probes": probes}, f, indent=1)
+        print(f"{pr['name']:{width}s} {str(np.round(p, 3).tolist()):>28s} {float(n @ sun):8.3f} "
+              f"{'yes' if lit else 'no':>4s} {c:6d} {why}")
+    if not check_only:
+        for name in variants.values():
+            with open(os.path.join(SCENES, name + ".probes.json"), "w") as f:
+                json.dump({"scene": name + ".toml", "comment": comment, "probes": probes}, f, indent=1)
         print("wrote", ", ".join(s + ".toml" for s in variants.values()), "in", SCENES, "and their probe files")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--check-only", action="store_true", help="check the stored probe files, write nothing")
+    a = ap.parse_args()
+    comment = ("Probe points with their lit-side normal (written by scripts/outdoor_scenes.py). Ground probes "
+               "at y = 0; the Spot probes are where rays along axes first hit the mesh in Mitsuba, with the "
+               "triangle's geometric normal. `sunlit`: the sun reaches the point (Mitsuba shadow ray); "
+               "`clearance_voxels_256`: rings of up to that many voxels (6 / 256) around the probe stay on "
+               "the same surface and in the same sun visibility (10 = checked no further).")
+    write_and_check("outdoor", toml, probe_list, np.array(sun_dir()), 2 * GROUND / 256, comment, a.check_only)
 
 
 if __name__ == "__main__":
