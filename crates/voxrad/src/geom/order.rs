@@ -18,17 +18,23 @@ pub struct SliceOrder {
 impl SliceOrder {
     /// Group voxels by their coordinate on `axis` (stable: keeps the input order in a slice).
     pub fn new(positions: &[[u32; 3]], axis: usize, len: u32) -> SliceOrder {
+        SliceOrder::by_slice(positions.len(), len, |i| positions[i][axis])
+    }
+
+    /// Group voxels `0..n` by their slice `slice(i)`, below `len` (stable). A counting
+    /// sort: O(n + len), with no copy of the positions.
+    pub fn by_slice(n: usize, len: u32, slice: impl Fn(usize) -> u32) -> SliceOrder {
         let mut starts = vec![0u32; len as usize + 1];
-        for p in positions {
-            starts[p[axis] as usize + 1] += 1;
+        for i in 0..n {
+            starts[slice(i) as usize + 1] += 1;
         }
         for t in 0..len as usize {
             starts[t + 1] += starts[t];
         }
         let mut fill = starts.clone();
-        let mut voxels = vec![0u32; positions.len()];
-        for (i, p) in positions.iter().enumerate() {
-            let slot = &mut fill[p[axis] as usize];
+        let mut voxels = vec![0u32; n];
+        for i in 0..n {
+            let slot = &mut fill[slice(i) as usize];
             voxels[*slot as usize] = i as u32;
             *slot += 1;
         }

@@ -92,7 +92,7 @@ fn small_emitters(prep: &Prepared) -> Option<Vec<Emitter>> {
         let mut any = false;
         for s in 0..2 {
             let k = 2 * i + s;
-            let e = prep.surfaces[prep.surface[k] as usize].0;
+            let e = prep.surfaces[prep.surface(k) as usize].0;
             if prep.area[k] > 0.0 && e.iter().any(|&c| c > 0.0) {
                 any = true;
                 let normal = side_normal(prep, k);

@@ -377,7 +377,7 @@ fn extrapolate(prep: &Prepared, previous: &[[f32; 3]], state: &mut SolverState) 
     let factor = ratio.map(|q| q / (1.0 - q));
     let g = prep.groups;
     for (kg, (h, p)) in state.irradiance.iter_mut().zip(previous).enumerate() {
-        let (k, r) = (kg, prep.surfaces[prep.surface[kg / g] as usize].1);
+        let (k, r) = (kg, prep.surfaces[prep.surface(kg / g) as usize].1);
         let e = prep.emission_of(kg / g, kg % g);
         for c in 0..3 {
             h[c] += ((h[c] - p[c]) as f64 * factor[c]) as f32;

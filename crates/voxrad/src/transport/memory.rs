@@ -58,13 +58,14 @@ pub struct SolveFootprint {
 /// megabytes included.
 ///
 /// Per voxel (two sides, bytes): the voxel scene (its voxels and five arrays, 64), the
-/// solver's own per-voxel data (materials, areas, edges and hemisphere sums, 26), B
-/// (24), the sweep's records, links, flags and gathered light (94), the three slice orders
-/// (12), and what the first gather measures (the escape and dark weights: 16 while it
-/// sweeps, 24 while they are handed over, 16 after).
+/// solver's own per-voxel data (areas, edges and hemisphere sums, 18), B
+/// (24), the sweep's records, links, flags and gathered light (94), the slice order the
+/// records are laid out from (4, made for each axis in turn), and what the first gather measures (the escape and dark weights, 16, handed
+/// over as they were gathered).
 /// Options add per voxel: the direct light (24), the sky's light (24), the sun's
 /// irradiance (24), the last bounce's H for `remainder` (24), and for `conserve` the sender
-/// scales and what a balancing gather sends (32) and a scatter pass's total sums (48),
+/// scales and what a balancing gather sends (32), a scatter pass's total sums (48) and
+/// the three slice orders its workers walk (12),
 /// plus per worker its share of them (48) and a line table of the grid's whole
 /// cross-section. Each worker's gather table holds
 /// one block of lines. Light groups and a later direction set add
@@ -73,19 +74,19 @@ pub struct SolveFootprint {
 /// scene hold of them, and for shadow rays [`BYTES_PER_TRIANGLE`] in all a triangle.
 pub fn estimated_solve_bytes(voxels: u64, dims: [u32; 3], footprint: &SolveFootprint) -> u64 {
     let scene = std::mem::size_of::<Voxel>() as u64 + 5 * 4;
-    // two_sided, surface, inv_hemisphere, curved, edge, area (the rest is the scene's).
-    let prepared = 1 + 8 + 4 + 1 + 4 + 8;
+    // two_sided, inv_hemisphere, curved, edge, area (the rest is the scene's).
+    let prepared = 1 + 4 + 1 + 4 + 8;
     let iterate = 24;
     let sweep = BYTES_PER_VOXEL as u64;
-    let orders = 12;
-    let first_gather = 16 + 8;
+    let orders = 4;
+    let first_gather = 16;
     let mut per_voxel = scene + prepared + iterate + sweep + orders + first_gather;
     let option = |on: bool, bytes: u64| if on { bytes } else { 0 };
     per_voxel += option(footprint.direct, 24)
         + option(footprint.sky, 24)
         + option(footprint.sun, 24)
         + option(footprint.remainder, 24)
-        + option(footprint.conserve, 32 + 48);
+        + option(footprint.conserve, 32 + 48 + 12);
     let pairs = sphere_count(radius_for(footprint.directions)) / 2;
     let workers = (footprint.threads.max(1) as u64).min(pairs.max(1));
     let [x, y, z] = dims.map(u64::from);

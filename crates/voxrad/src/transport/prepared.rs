@@ -52,8 +52,9 @@ pub(crate) struct Prepared<'s> {
     /// Per voxel: its curved smooth surface ([`VoxelScene::smooth_surface`]) or `NONE`.
     pub smooth: &'s [u32],
     pub two_sided: Vec<bool>,
-    /// Per side: index into `surfaces` (0, black, for absent sides).
-    pub surface: Vec<u32>,
+    /// Per material of the scene: index into `surfaces`; a side's is its material's (see
+    /// [`Prepared::surface`]), with no array per side.
+    pub material_surface: Vec<u32>,
     /// Distinct (emission, reflectance) pairs: a scene has few, and per side they would
     /// cost 24 bytes a side.
     pub surfaces: Vec<([f32; 3], [f32; 3])>,
@@ -109,18 +110,17 @@ impl<'s> Prepared<'s> {
         let n = scene.voxels().len();
         let mut surfaces = vec![([0.0; 3], [0.0; 3])];
         let mut index = std::collections::HashMap::new();
-        let mut surface = vec![0u32; 2 * n];
-        for i in 0..n {
-            for s in 0..2 {
-                if let Some(m) = scene.side_material(i, s) {
-                    let key = [m.emission, m.reflectance].map(|c| c.map(f32::to_bits));
-                    surface[2 * i + s] = *index.entry(key).or_insert_with(|| {
-                        surfaces.push((m.emission, m.reflectance));
-                        surfaces.len() as u32 - 1
-                    });
-                }
-            }
-        }
+        let material_surface = scene
+            .materials()
+            .iter()
+            .map(|m| {
+                let key = [m.emission, m.reflectance].map(|c| c.map(f32::to_bits));
+                *index.entry(key).or_insert_with(|| {
+                    surfaces.push((m.emission, m.reflectance));
+                    surfaces.len() as u32 - 1
+                })
+            })
+            .collect();
         let inv_hemisphere = inverse_hemisphere_sums(scene.voxels(), dirs);
         let mut edge = vec![NONE; n];
         let mut edge_surfaces = Vec::new();
@@ -137,7 +137,7 @@ impl<'s> Prepared<'s> {
             inv_hemisphere,
             smooth: scene.smooth_surfaces(),
             two_sided: scene.voxels().iter().map(|v| v.two_sided()).collect(),
-            surface,
+            material_surface,
             surfaces,
             proxy: scene.proxies(),
             coverage: scene.coverages(),
@@ -201,10 +201,19 @@ impl<'s> Prepared<'s> {
         self.heights[k % 2][k / 2]
     }
 
+    /// Side `k`'s index into `surfaces`: its material's, 0 (black) for an absent side.
+    #[inline]
+    pub fn surface(&self, k: usize) -> u32 {
+        match self.voxels[k / 2].material.side(k % 2) {
+            Some(m) => self.material_surface[m as usize],
+            None => 0,
+        }
+    }
+
     /// Side `k`'s emission in group `g` (all of it with one group).
     #[inline]
     pub fn emission_of(&self, k: usize, g: usize) -> [f32; 3] {
-        let e = self.surfaces[self.surface[k] as usize].0;
+        let e = self.surfaces[self.surface(k) as usize].0;
         if self.groups == 1 || self.emission_group[k] as usize == g {
             e
         } else {
@@ -215,7 +224,7 @@ impl<'s> Prepared<'s> {
     /// Per side (and group): E.
     pub fn emission(&self) -> Vec<[f32; 3]> {
         let g = self.groups;
-        (0..self.surface.len() * g)
+        (0..2 * self.voxels.len() * g)
             .map(|kg| self.emission_of(kg / g, kg % g))
             .collect()
     }
@@ -627,7 +636,7 @@ impl<'s> Prepared<'s> {
     fn radiosity_from(&self, h: &[[f32; 3]], b: &mut [[f32; 3]]) {
         let g = self.groups;
         for (kg, (b, h)) in b.iter_mut().zip(h).enumerate() {
-            let r = self.surfaces[self.surface[kg / g] as usize].1;
+            let r = self.surfaces[self.surface(kg / g) as usize].1;
             let e = self.emission_of(kg / g, kg % g);
             *b = [e[0] + r[0] * h[0], e[1] + r[1] * h[1], e[2] + r[2] * h[2]];
         }
@@ -640,7 +649,7 @@ impl<'s> Prepared<'s> {
         dh.iter()
             .enumerate()
             .map(|(kg, d)| {
-                let r = self.surfaces[self.surface[kg / g] as usize].1;
+                let r = self.surfaces[self.surface(kg / g) as usize].1;
                 [r[0] * d[0], r[1] * d[1], r[2] * d[2]]
             })
             .collect()

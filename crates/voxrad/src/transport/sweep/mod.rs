@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use crate::base::error::Result;
 use crate::geom::directions::{Direction, DirectionSet};
 use crate::geom::lines::LineFrame;
-use crate::geom::order::Orders;
+use crate::geom::order::{Orders, SliceOrder};
 use crate::transport::prepared::{NONE, Prepared};
 use crate::transport::progress::Ticker;
 use crate::transport::sums::{Mode, PassSums};
@@ -28,19 +28,25 @@ mod visits;
 use entry::Entry;
 use memory::{Shared, huge_vec};
 use pair::{Groups, PairSweep};
-use record::{Geometry, Record, arrange, record_flags};
+use record::{Record, arrange, record_flags};
 use scatter::Sweeper;
 use visits::Visits;
 
-/// The fast solver's state across passes: slice orders, the compact voxel records, the
-/// links along runs, and the workers of the scatter passes. Each gather's worker makes
+/// The fast solver's state across passes: the slice counts and rows, the compact voxel
+/// records, the links along runs, and the workers of the scatter passes. Each gather's worker makes
 /// its own line table, one block of lines long.
 ///
 /// Its first gather measures what does not change between passes (the escape and dark
 /// weights, the sky's light) and hands them over in its sums; later gathers hand over
 /// only the gathered light, and their callers keep the first's (see [`PassSums`]).
 pub(crate) struct LineSweep<'d> {
-    orders: Orders,
+    /// Per axis, the number of slices. Each gather makes the slice order of an axis
+    /// again when it lays the records out in it (a counting sort, a few milliseconds
+    /// against the axis's sweeps), rather than hold three orders through the solve.
+    slices: [usize; 3],
+    /// The three slice orders, for the scatter passes (`conserve`) only, made by the
+    /// first.
+    scatter_orders: Option<Orders>,
     /// Per axis: `rows[axis][t * (dims_e + 1) + x]` is the position in that axis's slice
     /// order of the first voxel of slice `t` whose coordinate on the frame's `e` axis is at
     /// least `x`, so a block of lines finds its voxels in each slice in O(1).
@@ -107,13 +113,10 @@ impl<'d> LineSweep<'d> {
 
     fn checked(prep: &Prepared, dims: [u32; 3], dirs: &'d DirectionSet) -> LineSweep<'d> {
         let chunk = dirs.pairs.len().div_ceil(64).max(1);
-        // The positions once more, only while the orders are made (below the solve's peak).
-        let positions: Vec<[u32; 3]> = prep.voxels.iter().map(|v| v.pos).collect();
-        let orders = Orders::new(&positions, dims);
-        let rows = [0, 1, 2].map(|d| slice_rows(&orders.by_axis[d], &positions, dims, d));
-        drop(positions);
+        let rows = [0, 1, 2].map(|d| slice_rows(&slice_order(prep, dims, d), prep, dims, d));
         LineSweep {
-            orders,
+            slices: dims.map(|n| n as usize),
+            scatter_orders: None,
             rows,
             dims,
             pairs: &dirs.pairs,
@@ -175,7 +178,12 @@ impl<'d> LineSweep<'d> {
                 .collect();
         }
         let mut total = PassSums::new(2 * prep.voxels.len());
-        let (orders, dims) = (&self.orders, self.dims);
+        let dims = self.dims;
+        let orders = self.scatter_orders.get_or_insert_with(|| {
+            let positions: Vec<[u32; 3]> = prep.voxels.iter().map(|v| v.pos).collect();
+            Orders::new(&positions, dims)
+        });
+        let orders = &*orders;
         for wave in chunks.chunks(self.workers.len().max(1)) {
             self.workers[..wave.len()]
                 .par_iter_mut()
@@ -226,9 +234,14 @@ impl<'d> LineSweep<'d> {
                 1 => huge_vec(sides, [0.0f32; 3]),
                 _ => Vec::new(),
             },
-            // What the first gather measures, per side, handed over in its sums.
-            geometry: match measure {
-                true => vec![Geometry::default(); prep.voxels.len()],
+            // What the first gather measures, per side, handed over in its sums as they
+            // are: no conversion adds to the peak.
+            dark: match measure {
+                true => huge_vec(prep.voxels.len(), [0.0f32; 2]),
+                false => Vec::new(),
+            },
+            escape: match measure {
+                true => huge_vec(prep.voxels.len(), [0.0f32; 2]),
                 false => Vec::new(),
             },
             sky: match prep.sky {
@@ -244,9 +257,10 @@ impl<'d> LineSweep<'d> {
             if frames.iter().all(|f| f.d != axis) {
                 continue;
             }
-            let order = &self.orders.by_axis[axis].voxels;
+            let order = slice_order(prep, self.dims, axis).voxels;
             let shown = (g == 1).then_some(values);
-            arrange(&mut self.records, prep, &self.flags, order, shown);
+            arrange(&mut self.records, prep, &self.flags, &order, shown);
+            drop(order);
             for (d, &frame) in pairs.iter().zip(&frames).filter(|(_, f)| f.d == axis) {
                 self.gather_pair(prep, d, frame, values, measure, &mut out);
                 ticker.tick(1)?;
@@ -254,7 +268,8 @@ impl<'d> LineSweep<'d> {
         }
         let Gathered {
             light,
-            geometry,
+            dark,
+            escape,
             sky,
         } = out;
         let acc = if g == 1 {
@@ -263,15 +278,10 @@ impl<'d> LineSweep<'d> {
             std::mem::take(&mut self.group_light)
         };
         self.measured = true;
-        // The dark weights are made where the geometry lay (a collect in place, the rest
-        // given back), so the conversion adds only the escape weights to the peak.
-        let escape = geometry.iter().flat_map(|g| g.escape).collect();
-        let mut dark: Vec<[f32; 2]> = geometry.into_iter().map(|g| g.dark).collect();
-        dark.shrink_to_fit();
         Ok(PassSums {
             acc,
             col: Vec::new(), // only scatters collect
-            escape,
+            escape: escape.into_flattened(),
             dark: dark.into_flattened(),
             sky,
         })
@@ -292,7 +302,7 @@ impl<'d> LineSweep<'d> {
         let ((e0, e1), (f0, f1)) = frame.key_range(self.dims);
         let (rows, width) = (e1 - e0, (f1 - f0) as usize);
         // The shear of every slice, once for all blocks (two divisions a slice).
-        let slices = self.orders.by_axis[frame.d].slices();
+        let slices = self.slices[frame.d];
         self.offsets.clear();
         self.offsets.extend((0..slices as i64).map(|t| {
             let (oe, of) = frame.offset(t);
@@ -316,7 +326,7 @@ impl<'d> LineSweep<'d> {
             prep,
             values,
             records: &self.records,
-            order: &self.orders.by_axis[frame.d],
+            slices,
             rows: &self.rows[frame.d],
             dims_e: self.dims[frame.e] as i64,
             frame,
@@ -327,7 +337,8 @@ impl<'d> LineSweep<'d> {
             fast_tier: self.fast_tier,
             visits: &self.visits,
             links: Shared(self.links.as_mut_ptr()),
-            geometry: Shared(out.geometry.as_mut_ptr()),
+            dark: Shared(out.dark.as_mut_ptr()),
+            escape: Shared(out.escape.as_mut_ptr()),
             groups: (g > 1).then(|| Groups {
                 count: g,
                 sent: &self.group_sent,
@@ -356,21 +367,22 @@ impl<'d> LineSweep<'d> {
 }
 
 /// What a gather pass writes, by the scene's voxel index: the light per side (with a
-/// single light group), and with the first gather the [`Geometry`] per voxel and the
-/// sky's light per side (when there is a sky).
+/// single light group), and with the first gather the dark and escape weights and the
+/// sky's light per side (when there is a sky), as [`PassSums`] holds them.
 struct Gathered {
     light: Vec<[f32; 3]>,
-    geometry: Vec<Geometry>,
+    dark: Vec<[f32; 2]>,
+    escape: Vec<[f32; 2]>,
     sky: Vec<[f32; 3]>,
 }
 
+/// The slice order of `prep`'s voxels along axis `d` of a grid of `dims`.
+fn slice_order(prep: &Prepared, dims: [u32; 3], d: usize) -> SliceOrder {
+    SliceOrder::by_slice(prep.voxels.len(), dims[d], |i| prep.voxels[i].pos[d])
+}
+
 /// Per slice of `order` (axis `d`), where each row of the frame's `e` axis starts.
-fn slice_rows(
-    order: &crate::geom::order::SliceOrder,
-    pos: &[[u32; 3]],
-    dims: [u32; 3],
-    d: usize,
-) -> Vec<u32> {
+fn slice_rows(order: &SliceOrder, prep: &Prepared, dims: [u32; 3], d: usize) -> Vec<u32> {
     let e = if d == 0 { 1 } else { 0 };
     let len_e = dims[e] as usize;
     let mut rows = vec![0u32; order.slices() * (len_e + 1)];
@@ -382,7 +394,7 @@ fn slice_rows(
         // they come sorted by their coordinate on `e`, the most significant one left.
         let mut j = 0;
         for (x, r) in row.iter_mut().enumerate() {
-            while j < slice.len() && (pos[slice[j] as usize][e] as usize) < x {
+            while j < slice.len() && (prep.voxels[slice[j] as usize].pos[e] as usize) < x {
                 j += 1;
             }
             *r = (start + j) as u32;

@@ -5,12 +5,11 @@ use glam::Vec3;
 use super::entry::Entry;
 use super::memory::{PREFETCH, Shared, prefetch};
 use super::record::{
-    BACKING, CONVEX, CURVED, EDGE, Geometry, RIM, Record, SLOW, SMOOTH, TWO_SIDED, curved_side,
-    seen_curved, seen_plain, surface_point,
+    BACKING, CONVEX, CURVED, EDGE, RIM, Record, SLOW, SMOOTH, TWO_SIDED, curved_side, seen_curved,
+    seen_plain, surface_point,
 };
 use super::visits::Visits;
 use crate::geom::lines::LineFrame;
-use crate::geom::order::SliceOrder;
 use crate::transport::curved::{run_covers, turns_back};
 use crate::transport::prepared::{NONE, Prepared};
 use crate::transport::shown::Shown;
@@ -31,7 +30,8 @@ pub(super) struct PairSweep<'a> {
     pub(super) values: &'a [[f32; 3]],
     /// In the slice order of the pair's axis.
     pub(super) records: &'a [Record],
-    pub(super) order: &'a SliceOrder,
+    /// Slices of the pair's axis.
+    pub(super) slices: usize,
     pub(super) rows: &'a [u32],
     pub(super) dims_e: i64,
     pub(super) frame: LineFrame,
@@ -48,9 +48,12 @@ pub(super) struct PairSweep<'a> {
     /// Per record: the previous voxel of its run of one plane on its line, this direction;
     /// written only where it continues a run (a run's walk back stops at its first).
     pub(super) links: Shared<u32>,
-    /// Per voxel, where the first gather measures the [`Geometry`]; unallocated in later
+    /// Per voxel, both sides: where the first gather measures the weight of the
+    /// directions in which a black back or an uncovered part of a line is seen (`dark`),
+    /// and of those through which nothing is seen (`escape`); unallocated in later
     /// gathers.
-    pub(super) geometry: Shared<Geometry>,
+    pub(super) dark: Shared<[f32; 2]>,
+    pub(super) escape: Shared<[f32; 2]>,
     /// What a gather along `+sigma` (`-sigma`) sees of the sky when nothing is in the way.
     pub(super) sky_ahead: [f32; 3],
     pub(super) sky_back: [f32; 3],
@@ -123,7 +126,7 @@ impl PairSweep<'_> {
         // may be their last: that run's cover of what the run before passes gathers at
         // the line's end in every pass (see `Prepared::curved_closed`).
         let mut curved_runs: Vec<(usize, u32)> = Vec::new();
-        let slices = self.order.slices();
+        let slices = self.slices;
         let stride = self.dims_e as usize + 1;
         let back = -self.unit;
         // The fast tier needs a single light group, and no reach to test while measuring.
@@ -444,7 +447,7 @@ impl PairSweep<'_> {
                 if MEASURE {
                     // SAFETY: voxel `i` lies on a line of this block; allocated while
                     // measuring.
-                    unsafe { self.geometry.at(self.voxel(i)).dark[side] += w };
+                    unsafe { self.dark.at(self.voxel(i))[side] += w };
                 }
             }
         }
@@ -502,15 +505,13 @@ impl PairSweep<'_> {
                 a[2] += v[2] * w * cover;
                 if MEASURE {
                     // SAFETY: as in `look`.
-                    unsafe {
-                        self.geometry.at(rp.voxel as usize).dark[side] += w * (1.0 - cover).max(0.0)
-                    };
+                    unsafe { self.dark.at(rp.voxel as usize)[side] += w * (1.0 - cover).max(0.0) };
                 }
             }
             None => {
                 if MEASURE {
                     // SAFETY: as in `look`.
-                    unsafe { self.geometry.at(rp.voxel as usize).dark[side] += w };
+                    unsafe { self.dark.at(rp.voxel as usize)[side] += w };
                 }
             }
         }
@@ -672,17 +673,18 @@ impl PairSweep<'_> {
                 .is_some_and(|reach| self.distance(i, side, seen, view) > reach);
         // SAFETY: voxel `i` lies on a line of this block; only dereferenced while
         // measuring, when it is allocated.
-        let geometry = || unsafe { self.geometry.at(self.voxel(i)) };
+        let dark = || unsafe { self.dark.at(self.voxel(i)) };
         if seen == NONE || far {
             if MEASURE {
-                geometry().escape[side] += w;
+                // SAFETY: as `dark`.
+                unsafe { self.escape.at(self.voxel(i))[side] += w };
                 if !self.sky.0.is_null() {
                     let sky = if view.dot(self.unit) > 0.0 {
                         self.sky_ahead
                     } else {
                         self.sky_back
                     };
-                    // SAFETY: as `geometry`; non-null only while measuring with a sky.
+                    // SAFETY: as `dark`; non-null only while measuring with a sky.
                     let a = unsafe { self.sky.at(2 * self.voxel(i) + side) };
                     for c in 0..3 {
                         a[c] += sky[c] * w;
@@ -694,7 +696,7 @@ impl PairSweep<'_> {
         match shown {
             None => {
                 if MEASURE {
-                    geometry().dark[side] += w;
+                    dark()[side] += w;
                 }
                 0.0
             }
@@ -712,7 +714,7 @@ impl PairSweep<'_> {
                 }
                 let passed = if passes { past } else { 0.0 };
                 if MEASURE {
-                    geometry().dark[side] += w * (1.0 - cover - passed).max(0.0);
+                    dark()[side] += w * (1.0 - cover - passed).max(0.0);
                 }
                 through * passed
             }

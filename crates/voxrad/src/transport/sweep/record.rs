@@ -130,16 +130,6 @@ impl Record {
     }
 }
 
-/// What the first gather measures per voxel, both sides together so that a look's
-/// updates share a cache line: the weight of the directions in which a black back or an
-/// uncovered part of a line is seen (`dark`), and of those through which nothing is seen
-/// (`escape`).
-#[derive(Clone, Copy, Default)]
-pub(super) struct Geometry {
-    pub(super) dark: [f32; 2],
-    pub(super) escape: [f32; 2],
-}
-
 /// Where receiver side `(p, p_side)` stands (its centre moved onto its plane) relative to
 /// voxel `q`'s centre, voxels: what decides the side of `q` it sees.
 #[inline]
