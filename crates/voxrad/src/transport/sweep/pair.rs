@@ -376,7 +376,7 @@ impl PairSweep<'_> {
         let exit_empty = beyond == NONE || self.records[beyond as usize].pos.map(i64::from) != exit;
         let side = usize::from(r.normal.dot(view) < 0.0);
         let own = self.same_smooth(r, rq);
-        let (_, _, front) = curved_side(rq, surface_point(r, side, rq), -view, own);
+        let (_, _, front) = curved_side(rq, surface_point(r, side, rq), -view, own, || [0.0; 3]);
         let run_end = rf.run_end(self.smooth(rf));
         run_covers(self.smooth(rq), run_end, exit, exit_empty, front)
     }
@@ -419,8 +419,31 @@ impl PairSweep<'_> {
         let w = c.abs() * self.weight;
         let re = &self.records[end as usize];
         let shows = side == 0 || re.flags & TWO_SIDED != 0;
-        let seen = shows.then(|| (re.sent[side], 2 * re.voxel as usize + side));
+        let seen = shows.then(|| {
+            let v = if side == 0 {
+                re.front
+            } else {
+                self.back_sent(re)
+            };
+            (v, 2 * re.voxel as usize + side)
+        });
         self.gather_whole::<MEASURE>(i, side, seen, w);
+    }
+
+    /// What the back of two-sided voxel `q` shows this pass (a backing voxel its
+    /// surface's), from the pass's values: the records carry only the front's, the side
+    /// nearly every look sees. Unused with several light groups, whose colours travel
+    /// beside the records.
+    #[inline(never)]
+    fn back_sent(&self, q: &Record) -> [f32; 3] {
+        if self.groups.is_some() {
+            return [0.0; 3];
+        }
+        let owner = match self.prep.proxy[q.voxel as usize] {
+            NONE => q.voxel as usize,
+            p => p as usize,
+        };
+        self.values[2 * owner + 1]
     }
 
     /// Receiver side `(i, side)` gathers `w` of radiosity `v` from side `k` of the voxel it
@@ -478,15 +501,17 @@ impl PairSweep<'_> {
         let w = c.abs() * self.weight * through;
         let rq = &self.records[q as usize];
         let own = self.same_smooth(r, rq);
-        let (q_side, v, front) = curved_side(rq, surface_point(r, side, rq), -view, own);
+        let back = || self.back_sent(rq);
+        let (q_side, v, front) = curved_side(rq, surface_point(r, side, rq), -view, own, back);
         let shows = front || rq.flags & TWO_SIDED != 0;
         let seen = shows.then(|| (v, 2 * rq.voxel as usize + q_side));
         self.gather_whole::<MEASURE>(i, side, seen, w);
     }
 
     /// The fast tier's look: plain receiver `rp` (a record) looks along `view` at plain
-    /// voxel `rq`, which covers its coverage of the line and leaves the rest
-    /// dark. The same sums as [`Self::look`] there, with no branch on the rare cases.
+    /// voxel `rq`, which covers all of the line (a plain voxel is not
+    /// [`PARTIAL`](super::record::PARTIAL)). The
+    /// same sums as [`Self::look`] there, with no branch on the rare cases.
     #[inline(always)]
     fn plain_look<const MEASURE: bool>(&self, rp: &Record, rq: &Record, view: Vec3) {
         let c = rp.normal.dot(view);
@@ -495,8 +520,10 @@ impl PairSweep<'_> {
         }
         let side = usize::from(c < 0.0);
         let w = c.abs() * self.weight;
-        match seen_plain(rp, side, rq, -view) {
-            Some((_, v, cover)) => {
+        match seen_plain(rp, side, rq, -view, || self.back_sent(rq)) {
+            Some((_, v)) => {
+                // As `look` with the coverage of a plain voxel, 1: the same sums.
+                let cover = 1.0;
                 // SAFETY: the receiver lies on a line of this block, which alone writes its
                 // sides; the gather allocates them with a single group.
                 let a = unsafe { self.light.at(2 * rp.voxel as usize + side) };
@@ -587,7 +614,8 @@ impl PairSweep<'_> {
         let light = -view;
         let shown = if q.flags & CURVED != 0 {
             let own = self.same_smooth(r, q);
-            let (q_side, v, cover, past, _) = seen_curved(r, side, q, light, own);
+            let back = || self.back_sent(q);
+            let (q_side, v, cover, past, _) = seen_curved(r, side, q, light, own, back);
             Some((v, cover, past, Source::Side(2 * q.voxel as usize + q_side)))
         } else if q.flags & (EDGE | RIM) != 0 {
             let black_back = side == 1 && r.flags & TWO_SIDED == 0;
@@ -607,9 +635,9 @@ impl PairSweep<'_> {
                     (v, shown.cover, shown.past, Source::Shown(shown))
                 })
         } else {
-            seen_plain(r, side, q, light).map(|(q_side, v, cover)| {
-                (v, cover, 0.0, Source::Side(2 * q.voxel as usize + q_side))
-            })
+            let cover = self.prep.coverage[q.voxel as usize];
+            seen_plain(r, side, q, light, || self.back_sent(q))
+                .map(|(q_side, v)| (v, cover, 0.0, Source::Side(2 * q.voxel as usize + q_side)))
         };
         Some((side, cos, shown))
     }

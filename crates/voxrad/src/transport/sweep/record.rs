@@ -27,29 +27,36 @@ pub(super) const PASSABLE: u16 = CONVEX | RIM | CURVED;
 pub(super) const CURVED: u16 = 32;
 /// Voxels that take the sweep's slow tier, with its rules for edges, rims, curved meshes
 /// and backings; the others are plain: one plane, fully covered where a line meets them.
-pub(super) const SLOW: u16 = BACKING | EDGE | CONVEX | RIM | CURVED;
+pub(super) const SLOW: u16 = BACKING | EDGE | CONVEX | RIM | CURVED | PARTIAL;
 /// On a curved smooth surface ([`Prepared::smooth`] is not `NONE`): runs may join it to
 /// its surface's next voxel.
 pub(super) const SMOOTH: u16 = 64;
+/// Covering less than a line's cross-section ([`Prepared::coverage`] below 1): the
+/// slow tier reads its coverage, so that plain voxels' records need not carry it.
+pub(super) const PARTIAL: u16 = 128;
 
-/// Everything a gather reads about a voxel, in one cache line. The records are kept in the
-/// slice order of the axis being swept (see [`arrange`]), so that a slice's receivers are
-/// read as a stream; `voxel` says which of the scene's voxels a record is.
+/// What a gather reads about a voxel, 48 bytes. The records are kept in the slice order of
+/// the axis being swept (see [`arrange`]), so that a slice's receivers are read as a
+/// stream; `voxel` says which of the scene's voxels a record is. What only the rare voxels
+/// need stays in the scene's arrays: the coverage of a partly covered voxel ([`PARTIAL`],
+/// slow tier), and the back's radiosity of a two-sided one (read from the pass's values
+/// by [`PairSweep::back_sent`](super::pair::PairSweep)).
 #[derive(Clone, Copy, Default)]
-#[repr(C, align(64))]
+#[repr(C, align(16))]
 pub(super) struct Record {
     pub(super) pos: [u16; 3],
     pub(super) flags: u16,
     pub(super) plane: u32,
     pub(super) normal: Vec3,
-    pub(super) coverage: f32,
     /// The voxel's index in the scene: of its light, its weights and its other data.
     pub(super) voxel: u32,
     /// Signed distance from the centre to each side's plane (see `Prepared::side_height`).
     pub(super) height: [f32; 2],
-    /// The radiosity of the sides it shows, this pass.
-    pub(super) sent: [[f32; 3]; 2],
+    /// The radiosity its front shows, this pass.
+    pub(super) front: [f32; 3],
 }
+
+const _: () = assert!(std::mem::size_of::<Record>() == 48);
 
 /// Per voxel of the scene, its record's flags: what does not change between passes and
 /// takes more than a read to find (a rim is a hash lookup).
@@ -78,6 +85,9 @@ pub(super) fn record_flags(prep: &Prepared) -> Vec<u16> {
             }
             if prep.smooth[i] != NONE {
                 flags |= SMOOTH;
+            }
+            if prep.coverage[i] < 1.0 {
+                flags |= PARTIAL;
             }
             flags
         })
@@ -109,10 +119,9 @@ pub(super) fn arrange(
                 flags: flags[i],
                 plane: prep.plane(i),
                 normal: prep.normal(i),
-                coverage: prep.coverage[i],
                 voxel,
                 height: [prep.heights[0][i], prep.heights[1][i]],
-                sent: values.map_or([[0.0; 3]; 2], |v| [v[2 * owner], v[2 * owner + 1]]),
+                front: values.map_or([0.0; 3], |v| v[2 * owner]),
             };
         });
 }
@@ -143,15 +152,16 @@ pub(super) fn surface_point(p: &Record, p_side: usize, q: &Record) -> Vec3 {
 }
 
 /// [`Prepared::seen`] for a voxel `q` on one plane, from its record: the side of `q` and
-/// the radiosity it shows receiver side `(p, p_side)`, and its coverage; `None` for a
-/// black back.
+/// the radiosity it shows receiver side `(p, p_side)` (`back`: what its back shows);
+/// `None` for a black back.
 #[inline]
 pub(super) fn seen_plain(
     p: &Record,
     p_side: usize,
     q: &Record,
     light: Vec3,
-) -> Option<(usize, [f32; 3], f32)> {
+    back: impl FnOnce() -> [f32; 3],
+) -> Option<(usize, [f32; 3])> {
     let two_sided = p.flags & TWO_SIDED != 0;
     if p_side == 1 && !two_sided && q.flags & BACKING != 0 {
         return None;
@@ -163,7 +173,7 @@ pub(super) fn seen_plain(
     } else {
         return None;
     };
-    Some((side, q.sent[side], q.coverage))
+    Some((side, if side == 0 { q.front } else { back() }))
 }
 
 /// How far a receiver whose surface point lies at `d` from voxel `q`'s centre stands in
@@ -185,12 +195,13 @@ pub(super) fn seen_curved(
     q: &Record,
     light: Vec3,
     own: bool,
+    back: impl FnOnce() -> [f32; 3],
 ) -> (usize, [f32; 3], f32, f32, bool) {
     let at = surface_point(p, p_side, q);
     // As `Prepared::seen_from`: the plane's height from the receiver's own real line.
     let height = q.height[0] + q.normal.dot(in_slice(at, light));
     let cover = crossing_cover(q.normal, height, light);
-    let (side, v, front) = curved_side(q, at, light, own);
+    let (side, v, front) = curved_side(q, at, light, own, back);
     let shown = if front || q.flags & TWO_SIDED != 0 {
         cover
     } else {
@@ -200,17 +211,23 @@ pub(super) fn seen_curved(
 }
 
 /// The side of curved voxel `q` that a receiver whose surface point lies at `at` from its
-/// centre sees, the radiosity it shows (none for a black back), and whether the receiver
-/// meets it from the front of its plane (`own`: the receiver lies on `q`'s smooth
-/// surface, see `Prepared::curved_front`).
+/// centre sees, the radiosity it shows (none for a black back; `back`: what its back
+/// shows), and whether the receiver meets it from the front of its plane (`own`: the
+/// receiver lies on `q`'s smooth surface, see `Prepared::curved_front`).
 #[inline]
-pub(super) fn curved_side(q: &Record, at: Vec3, light: Vec3, own: bool) -> (usize, [f32; 3], bool) {
+pub(super) fn curved_side(
+    q: &Record,
+    at: Vec3,
+    light: Vec3,
+    own: bool,
+    back: impl FnOnce() -> [f32; 3],
+) -> (usize, [f32; 3], bool) {
     // As `Prepared::curved_front`: behind the plane of a voxel of its own surface, the
     // receiver's real line may still pass in front of it.
     if facing(q, at, light) >= 0.0 || (own && facing(q, in_slice(at, light), light) >= 0.0) {
-        (0, q.sent[0], true)
+        (0, q.front, true)
     } else if q.flags & TWO_SIDED != 0 {
-        (1, q.sent[1], false)
+        (1, back(), false)
     } else {
         (0, [0.0; 3], false)
     }
