@@ -496,6 +496,9 @@ mod tests {
         let quad = [[0.05, 0.05], [0.95, 0.05], [0.95, 0.95], [0.05, 0.95]];
         curved.add_quad(quad.map(|[x, y]| DVec3::new(x, y, 0.1)), m, true);
         curved.sky = Some(crate::scene::Sky::new([0.9, 0.8, 0.7], [0.3; 3], DVec3::Z).unwrap());
+        // The rare records' data read from the scene: partly covered voxels (the slow
+        // tier's), and the backs of two-sided ones (the free quad's).
+        let (mut partial, mut two_sided) = (0, 0);
         for (scene, resolution, reach) in [
             (&cornell, 40, None),
             (&curved, 48, None),
@@ -505,6 +508,12 @@ mod tests {
             let dirs = DirectionSet::with_at_least(80);
             let mut prep = Prepared::new(&vs, &dirs);
             prep.ao_reach = reach;
+            let flags = record_flags(&prep);
+            partial += flags.iter().filter(|&&f| f & record::PARTIAL != 0).count();
+            two_sided += flags
+                .iter()
+                .filter(|&&f| f & record::TWO_SIDED != 0)
+                .count();
             let dims = vs.grid().dims;
             let fast = gathers(&prep, dims, &dirs, true);
             let exact = gathers(&prep, dims, &dirs, false);
@@ -533,5 +542,9 @@ mod tests {
                 scene.name
             );
         }
+        assert!(
+            partial > 0 && two_sided > 0,
+            "{partial} partial, {two_sided} two-sided"
+        );
     }
 }
