@@ -58,10 +58,10 @@ pub struct SolveFootprint {
 /// megabytes included.
 ///
 /// Per voxel (two sides, bytes): the voxel scene (its voxels and five arrays, 64), the
-/// solver's own per-voxel data (areas, edges and hemisphere sums, 18), B
-/// (24), the sweep's records, links, flags and gathered light (78), the slice order the
-/// records are laid out from (4, made for each axis in turn), and what the first gather measures (the escape and dark weights, 16, handed
-/// over as they were gathered).
+/// solver's own per-voxel data (areas, edges and hemisphere sums, 18), B (24), the
+/// sweep's records, links, flags and gathered light (78), the slice order the records are
+/// laid out from (4, made for each axis in turn), and what the first gather measures (the
+/// escape and dark weights, 16, handed over as they were gathered).
 /// Options add per voxel: the direct light (24), the sky's light (24), the sun's
 /// irradiance (24), the last bounce's H for `remainder` (24), and for `conserve` the sender
 /// scales and what a balancing gather sends (32), a scatter pass's total sums (48) and

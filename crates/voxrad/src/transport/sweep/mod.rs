@@ -33,8 +33,8 @@ use scatter::Sweeper;
 use visits::Visits;
 
 /// The fast solver's state across passes: the slice counts and rows, the compact voxel
-/// records, the links along runs, and the workers of the scatter passes. Each gather's worker makes
-/// its own line table, one block of lines long.
+/// records, the links along runs, and the workers of the scatter passes. Each gather's
+/// worker makes its own line table, one block of lines long.
 ///
 /// Its first gather measures what does not change between passes (the escape and dark
 /// weights, the sky's light) and hands them over in its sums; later gathers hand over
@@ -179,11 +179,9 @@ impl<'d> LineSweep<'d> {
         }
         let mut total = PassSums::new(2 * prep.voxels.len());
         let dims = self.dims;
-        let orders = self.scatter_orders.get_or_insert_with(|| {
-            let positions: Vec<[u32; 3]> = prep.voxels.iter().map(|v| v.pos).collect();
-            Orders::new(&positions, dims)
+        let orders = &*self.scatter_orders.get_or_insert_with(|| Orders {
+            by_axis: [0, 1, 2].map(|d| slice_order(prep, dims, d)),
         });
-        let orders = &*orders;
         for wave in chunks.chunks(self.workers.len().max(1)) {
             self.workers[..wave.len()]
                 .par_iter_mut()

@@ -510,8 +510,8 @@ impl PairSweep<'_> {
 
     /// The fast tier's look: plain receiver `rp` (a record) looks along `view` at plain
     /// voxel `rq`, which covers all of the line (a plain voxel is not
-    /// [`PARTIAL`](super::record::PARTIAL)). The
-    /// same sums as [`Self::look`] there, with no branch on the rare cases.
+    /// [`PARTIAL`](super::record::PARTIAL)). The same sums as [`Self::look`] there, with
+    /// no branch on the rare cases.
     #[inline(always)]
     fn plain_look<const MEASURE: bool>(&self, rp: &Record, rq: &Record, view: Vec3) {
         let c = rp.normal.dot(view);
@@ -522,18 +522,14 @@ impl PairSweep<'_> {
         let w = c.abs() * self.weight;
         match seen_plain(rp, side, rq, -view, || self.back_sent(rq)) {
             Some((_, v)) => {
-                // As `look` with the coverage of a plain voxel, 1: the same sums.
-                let cover = 1.0;
+                // As `look` with a plain voxel's coverage, 1: the same sums (a product by 1
+                // is exact), and nothing dark to add (adding 0 leaves a weight as it is).
                 // SAFETY: the receiver lies on a line of this block, which alone writes its
                 // sides; the gather allocates them with a single group.
                 let a = unsafe { self.light.at(2 * rp.voxel as usize + side) };
-                a[0] += v[0] * w * cover;
-                a[1] += v[1] * w * cover;
-                a[2] += v[2] * w * cover;
-                if MEASURE {
-                    // SAFETY: as in `look`.
-                    unsafe { self.dark.at(rp.voxel as usize)[side] += w * (1.0 - cover).max(0.0) };
-                }
+                a[0] += v[0] * w;
+                a[1] += v[1] * w;
+                a[2] += v[2] * w;
             }
             None => {
                 if MEASURE {
